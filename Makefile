@@ -1,0 +1,32 @@
+# Two entry points: `make reproduce` (default scene end to end) and `make test`.
+# Both create .venv from environment.lock when it is missing or older than the lock.
+PYTHON ?= python3
+VENV   := .venv
+STAMP  := $(VENV)/.jamflow-installed
+BIN    := $(VENV)/bin
+SCENE  ?= default
+CORES  ?= 2
+
+.PHONY: reproduce test venv clean-venv lock
+
+venv: $(STAMP)
+
+$(STAMP): environment.lock pyproject.toml
+	@echo "[jamflow] creating $(VENV) from environment.lock"
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade --require-hashes --no-deps -r environment.lock
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
+	@touch $(STAMP)
+
+reproduce: $(STAMP)
+	$(BIN)/snakemake --cores $(CORES) --config scene=$(SCENE)
+	$(BIN)/snakemake --cores 1 --config scene=$(SCENE) --report results/$(SCENE)/report.html
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+lock:
+	uv pip compile --python-version 3.11 --generate-hashes requirements.in -o environment.lock
+
+clean-venv:
+	rm -rf $(VENV)

@@ -1,0 +1,81 @@
+import h5py
+import numpy as np
+import pytest
+
+from jamflow.cli import main
+from jamflow.geometry import Box
+from jamflow.io import State, StateFileError, read_samples, read_state, write_states
+
+
+def example_state(n=8, dim=2):
+    rng = np.random.default_rng(0)
+    box = Box(np.full(dim, 6.0), 0.7)
+    x = rng.uniform(0, 6, (n, dim))
+    pairs = np.array([[0, 1], [1, 2], [2, 5]])
+    return State(x, np.full(n, 0.5), box, pairs, np.array([1.0, 0.5, 0.25]), {"jammed": True})
+
+
+def test_round_trip(tmp_path):
+    s = example_state()
+    path = write_states(tmp_path / "a.h5", {"phi": 0.8, "seed": 3}, state=s, samples=[s, s])
+    header, back = read_state(path)
+    assert header["format"] == "jamflow-state/1" and header["seed"] == 3 and header["dim"] == 2
+    assert np.array_equal(back.positions, s.positions) and np.array_equal(back.pairs, s.pairs)
+    assert back.box.strain == s.box.strain and back.attrs["jammed"] is True
+    with h5py.File(path) as h5:
+        assert h5["state"].attrs["le_offset"] == pytest.approx(s.box.le_offset)
+    _, samples = read_samples(path)
+    assert len(samples) == 2
+    assert not list(tmp_path.glob(".*tmp"))
+
+
+def test_truncated_and_foreign_files(tmp_path):
+    path = write_states(tmp_path / "a.h5", {"phi": 0.8, "seed": 3}, state=example_state())
+    raw = path.read_bytes()
+    (tmp_path / "trunc.h5").write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(StateFileError, match="not a valid jamflow state file"):
+        read_state(tmp_path / "trunc.h5")
+    with h5py.File(tmp_path / "foreign.h5", "w") as h5:
+        h5["x"] = 1
+    with pytest.raises(StateFileError, match="format"):
+        read_state(tmp_path / "foreign.h5")
+    (tmp_path / "text.h5").write_text("hello")
+    with pytest.raises(StateFileError):
+        read_state(tmp_path / "text.h5")
+
+
+@pytest.mark.parametrize("mutate", ["nan", "pair_out_of_range", "shape", "duplicate"])
+def test_corrupt_content(tmp_path, mutate):
+    path = write_states(tmp_path / "a.h5", {"phi": 0.8, "seed": 3}, state=example_state())
+    with h5py.File(path, "r+") as h5:
+        if mutate == "nan":
+            h5["state/positions"][0, 0] = np.nan
+        elif mutate == "pair_out_of_range":
+            h5["state/contacts/pairs"][0, 1] = 99
+        elif mutate == "shape":
+            del h5["state/radii"]
+            h5["state/radii"] = np.ones(3)
+        elif mutate == "duplicate":
+            h5["state/contacts/pairs"][1] = h5["state/contacts/pairs"][0]
+    with pytest.raises(StateFileError):
+        read_state(path)
+
+
+def test_failed_write_leaves_nothing(tmp_path):
+    s = example_state()
+    s.forces = object()  # not writable as a dataset
+    with pytest.raises(Exception):
+        write_states(tmp_path / "a.h5", {"phi": 0.8, "seed": 1}, state=s)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_inspect(tmp_path, capsys):
+    path = write_states(tmp_path / "a.h5", {"phi": 0.8, "seed": 3}, state=example_state())
+    assert main(["inspect", str(path)]) == 0
+    out = capsys.readouterr().out
+    for key in ("N ", "phi", "strain", "Nc", "N_prime", "z_c", "mu", "max_overlap"):
+        assert key in out
+    (tmp_path / "bad.h5").write_text("x")
+    assert main(["inspect", str(tmp_path / "bad.h5")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("jamflow: error:")
