@@ -1,0 +1,68 @@
+import numpy as np
+import pytest
+
+from jamflow.fits import power_law_fit, predicted_exponents, table1
+
+
+def synthetic_runs(rng, a=-2.85, n_runs=30, per_run=12, noise=0.1, run_noise=0.1):
+    """Runs of points y = A_run x^a e^eps; A_run varies between runs (correlated points)."""
+    xs, ys, gs = [], [], []
+    for g in range(n_runs):
+        x = np.geomspace(1e-2, 1.0, per_run) * rng.uniform(0.8, 1.25)
+        amp = np.exp(run_noise * rng.normal())
+        slope_jitter = 0.05 * rng.normal()  # run-to-run exponent scatter, as in finite systems
+        y = amp * x ** (a + slope_jitter) * np.exp(noise * rng.normal(size=per_run))
+        xs.append(x), ys.append(y), gs.append(np.full(per_run, g))
+    return np.concatenate(xs), np.concatenate(ys), np.concatenate(gs)
+
+
+def test_exact_power_law_recovered():
+    x = np.geomspace(1e-3, 1, 20)
+    fit = power_law_fit(x, 3.0 * x**2.69, n_boot=0)
+    assert fit.exponent == pytest.approx(2.69, abs=1e-12) and fit.prefactor == pytest.approx(3.0, rel=1e-12)
+    w = power_law_fit(x, np.where(x < 0.1, x**1.0, x**3.0), window=(None, 0.05), n_boot=0)
+    assert w.exponent == pytest.approx(1.0, abs=1e-12) and w.x_hi <= 0.05 and w.n_points < 20
+
+
+def test_noisy_fit_recovers_exponent_and_ci_is_narrow():
+    rng = np.random.default_rng(1)
+    x, y, g = synthetic_runs(rng)
+    fit = power_law_fit(x, y, g, n_boot=2000, seed=2)
+    assert fit.exponent == pytest.approx(-2.85, abs=0.05)
+    assert fit.ci_low < fit.exponent < fit.ci_high  # coverage of the true value: next test
+    assert 0.005 < fit.ci_high - fit.ci_low < 0.2
+    assert fit.n_groups == 30 and fit.n_points == 360
+
+
+def test_bootstrap_coverage_close_to_nominal():
+    rng = np.random.default_rng(7)
+    trials, hits = 200, 0
+    for t in range(trials):
+        x, y, g = synthetic_runs(rng, n_runs=25, per_run=8)
+        fit = power_law_fit(x, y, g, n_boot=400, seed=t)
+        hits += fit.ci_low <= -2.85 <= fit.ci_high
+    assert 0.88 <= hits / trials <= 0.99
+
+
+def test_point_bootstrap_would_undercover():
+    # resampling points instead of runs ignores the run-to-run scatter: the group CI must be wider
+    rng = np.random.default_rng(3)
+    x, y, g = synthetic_runs(rng, per_run=30, noise=0.02)
+    runs = power_law_fit(x, y, g, seed=1)
+    points = power_law_fit(x, y, None, seed=1)
+    assert (runs.ci_high - runs.ci_low) > 2 * (points.ci_high - points.ci_low)
+
+
+def test_table1_rows():
+    pred = predicted_exponents(0.18)
+    assert pred["f*/p ~ dz^a"] == pytest.approx(0.847, abs=1e-3)
+    assert pred["omega_min^2 ~ dz^a"] == pytest.approx(2.695, abs=1e-3)
+    x = np.geomspace(1e-2, 1, 10)
+    fit = power_law_fit(x, x**-2.8, np.arange(10) % 3, n_boot=50)
+    t = table1(0.18, {"eta ~ dz^a": fit}, theta_ci=(0.1, 0.25))
+    row = t.set_index("scaling").loc["eta ~ dz^a"]
+    assert row.measured == pytest.approx(-2.8) and row.predicted_theta0 == -3.0
+    assert row.predicted_lo < row.predicted_theta < row.predicted_hi
+    assert np.isnan(t.set_index("scaling").loc["p ~ dz^a"].measured)
+    with pytest.raises(ValueError):
+        power_law_fit([1.0, -1.0], [1.0, 1.0])
