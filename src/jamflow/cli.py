@@ -8,10 +8,12 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .engine import EngineError
 from .geometry import GeometryError
 from .io import StateFileError
+from .lcp import LCPError
 
-EXPECTED_ERRORS = (StateFileError, GeometryError, ValueError)
+EXPECTED_ERRORS = (StateFileError, GeometryError, ValueError, EngineError, LCPError)
 
 
 def _cmd_inspect(args) -> int:
@@ -30,6 +32,76 @@ def _cmd_inspect(args) -> int:
     return 0
 
 
+def _engine_config(args):
+    from .engine import EngineConfig
+
+    return EngineConfig(max_strain_step=args.max_strain_step, max_displacement=args.max_displacement,
+                        gap_tol=args.gap_tol, overlap_tol=args.overlap_tol)
+
+
+def _start(args):
+    """Isotropic start and a Simulation from the common run arguments."""
+    from .engine import Simulation
+    from .packing import isotropic_packing
+
+    x, radii, box, phi = isotropic_packing(args.dim, args.n, args.phi, args.seed)
+    return Simulation(x, radii, box, _engine_config(args)), phi
+
+
+def _run_header(args, phi_actual) -> dict:
+    header = {"phi": phi_actual, "phi_requested": args.phi, "seed": args.seed,
+              "units": "d=1 (small diameter), xi0=1, gammadot=1; p = p_p d^(D-2)/(gammadot xi0)"}
+    for key in ("max_strain_step", "max_displacement", "gap_tol", "overlap_tol"):
+        header[f"engine_{key}"] = getattr(args, key)
+    return header
+
+
+def _cmd_shear_jam(args) -> int:
+    from .io import write_states
+    from .protocols import TIMESERIES_COLUMNS, Progress, shear_to_jam
+
+    if args.max_strain <= 0 or args.min_strain < 0:
+        raise ValueError("need max_strain > 0 and min_strain >= 0")
+    sim, phi = _start(args)
+    state, attrs, series = shear_to_jam(sim, args.min_strain, args.max_strain, Progress(f"shear-jam seed {args.seed}"))
+    header = _run_header(args, phi) | {"min_strain": args.min_strain, "max_strain": args.max_strain,
+                                       "timeseries_columns": ",".join(TIMESERIES_COLUMNS)}
+    write_states(args.out, header, state=state, tables={"timeseries": series})
+    print(f"{args.out}: {attrs['outcome']} at strain {attrs['jam_strain']:.4f}, {attrs['events']} events, "
+          f"{attrs['wall_seconds']:.1f} s")
+    return 0
+
+
+def _cmd_flow(args) -> int:
+    from .io import write_states
+    from .protocols import TIMESERIES_COLUMNS, Progress, sample_flow
+
+    sim, phi = _start(args)
+    samples, attrs, series = sample_flow(sim, args.strain, args.transient, args.sample_every,
+                                         Progress(f"flow seed {args.seed}"))
+    if not samples:
+        raise ValueError(f"flow run produced no sample (jammed={attrs['jammed']}); lower phi or the transient")
+    header = _run_header(args, phi) | {k: v for k, v in attrs.items()} | {
+        "strain": args.strain, "timeseries_columns": ",".join(TIMESERIES_COLUMNS)}
+    write_states(args.out, header, samples=samples, tables={"timeseries": series})
+    print(f"{args.out}: {len(samples)} samples, jammed={attrs['jammed']}, {attrs['events']} events, "
+          f"{attrs['wall_seconds']:.1f} s")
+    return 0
+
+
+def _add_run_arguments(p) -> None:
+    p.add_argument("--dim", type=int, required=True, choices=(2, 3), help="dimension D")
+    p.add_argument("--n", type=int, required=True, help="number of particles (even)")
+    p.add_argument("--phi", type=float, required=True, help="packing fraction")
+    p.add_argument("--seed", type=int, required=True, help="random seed of the isotropic start")
+    p.add_argument("--out", required=True, help="output state file (.h5)")
+    p.add_argument("--max-strain-step", type=float, default=1e-2, help="cap on one step's strain (default 1e-2)")
+    p.add_argument("--max-displacement", type=float, default=1e-3,
+                   help="cap on one step's largest relative displacement [d] (default 1e-3)")
+    p.add_argument("--gap-tol", type=float, default=1e-9, help="gap below which a pair is in contact [d]")
+    p.add_argument("--overlap-tol", type=float, default=1e-7, help="overlap that aborts the run [d]")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="jamflow", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -37,6 +109,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file")
     p.add_argument("--group", default="state", help="group to read: state (default) or samples/<k>")
     p.set_defaults(func=_cmd_inspect)
+    p = sub.add_parser("shear-jam", help="shear an isotropic packing until it shear-jams (or max strain)")
+    _add_run_arguments(p)
+    p.add_argument("--min-strain", type=float, default=2.0, help="jams before this strain are flagged (paper: 2)")
+    p.add_argument("--max-strain", type=float, default=20.0, help="give up (unjammed) after this strain")
+    p.set_defaults(func=_cmd_shear_jam)
+    p = sub.add_parser("flow", help="steady shear flow below jamming, snapshots every --sample-every")
+    _add_run_arguments(p)
+    p.add_argument("--strain", type=float, required=True, help="sampled strain after the transient")
+    p.add_argument("--transient", type=float, default=1.0, help="strain discarded first (default 1)")
+    p.add_argument("--sample-every", type=float, required=True, help="strain between snapshots")
+    p.set_defaults(func=_cmd_flow)
     return parser
 
 

@@ -85,7 +85,7 @@ def wrap(positions: np.ndarray, box: Box) -> np.ndarray:
 
 
 @nb.njit(cache=True, inline="always")
-def _min_image(dr, lengths, offset):
+def min_image_kernel(dr, lengths, offset):
     """Exact minimum image of the separation dr (D,) under Lees–Edwards shift.
 
     Tries the nearest y image and its two neighbours; exact for boxes with
@@ -130,7 +130,7 @@ def _pair_separations(x, pairs, lengths, offset):
         i, j = pairs[a, 0], pairs[a, 1]
         for k in range(dim):
             dr[k] = x[j, k] - x[i, k]
-        out[a] = _min_image(dr, lengths, offset)
+        out[a] = min_image_kernel(dr, lengths, offset)
     return out
 
 
@@ -158,7 +158,7 @@ def _brute_pairs(x, radii, lengths, offset, skin):
         for j in range(i + 1, n):
             for k in range(dim):
                 dr[k] = x[j, k] - x[i, k]
-            r = _min_image(dr, lengths, offset)
+            r = min_image_kernel(dr, lengths, offset)
             dist = 0.0
             for k in range(dim):
                 dist += r[k] * r[k]
@@ -227,7 +227,7 @@ def _cell_pairs(x, radii, lengths, offset, skin, ncell):
                         if j > i:
                             for k in range(dim):
                                 dr[k] = x[j, k] - x[i, k]
-                            r = _min_image(dr, lengths, offset)
+                            r = min_image_kernel(dr, lengths, offset)
                             dist = 0.0
                             for k in range(dim):
                                 dist += r[k] * r[k]

@@ -1,0 +1,290 @@
+"""Event-driven overdamped dynamics of hard frictionless particles in the Affine
+Solvent Model under Lees–Edwards simple shear (units xi0 = gammadot = d = 1, so
+time = strain).
+
+One step (physics.md §8):
+1. closed set C = neighbour pairs with gap below ``gap_tol``;
+2. contact forces f on C from the LCP (``jamflow.lcp``), warm-started from the
+   previous active set; V = T f;
+3. dt = min(next collision among open pairs, ``max_strain_step``,
+   ``max_displacement`` / max|V|); every particle moves by (y_i e_x + V_i) dt and
+   the strain grows by dt;
+4. gap projection on the active contacts plus the colliding pair:
+   dX = -T N^-1 h (minimum-norm displacement zeroing the gaps to first order).
+Shear jamming is detected by the LCP: a non-negative self-stress resisting the
+shear (``LCPResult.jammed``).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numba as nb
+import numpy as np
+import scipy.sparse as sp
+
+from .geometry import Box, neighbour_pairs, separations, wrap
+from .lcp import LCPTolerances, factor_spd, solve_contact_forces
+from .network import build_T
+
+
+class EngineError(RuntimeError):
+    """A physical invariant was violated (overlap, KKT) beyond its tolerance."""
+
+
+@dataclass(frozen=True)
+class EngineConfig:
+    """Numerical parameters of the dynamics (lengths in d, times in strain units).
+
+    max_strain_step: cap on one step's strain increment.
+    max_displacement: cap on one step's largest non-affine displacement [d].
+    gap_tol: a pair with gap below this is a closed contact [d].
+    overlap_tol: an overlap beyond this aborts the run [d].
+    skin: Verlet skin of the neighbour list [d].
+    lcp: tolerances of the contact-force solve.
+    """
+
+    max_strain_step: float = 1e-2
+    max_displacement: float = 1e-3
+    gap_tol: float = 1e-9
+    overlap_tol: float = 1e-7
+    skin: float = 0.3
+    lcp: LCPTolerances = field(default_factory=LCPTolerances)
+
+    def __post_init__(self):
+        for name in ("max_strain_step", "max_displacement", "gap_tol", "overlap_tol", "skin"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"engine setting {name} must be a positive number, got {value!r}")
+
+
+@dataclass
+class StepInfo:
+    """What one step did: strain increment, whether it ended in a collision,
+    the LCP result, the pressure p and the KKT residuals."""
+
+    dt: float
+    collision: bool
+    jammed: bool
+    p: float
+    n_closed: int
+    n_active: int
+    kkt: dict
+
+
+@nb.njit(cache=True)
+def _collision_time(r, vel, pairs, sigma, skip, t_max):
+    """Smallest t in (0, t_max] with |r_a + u_a t| = sigma_a over pairs not skipped.
+
+    r: (P, D) separations, vel: (N, D) non-affine velocities, u_a = r_a,y e_x + V_j - V_i.
+    Returns (t, index) with index -1 when no collision happens before t_max.
+    """
+    best = t_max
+    which = -1
+    dim = r.shape[1]
+    for a in range(r.shape[0]):
+        if skip[a]:
+            continue
+        i, j = pairs[a, 0], pairs[a, 1]
+        aa = 0.0
+        bb = 0.0
+        cc = -sigma[a] * sigma[a]
+        for k in range(dim):
+            u = vel[j, k] - vel[i, k]
+            if k == 0:
+                u += r[a, 1]
+            aa += u * u
+            bb += r[a, k] * u
+            cc += r[a, k] * r[a, k]
+        if bb >= 0.0 or aa == 0.0:
+            continue
+        disc = bb * bb - aa * cc
+        if disc <= 0.0:
+            continue
+        t = cc / (-bb + np.sqrt(disc))  # smaller root, cancellation-free
+        if t < 0.0:
+            t = 0.0
+        if t < best:
+            best = t
+            which = a
+    return best, which
+
+
+def _max_relative_speed(r: np.ndarray, vel: np.ndarray, pairs: np.ndarray) -> float:
+    """Largest relative speed |r_y e_x + V_j - V_i| over contacts (r (Nc, D))."""
+    if pairs.shape[0] == 0:
+        return 0.0
+    u = vel[pairs[:, 1]] - vel[pairs[:, 0]]
+    u[:, 0] += r[:, 1]
+    return float(np.sqrt((u * u).sum(axis=1)).max())
+
+
+def _keys(pairs: np.ndarray, n: int) -> np.ndarray:
+    return pairs[:, 0] * n + pairs[:, 1]
+
+
+class Simulation:
+    """Hard-sphere ASM shear flow from a given overlap-free configuration.
+
+    positions (N, D) [d], radii (N,) [d], box (with its initial strain).
+    """
+
+    def __init__(self, positions: np.ndarray, radii: np.ndarray, box: Box, config: EngineConfig = EngineConfig()):
+        self.config = config
+        self.radii = np.ascontiguousarray(radii, dtype=np.float64)
+        self.lengths = box.lengths.copy()
+        self.strain = box.strain
+        self.x = wrap(positions, box)
+        self.n, self.dim = self.x.shape
+        self.active_keys = np.zeros(0, dtype=np.int64)
+        self.pending_key = -1  # the pair that collided at the end of the last step
+        self.events = 0
+        self.steps = 0
+        self.max_kkt = {"min_f": 0.0, "min_w": 0.0, "max_fw": 0.0}
+        self.max_gap_closed = 0.0
+        self.max_overlap = 0.0
+        self.projection_fallbacks = 0
+        self.projection_passes = 0
+        self.time_solve = 0.0
+        self.time_search = 0.0
+        self.last = None  # last LCP result and its contacts
+        self._rebuild_neighbours()
+
+    # -- geometry -------------------------------------------------------------------------
+    @property
+    def box(self) -> Box:
+        return Box(self.lengths, self.strain)
+
+    def _rebuild_neighbours(self):
+        t0 = time.perf_counter()
+        self.nbr = neighbour_pairs(self.x, self.radii, self.box, self.config.skin)
+        self.nbr_sigma = self.radii[self.nbr[:, 0]] + self.radii[self.nbr[:, 1]]
+        self.nbr_keys = _keys(self.nbr, self.n)
+        self._strain_at_build = self.strain
+        self._disp_since_build = 0.0
+        self.time_search += time.perf_counter() - t0
+
+    def _maybe_rebuild(self):
+        reach = 2.0 * self.radii.max() + self.config.skin
+        drift = reach * abs(self.strain - self._strain_at_build) + 2.0 * self._disp_since_build
+        if drift > 0.9 * self.config.skin:
+            self._rebuild_neighbours()
+
+    def _contacts(self, pairs: np.ndarray):
+        """(r (P, D), |r| (P,), n (P, D)) of pairs at the current positions."""
+        r = separations(self.x, pairs, self.box)
+        dist = np.linalg.norm(r, axis=1)
+        return r, dist, r / dist[:, None]
+
+    # -- one step --------------------------------------------------------------------------
+    def forces(self):
+        """Solve the LCP on the closed set at the current positions.
+
+        Returns (closed pairs (Nc, 2), r (Nc, D), LCPResult)."""
+        r_all, dist_all, _ = self._contacts(self.nbr)
+        h = dist_all - self.nbr_sigma
+        hmin = float(h.min()) if h.size else 0.0
+        self.max_overlap = max(self.max_overlap, -hmin)
+        if -hmin > self.config.overlap_tol:
+            raise EngineError(f"overlap {-hmin:.3e} d exceeds overlap_tol at strain {self.strain:.6f}")
+        closed = (h < self.config.gap_tol) | (self.nbr_keys == self.pending_key)
+        pairs = self.nbr[closed]
+        r = r_all[closed]
+        self.max_gap_closed = max(self.max_gap_closed, float(np.abs(h[closed]).max()) if closed.any() else 0.0)
+        n_vec = r / dist_all[closed, None]
+        T = build_T(pairs, n_vec, self.n).tocsc()
+        gamma = r[:, 0] * r[:, 1] / dist_all[closed]
+        warm = np.isin(_keys(pairs, self.n), self.active_keys)
+        t0 = time.perf_counter()
+        res = solve_contact_forces(T, gamma, warm, self.config.lcp)
+        self.time_solve += time.perf_counter() - t0
+        self.last = (pairs, r, dist_all[closed], res, closed, r_all)
+        return pairs, r, res
+
+    def step(self, strain_limit: float = np.inf) -> StepInfo:
+        """Advance by one step (to the next collision, a cap, or strain_limit)."""
+        cfg = self.config
+        pairs, r_closed, res = self.forces()
+        dist_closed = self.last[2]
+        p = float(dist_closed @ res.forces) / (self.dim * np.prod(self.lengths))
+        info = StepInfo(0.0, False, res.jammed, p, pairs.shape[0], int(res.active.sum()), res.kkt)
+        if res.jammed:
+            return info
+        for key in ("min_f", "min_w"):
+            self.max_kkt[key] = min(self.max_kkt[key], res.kkt[key])
+        self.max_kkt["max_fw"] = max(self.max_kkt["max_fw"], res.kkt["max_fw"])
+        vel = res.velocities.reshape(self.n, self.dim)
+        vmax = float(np.abs(vel).max()) if vel.size else 0.0
+        t_cap = min(cfg.max_strain_step, strain_limit - self.strain)
+        umax = max(vmax, _max_relative_speed(r_closed, vel, pairs))
+        if umax > 0:
+            t_cap = min(t_cap, cfg.max_displacement / umax)
+        t0 = time.perf_counter()
+        closed, r_all = self.last[4], self.last[5]
+        dt, which = _collision_time(r_all, vel, self.nbr, self.nbr_sigma, closed, t_cap)
+        self.time_search += time.perf_counter() - t0
+        # move: affine flow from the start-of-step y, plus the non-affine velocity
+        disp = vel * dt
+        disp[:, 0] += self.x[:, 1] * dt
+        self.x = self.x + disp
+        self.strain += dt
+        self.x = wrap(self.x, self.box)
+        self._disp_since_build += vmax * dt
+        held_keys = _keys(pairs[res.active], self.n)
+        self.pending_key = -1
+        if which >= 0:
+            self.pending_key = int(self.nbr_keys[which])
+            self.events += 1
+        self._project(held_keys)
+        self.active_keys = np.append(held_keys, self.pending_key) if which >= 0 else held_keys
+        self.steps += 1
+        self._maybe_rebuild()
+        info.dt = dt
+        info.collision = which >= 0
+        return info
+
+    def _project(self, held_keys: np.ndarray):
+        """Remove the gap drift of constant-velocity moves.
+
+        Minimum-norm displacement dX = T lambda with h + T^t dX = 0 on the held
+        contacts (the previous active set) and h + T^t dX >= 0 on every other
+        pair within gap_tol (the colliding pair included): the same LCP as the
+        forces, with the gaps h in place of |gamma>. If the held contacts are
+        redundant with a self-stress (only at the jamming collision) they are
+        released to inequalities."""
+        t0 = time.perf_counter()
+        held = np.isin(self.nbr_keys, held_keys)
+        for _ in range(3):
+            r_all, dist_all, _ = self._contacts(self.nbr)
+            h = dist_all - self.nbr_sigma
+            near = (h < self.config.gap_tol) | held | (self.nbr_keys == self.pending_key)
+            if not near.any() or np.abs(h[held]).max(initial=0.0) < 1e-13 and h.min(initial=0.0) > -1e-13:
+                break
+            pairs = self.nbr[near]
+            T = build_T(pairs, r_all[near] / dist_all[near, None], self.n).tocsc()
+            fixed = held[near]
+            res = solve_contact_forces(T, h[near], fixed | (h[near] < 0), self.config.lcp, fixed=fixed)
+            if res.jammed:
+                res = solve_contact_forces(T, h[near], fixed | (h[near] < 0), self.config.lcp)
+                self.projection_fallbacks += 1
+            dx = res.velocities.reshape(self.n, self.dim)
+            self.x = wrap(self.x + dx, self.box)
+            self._disp_since_build += float(np.abs(dx).max())
+            self.projection_passes += 1
+        self.time_solve += time.perf_counter() - t0
+
+    # -- outputs ---------------------------------------------------------------------------
+    def jammed_forces(self):
+        """(pairs (Nc, 2), f0 (Nc,)) of the jammed state found by the last solve:
+        the support of the self-stress, renormalised to unit norm."""
+        pairs, _, _, res, _, _ = self.last
+        support = res.null_vector > self.config.lcp.force * res.null_vector.max()
+        f0 = res.null_vector[support]
+        return pairs[support], f0 / np.linalg.norm(f0)
+
+    def snapshot_forces(self):
+        """(pairs (Nc, 2), f (Nc,)) of the contacts carrying force in the last solve."""
+        pairs, _, _, res, _, _ = self.last
+        keep = res.forces > 0
+        return pairs[keep], res.forces[keep]

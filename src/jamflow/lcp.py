@@ -1,0 +1,168 @@
+"""Contact forces of hard frictionless particles: the linear complementarity problem
+
+    f >= 0,   w = N f + g >= 0,   f_a w_a = 0   for every closed contact a,
+
+with N = T^t T on the closed contacts and g the affine gap rate |gamma> (units
+xi0 = gammadot = 1; w is then the gap opening rate dh/dt). Equivalently
+f = argmin_{f >= 0} 1/2 |T f|^2 + g.f; the velocities V = T f are unique even when
+N is singular (redundant contacts), the forces need not be.
+
+Method: primal active set, warm-started. On the active set A (contacts held
+closed with f > 0) solve N_AA f_A = -g_A with a sparse LU in symmetric mode (the
+pivots of an SPD matrix are bounded below by its smallest eigenvalue, so a tiny
+pivot flags an exactly singular N_AA). Then drop the most negative force, or
+admit the most violated gap rate, until the KKT conditions hold.
+
+A singular N_AA has a self-stress s (T_A s = 0):
+* <s|g> = 0 (a redundant, finite cluster): V does not depend on it, one contact of
+  its support leaves A (its gap is then held closed by the others);
+* <s|g> < 0 and s >= 0: the self-stress resists shear with a diverging
+  amplitude: the system is shear-jammed, s is returned as the jammed force f0;
+* otherwise the most negative component of s would be driven to -infinity: that
+  contact leaves A.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+
+class LCPError(RuntimeError):
+    """The active-set iteration did not converge or the KKT check failed."""
+
+
+@dataclass(frozen=True)
+class LCPTolerances:
+    """Relative tolerances of the contact-force solve.
+
+    force: f_a >= -force * max(f) counts as non-negative.
+    rate: w_a >= -rate * max|g| counts as non-negative.
+    pivot: an LU pivot below pivot * max pivot flags a singular N_AA.
+    null: |T s| / |s| below null confirms a self-stress s.
+    redundant: |<s|g>| <= redundant * |g_A| makes a self-stress redundant (no work).
+    max_iter: active-set changes allowed in one solve.
+    """
+
+    force: float = 1e-10
+    rate: float = 1e-10
+    pivot: float = 1e-12
+    null: float = 1e-9
+    redundant: float = 1e-8
+    max_iter: int = 500
+
+
+@dataclass
+class LCPResult:
+    """Solution on the closed set (Nc contacts).
+
+    forces (Nc,), active (Nc,) bool, velocities (N*D,) = T f, rates w (Nc,).
+    jammed: a feasible self-stress resisting shear was found; then null_vector
+    (Nc,) is it, unit norm and non-negative (forces are then undefined: zeros).
+    kkt: min_f, min_w (relative), max_fw (relative), iterations, n_redundant.
+    """
+
+    forces: np.ndarray
+    active: np.ndarray
+    velocities: np.ndarray
+    rates: np.ndarray
+    jammed: bool
+    null_vector: np.ndarray | None
+    kkt: dict
+
+
+def factor_spd(matrix: sp.spmatrix):
+    """Sparse LU of a symmetric positive (semi-)definite matrix with a symmetric
+    ordering and diagonal pivots. Returns (lu, min_pivot / max_pivot)."""
+    lu = spla.splu(sp.csc_matrix(matrix), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                   options={"SymmetricMode": True})
+    piv = np.abs(lu.U.diagonal())
+    ratio = float(piv.min() / piv.max()) if piv.size else 1.0
+    return lu, ratio
+
+
+def _null_vector(lu, T_A: sp.csc_matrix) -> tuple[np.ndarray, float]:
+    """Self-stress candidate by two steps of inverse iteration; (s, |T s|/|s|)."""
+    n = T_A.shape[1]
+    s = 1.0 + 0.5 * np.cos(np.arange(n) * 1.2345)  # fixed start: runs are reproducible
+    for _ in range(3):
+        s = lu.solve(s)
+        s /= np.linalg.norm(s)
+    return s, float(np.linalg.norm(T_A @ s))
+
+
+def solve_contact_forces(T: sp.csc_matrix, g: np.ndarray, warm: np.ndarray | None = None,
+                         tol: LCPTolerances = LCPTolerances(), fixed: np.ndarray | None = None) -> LCPResult:
+    """Solve the LCP on the closed contacts.
+
+    T: (N*D, Nc) sparse, columns of the closed contacts. g: (Nc,) affine gap
+    rates (or gaps, for a position projection). warm: (Nc,) bool initial active
+    set. fixed: (Nc,) bool contacts held as equalities (w_a = 0, f_a of any
+    sign); they stay active unless they are redundant.
+    """
+    T = sp.csc_matrix(T)
+    nc = T.shape[1]
+    fixed = np.zeros(nc, dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool).copy()
+    active = np.zeros(nc, dtype=bool) if warm is None else np.asarray(warm, dtype=bool).copy()
+    active |= fixed
+    excluded = np.zeros(nc, dtype=bool)
+    gscale = float(np.abs(g).max()) if nc and np.abs(g).max() > 0 else 1.0
+    f = np.zeros(nc)
+    n_redundant = 0
+    for iteration in range(tol.max_iter):
+        idx = np.flatnonzero(active)
+        f[:] = 0.0
+        if idx.size:
+            T_A = T[:, idx]
+            lu, ratio = factor_spd(T_A.T @ T_A)
+            if ratio < tol.pivot:
+                s, resid = _null_vector(lu, T_A)
+                if resid < tol.null:
+                    work = float(s @ g[idx])
+                    if work > 0:
+                        s, work = -s, -work
+                    if abs(work) <= tol.redundant * np.linalg.norm(g[idx]):
+                        weight = np.abs(s) * np.where(fixed[idx], 1e-3, 1.0)  # prefer free contacts
+                        drop = idx[np.argmax(weight)]
+                        active[drop] = fixed[drop] = False
+                        excluded[drop] = True
+                        n_redundant += 1
+                        continue
+                    free = ~fixed[idx]
+                    if s.min() >= -tol.force * np.abs(s).max() or not (free & (s < 0)).any():
+                        f0 = np.zeros(nc)
+                        f0[idx] = np.clip(s, 0.0, None)
+                        f0 /= np.linalg.norm(f0)
+                        return _result(T, g, np.zeros(nc), active, True, f0, iteration, n_redundant, fixed)
+                    active[idx[np.argmin(np.where(free, s, np.inf))]] = False
+                    continue
+            f[idx] = lu.solve(-g[idx])
+            free_f = np.where(fixed[idx], np.inf, f[idx])
+            if free_f.min() < -tol.force * max(np.abs(f[idx]).max(), 0.0):
+                active[idx[np.argmin(free_f)]] = False
+                continue
+        w = T.T @ (T @ f) + g
+        cand = np.flatnonzero(~active & ~excluded & (w < -tol.rate * gscale))
+        if cand.size == 0:
+            return _result(T, g, f, active, False, None, iteration, n_redundant, fixed)
+        active[cand[np.argmin(w[cand])]] = True
+    raise LCPError(f"contact-force active set did not converge in {tol.max_iter} changes (Nc = {nc})")
+
+
+def _result(T, g, f, active, jammed, f0, iterations, n_redundant, fixed) -> LCPResult:
+    f = np.where((f > 0) | fixed, f, 0.0)
+    V = T @ f
+    w = T.T @ V + g
+    gscale = float(np.abs(g).max()) if g.size and np.abs(g).max() > 0 else 1.0
+    fscale = float(f.max()) if f.size and f.max() > 0 else 1.0
+    kkt = {
+        "min_f": float(f[~fixed].min() / fscale) if (~fixed).any() else 0.0,
+        "min_w": float(w.min() / gscale) if w.size else 0.0,
+        "max_fw": float(np.abs(f * w)[~fixed].max() / (fscale * gscale)) if (~fixed).any() else 0.0,
+        "iterations": iterations,
+        "n_redundant": n_redundant,
+    }
+    return LCPResult(forces=f, active=active & ((f > 0) | fixed) if not jammed else active, velocities=V,
+                     rates=w, jammed=jammed, null_vector=f0, kkt=kkt)
