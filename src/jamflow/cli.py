@@ -102,6 +102,68 @@ def _add_run_arguments(p) -> None:
     p.add_argument("--overlap-tol", type=float, default=1e-7, help="overlap that aborts the run [d]")
 
 
+def _int_list(text: str) -> list[int]:
+    return [int(v) for v in text.split(",") if v.strip()] if text else []
+
+
+def _cmd_prune(args) -> int:
+    import json
+
+    from .analysis_io import provenance, write_csv, write_spectra
+    from .prune import default_m_grid, jammed_network, prune_file
+    from .io import read_state
+
+    _, state = read_state(args.file)
+    jn = jammed_network(state)
+    grid = _int_list(args.m) or default_m_grid(jn.f0.size, jn.n_prime, args.m_dense, args.n_log, args.delta_z_max)
+    params = {"m_grid": [int(m) for m in grid], "spectra_m": _int_list(args.spectra_m),
+              "singular_tol": args.singular_tol, "warm_start": not args.no_warm_start}
+    table, spectra, attrs = prune_file(args.file, grid, params["spectra_m"], singular_tol=args.singular_tol,
+                                       warm_start=not args.no_warm_start)
+    meta = provenance(args.file, params)
+    meta["state_attrs"] = json.dumps({k: attrs[k] for k in ("jammed", "jam_strain", "long_enough") if k in attrs})
+    write_csv(args.out, table, meta)
+    if args.spectra_out:
+        write_spectra(args.spectra_out, spectra, meta, table.set_index("m"))
+    print(f"{args.out}: {len(table)} configurations, {int(table.singular.sum())} singular")
+    return 0
+
+
+def _cmd_flow_analysis(args) -> int:
+    from .analysis_io import flow_analysis, provenance, write_csv, write_spectra
+
+    params = {"spectra_every": args.spectra_every, "force_tol": args.force_tol}
+    table, spectra = flow_analysis(args.file, args.spectra_every, args.force_tol)
+    meta = provenance(args.file, params)
+    write_csv(args.out, table, meta)
+    if args.spectra_out:
+        write_spectra(args.spectra_out, spectra, meta, table.set_index("sample"))
+    print(f"{args.out}: {len(table)} samples")
+    return 0
+
+
+def _add_analysis_parsers(sub) -> None:
+    p = sub.add_parser("prune", help="constructed configurations: remove the m weakest contacts of a jammed state")
+    p.add_argument("file", help="jammed state file (/state forces = f0~)")
+    p.add_argument("--out", required=True, help="CSV table, one row per m")
+    p.add_argument("--spectra-out", help="HDF5 file with full spectra of N for --spectra-m")
+    p.add_argument("--spectra-m", default="", help="comma-separated m values for full spectra")
+    p.add_argument("--m", default="", help="comma-separated m grid (default: 0..m-dense, then log-spaced)")
+    p.add_argument("--m-dense", type=int, default=20, help="every m up to this (default 20)")
+    p.add_argument("--n-log", type=int, default=25, help="log-spaced m values above m-dense (default 25)")
+    p.add_argument("--delta-z-max", type=float, default=1.0, help="largest delta z of the grid (default 1)")
+    p.add_argument("--singular-tol", type=float, default=1e-12, help="omega_min^2 / lambda_max below which N is singular")
+    p.add_argument("--no-warm-start", action="store_true", help="do not warm-start Lanczos from the previous m")
+    p.set_defaults(func=_cmd_prune)
+    p = sub.add_parser("flow-analysis", help="per-snapshot p, z, delta z, omega_min of a flow file")
+    p.add_argument("file", help="flow file (/samples/<k>)")
+    p.add_argument("--out", required=True, help="CSV table, one row per sample")
+    p.add_argument("--spectra-out", help="HDF5 file with full spectra every --spectra-every samples")
+    p.add_argument("--spectra-every", type=int, default=0, help="full spectrum every k-th sample (0: none)")
+    p.add_argument("--force-tol", type=float, default=1e-12, help="contacts with f <= tol * max f do not bear force")
+    p.set_defaults(func=_cmd_flow_analysis)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="jamflow", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -120,6 +182,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--transient", type=float, default=1.0, help="strain discarded first (default 1)")
     p.add_argument("--sample-every", type=float, required=True, help="strain between snapshots")
     p.set_defaults(func=_cmd_flow)
+    _add_analysis_parsers(sub)
     return parser
 
 
