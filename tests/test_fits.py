@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from jamflow.fits import power_law_fit, predicted_exponents, table1
+from jamflow.fits import power_law_fit, predicted_exponents, scaling_fits, table1
 
 
 def synthetic_runs(rng, a=-2.85, n_runs=30, per_run=12, noise=0.1, run_noise=0.1):
@@ -66,3 +66,22 @@ def test_table1_rows():
     assert np.isnan(t.set_index("scaling").loc["p ~ dz^a"].measured)
     with pytest.raises(ValueError):
         power_law_fit([1.0, -1.0], [1.0, 1.0])
+
+
+def test_scaling_fits_from_a_pruning_like_table():
+    import pandas as pd
+
+    rng = np.random.default_rng(4)
+    rows = []
+    for state in range(12):
+        dz = np.geomspace(1e-3, 0.5, 15)
+        p = 2.0 * dz ** -2.85 * np.exp(0.05 * rng.normal(size=15))
+        rows.append(pd.DataFrame({"state": state, "delta_z": dz, "p": p, "sigma": 0.12 * p,
+                                  "omega_min2": 1 / p, "omega_min": p ** -0.5, "singular": False}))
+    rows.append(pd.DataFrame({"state": 0, "delta_z": [0.0], "p": [np.nan], "sigma": [np.nan],
+                              "omega_min2": [1e-30], "omega_min": [1e-15], "singular": [True]}))
+    fits = scaling_fits(pd.concat(rows), n_boot=200)
+    assert fits["p ~ dz^a"].exponent == pytest.approx(-2.85, abs=0.03)
+    assert fits["omega_min ~ p^a"].exponent == pytest.approx(-0.5, abs=1e-12)
+    assert fits["omega_min^2 ~ dz^a"].exponent == pytest.approx(2.85, abs=0.03)
+    assert fits["p ~ dz^a"].n_groups == 12

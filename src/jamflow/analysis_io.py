@@ -98,6 +98,13 @@ def write_spectra(path, spectra: dict, meta: dict, table: pd.DataFrame | None = 
     return _atomic(path, write)
 
 
+def write_outputs(out, spectra_out, table: pd.DataFrame, spectra: dict, meta: dict, key_col: str) -> None:
+    """The CSV table, and the spectra file when ``spectra_out`` is given (keyed by ``key_col``)."""
+    write_csv(out, table, meta)
+    if spectra_out:
+        write_spectra(spectra_out, spectra, meta, table.set_index(key_col))
+
+
 def flow_analysis(path, spectra_every: int = 0, force_tol: float = 1e-12,
                   singular_tol: float = SINGULAR_TOL) -> tuple[pd.DataFrame, dict]:
     """One record per /samples/<k> of a flow file, like a pruning row.

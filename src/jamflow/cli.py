@@ -109,7 +109,7 @@ def _int_list(text: str) -> list[int]:
 def _cmd_prune(args) -> int:
     import json
 
-    from .analysis_io import provenance, write_csv, write_spectra
+    from .analysis_io import provenance, write_outputs
     from .prune import default_m_grid, jammed_network, prune_file
     from .io import read_state
 
@@ -122,22 +122,18 @@ def _cmd_prune(args) -> int:
                                        warm_start=not args.no_warm_start)
     meta = provenance(args.file, params)
     meta["state_attrs"] = json.dumps({k: attrs[k] for k in ("jammed", "jam_strain", "long_enough") if k in attrs})
-    write_csv(args.out, table, meta)
-    if args.spectra_out:
-        write_spectra(args.spectra_out, spectra, meta, table.set_index("m"))
+    write_outputs(args.out, args.spectra_out, table, spectra, meta, "m")
     print(f"{args.out}: {len(table)} configurations, {int(table.singular.sum())} singular")
     return 0
 
 
 def _cmd_flow_analysis(args) -> int:
-    from .analysis_io import flow_analysis, provenance, write_csv, write_spectra
+    from .analysis_io import flow_analysis, provenance, write_outputs
 
     params = {"spectra_every": args.spectra_every, "force_tol": args.force_tol}
     table, spectra = flow_analysis(args.file, args.spectra_every, args.force_tol)
     meta = provenance(args.file, params)
-    write_csv(args.out, table, meta)
-    if args.spectra_out:
-        write_spectra(args.spectra_out, spectra, meta, table.set_index("sample"))
+    write_outputs(args.out, args.spectra_out, table, spectra, meta, "sample")
     print(f"{args.out}: {len(table)} samples")
     return 0
 

@@ -131,3 +131,27 @@ def table1(theta: float, measured: dict, theta_ci: tuple | None = None) -> pd.Da
                    n_groups=fit.n_groups if fit else 0, paper_observed=PAPER_OBSERVED[key])
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+SCALING_COLUMNS = {
+    "p ~ dz^a": ("delta_z", "p"),
+    "eta ~ dz^a": ("delta_z", "sigma"),
+    "omega_min^2 ~ dz^a": ("delta_z", "omega_min2"),
+    "omega_min ~ p^a": ("p", "omega_min"),
+}
+
+
+def scaling_fits(table: pd.DataFrame, group_col: str = "state", windows: dict | None = None,
+                 n_boot: int = 2000, seed: int = 0) -> dict:
+    """Fig. 3 / Table 1 fits from per-configuration records (prune or flow tables).
+
+    table: rows with delta_z, p, sigma, omega_min2, omega_min and a column
+    ``group_col`` naming the independent state or run (bootstrap unit); singular
+    rows and delta_z <= 0 are dropped. windows: {scaling: (x_lo, x_hi)}. Returns
+    {scaling: PowerLawFit} for the keys of SCALING_COLUMNS.
+    """
+    windows = windows or {}
+    ok = table[(table.delta_z > 0) & ~table.get("singular", pd.Series(False, index=table.index)).astype(bool)]
+    groups = ok[group_col] if group_col in ok else None
+    return {key: power_law_fit(ok[x], ok[y], groups, windows.get(key), n_boot=n_boot, seed=seed)
+            for key, (x, y) in SCALING_COLUMNS.items()}
