@@ -5,7 +5,6 @@ import pytest
 from jamflow.analysis_io import read_csv_meta
 from jamflow.cli import main
 from jamflow.io import State, write_states
-from jamflow.lcp import LCPError  # noqa: F401  (the CLI imports the engine modules)
 from jamflow.network import build_network
 from jamflow.synthetic import soft_packing
 
