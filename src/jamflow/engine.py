@@ -22,11 +22,10 @@ from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
-import scipy.sparse as sp
 
 from .geometry import Box, neighbour_pairs, separations, wrap
-from .lcp import LCPTolerances, factor_spd, solve_contact_forces
-from .network import build_T
+from .lcp import DENSE_LIMIT, LCPTolerances, solve_contact_forces
+from .network import apply_T, contact_operator
 
 
 class EngineError(RuntimeError):
@@ -105,7 +104,7 @@ def _collision_time(r, vel, pairs, sigma, skip, t_max):
         t = cc / (-bb + np.sqrt(disc))  # smaller root, cancellation-free
         if t < 0.0:
             t = 0.0
-        if t < best:
+        if t <= best:  # a collision exactly at the cap still counts as an event
             best = t
             which = a
     return best, which
@@ -193,13 +192,15 @@ class Simulation:
         r = r_all[closed]
         self.max_gap_closed = max(self.max_gap_closed, float(np.abs(h[closed]).max()) if closed.any() else 0.0)
         n_vec = r / dist_all[closed, None]
-        T = build_T(pairs, n_vec, self.n).tocsc()
         gamma = r[:, 0] * r[:, 1] / dist_all[closed]
         warm = np.isin(_keys(pairs, self.n), self.active_keys)
         t0 = time.perf_counter()
-        res = solve_contact_forces(T, gamma, warm, self.config.lcp)
+        N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
+        res = solve_contact_forces(N, gamma, warm, self.config.lcp,
+                                   apply_T=lambda f: apply_T(pairs, n_vec, f, self.n))
+        vel = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
         self.time_solve += time.perf_counter() - t0
-        self.last = (pairs, r, dist_all[closed], res, closed, r_all)
+        self.last = (pairs, r, dist_all[closed], res, closed, r_all, vel)
         return pairs, r, res
 
     def step(self, strain_limit: float = np.inf) -> StepInfo:
@@ -214,7 +215,7 @@ class Simulation:
         for key in ("min_f", "min_w"):
             self.max_kkt[key] = min(self.max_kkt[key], res.kkt[key])
         self.max_kkt["max_fw"] = max(self.max_kkt["max_fw"], res.kkt["max_fw"])
-        vel = res.velocities.reshape(self.n, self.dim)
+        vel = self.last[6]
         vmax = float(np.abs(vel).max()) if vel.size else 0.0
         t_cap = min(cfg.max_strain_step, strain_limit - self.strain)
         umax = max(vmax, _max_relative_speed(r_closed, vel, pairs))
@@ -259,16 +260,18 @@ class Simulation:
             r_all, dist_all, _ = self._contacts(self.nbr)
             h = dist_all - self.nbr_sigma
             near = (h < self.config.gap_tol) | held | (self.nbr_keys == self.pending_key)
-            if not near.any() or np.abs(h[held]).max(initial=0.0) < 1e-13 and h.min(initial=0.0) > -1e-13:
+            settled = 1e-2 * self.config.gap_tol
+            if not near.any() or np.abs(h[held]).max(initial=0.0) < settled and h.min(initial=0.0) > -settled:
                 break
             pairs = self.nbr[near]
-            T = build_T(pairs, r_all[near] / dist_all[near, None], self.n).tocsc()
+            n_vec = r_all[near] / dist_all[near, None]
+            N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
             fixed = held[near]
-            res = solve_contact_forces(T, h[near], fixed | (h[near] < 0), self.config.lcp, fixed=fixed)
+            res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self.config.lcp, fixed=fixed)
             if res.jammed:
-                res = solve_contact_forces(T, h[near], fixed | (h[near] < 0), self.config.lcp)
+                res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self.config.lcp)
                 self.projection_fallbacks += 1
-            dx = res.velocities.reshape(self.n, self.dim)
+            dx = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
             self.x = wrap(self.x + dx, self.box)
             self._disp_since_build += float(np.abs(dx).max())
             self.projection_passes += 1
@@ -278,13 +281,13 @@ class Simulation:
     def jammed_forces(self):
         """(pairs (Nc, 2), f0 (Nc,)) of the jammed state found by the last solve:
         the support of the self-stress, renormalised to unit norm."""
-        pairs, _, _, res, _, _ = self.last
+        pairs, res = self.last[0], self.last[3]
         support = res.null_vector > self.config.lcp.force * res.null_vector.max()
         f0 = res.null_vector[support]
         return pairs[support], f0 / np.linalg.norm(f0)
 
     def snapshot_forces(self):
         """(pairs (Nc, 2), f (Nc,)) of the contacts carrying force in the last solve."""
-        pairs, _, _, res, _, _ = self.last
+        pairs, res = self.last[0], self.last[3]
         keep = res.forces > 0
         return pairs[keep], res.forces[keep]

@@ -26,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -58,7 +59,8 @@ class LCPTolerances:
 class LCPResult:
     """Solution on the closed set (Nc contacts).
 
-    forces (Nc,), active (Nc,) bool, velocities (N*D,) = T f, rates w (Nc,).
+    forces (Nc,), active (Nc,) bool, rates w (Nc,) = N f + g (the velocities
+    V = T f follow with ``jamflow.network.apply_T``).
     jammed: a feasible self-stress resisting shear was found; then null_vector
     (Nc,) is it, unit norm and non-negative (forces are then undefined: zeros).
     kkt: min_f, min_w (relative), max_fw (relative), iterations, n_redundant.
@@ -66,44 +68,80 @@ class LCPResult:
 
     forces: np.ndarray
     active: np.ndarray
-    velocities: np.ndarray
     rates: np.ndarray
     jammed: bool
     null_vector: np.ndarray | None
     kkt: dict
 
 
-def factor_spd(matrix: sp.spmatrix):
-    """Sparse LU of a symmetric positive (semi-)definite matrix with a symmetric
-    ordering and diagonal pivots. Returns (lu, min_pivot / max_pivot)."""
-    lu = spla.splu(sp.csc_matrix(matrix), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                   options={"SymmetricMode": True})
-    piv = np.abs(lu.U.diagonal())
-    ratio = float(piv.min() / piv.max()) if piv.size else 1.0
-    return lu, ratio
+DENSE_LIMIT = 400
+"""Active sets up to this size are factorised densely (LAPACK Cholesky); larger
+ones with a sparse LU (SuperLU, symmetric mode)."""
 
 
-def _null_vector(lu, T_A: sp.csc_matrix) -> tuple[np.ndarray, float]:
-    """Self-stress candidate by two steps of inverse iteration; (s, |T s|/|s|)."""
-    n = T_A.shape[1]
-    s = 1.0 + 0.5 * np.cos(np.arange(n) * 1.2345)  # fixed start: runs are reproducible
-    for _ in range(3):
-        s = lu.solve(s)
-        s /= np.linalg.norm(s)
-    return s, float(np.linalg.norm(T_A @ s))
+class SPDFactor:
+    """Factorisation of a symmetric positive (semi-)definite matrix (dense ndarray
+    or sparse), with ``pivot_ratio`` = smallest / largest pivot (0 when the
+    factorisation broke down): the pivots of an SPD matrix are bounded below by
+    its smallest eigenvalue, so a tiny ratio flags an (exactly) singular matrix."""
+
+    def __init__(self, matrix):
+        self.matrix = matrix
+        self.dense = isinstance(matrix, np.ndarray)
+        if self.dense:
+            try:
+                self._chol = sla.cho_factor(matrix, lower=True, check_finite=False)
+                piv = np.diag(self._chol[0]) ** 2
+                self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
+            except np.linalg.LinAlgError:
+                self._chol = None
+                self.pivot_ratio = 0.0
+        else:
+            self._lu = spla.splu(sp.csc_matrix(matrix), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                                 options={"SymmetricMode": True})
+            piv = np.abs(self._lu.U.diagonal())
+            self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        if self.dense:
+            return sla.cho_solve(self._chol, rhs, check_finite=False)
+        return self._lu.solve(rhs)
+
+    def null_vector(self) -> tuple[np.ndarray, float]:
+        """Lowest eigenvector s of the matrix and sqrt(s^t M s) = |T s| for |s| = 1."""
+        if self.dense:
+            vals, vecs = np.linalg.eigh(self.matrix)
+            s = vecs[:, 0]
+        else:
+            n = self.matrix.shape[0]
+            s = 1.0 + 0.5 * np.cos(np.arange(n) * 1.2345)  # fixed start: runs are reproducible
+            for _ in range(3):
+                s = self._lu.solve(s)
+                s /= np.linalg.norm(s)
+        return s, float(np.sqrt(max(s @ (self.matrix @ s), 0.0)))
 
 
-def solve_contact_forces(T: sp.csc_matrix, g: np.ndarray, warm: np.ndarray | None = None,
-                         tol: LCPTolerances = LCPTolerances(), fixed: np.ndarray | None = None) -> LCPResult:
+def restrict(matrix, idx: np.ndarray):
+    """Principal submatrix matrix[idx][:, idx] (dense below DENSE_LIMIT)."""
+    if isinstance(matrix, np.ndarray):
+        return matrix[np.ix_(idx, idx)]
+    sub = matrix[idx][:, idx]
+    return sub.toarray() if idx.size <= DENSE_LIMIT else sub.tocsc()
+
+
+def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
+                         tol: LCPTolerances = LCPTolerances(), fixed: np.ndarray | None = None,
+                         apply_T=None) -> LCPResult:
     """Solve the LCP on the closed contacts.
 
-    T: (N*D, Nc) sparse, columns of the closed contacts. g: (Nc,) affine gap
-    rates (or gaps, for a position projection). warm: (Nc,) bool initial active
-    set. fixed: (Nc,) bool contacts held as equalities (w_a = 0, f_a of any
-    sign); they stay active unless they are redundant.
+    N: (Nc, Nc) operator T^t T of the closed contacts, dense or sparse. g: (Nc,)
+    affine gap rates (or gaps, for a position projection). warm: (Nc,) bool
+    initial active set. fixed: (Nc,) bool contacts held as equalities (w_a = 0,
+    f_a of any sign); they stay active unless they are redundant. apply_T:
+    optional callable f (Nc,) -> T f, used to confirm a self-stress by |T s|
+    directly (sqrt(s.N s) loses half the digits).
     """
-    T = sp.csc_matrix(T)
-    nc = T.shape[1]
+    nc = N.shape[0]
     fixed = np.zeros(nc, dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool).copy()
     active = np.zeros(nc, dtype=bool) if warm is None else np.asarray(warm, dtype=bool).copy()
     active |= fixed
@@ -115,11 +153,14 @@ def solve_contact_forces(T: sp.csc_matrix, g: np.ndarray, warm: np.ndarray | Non
         idx = np.flatnonzero(active)
         f[:] = 0.0
         if idx.size:
-            T_A = T[:, idx]
-            lu, ratio = factor_spd(T_A.T @ T_A)
-            if ratio < tol.pivot:
-                s, resid = _null_vector(lu, T_A)
-                if resid < tol.null:
+            fac = SPDFactor(restrict(N, idx))
+            if fac.pivot_ratio < tol.pivot:
+                s, resid = fac.null_vector()
+                if apply_T is not None:
+                    full = np.zeros(nc)
+                    full[idx] = s
+                    resid = float(np.linalg.norm(apply_T(full)))
+                if resid < tol.null or fac.pivot_ratio == 0.0:  # a broken-down Cholesky is singular
                     work = float(s @ g[idx])
                     if work > 0:
                         s, work = -s, -work
@@ -135,34 +176,34 @@ def solve_contact_forces(T: sp.csc_matrix, g: np.ndarray, warm: np.ndarray | Non
                         f0 = np.zeros(nc)
                         f0[idx] = np.clip(s, 0.0, None)
                         f0 /= np.linalg.norm(f0)
-                        return _result(T, g, np.zeros(nc), active, True, f0, iteration, n_redundant, fixed)
+                        return _result(N, g, np.zeros(nc), active, True, f0, iteration, n_redundant, fixed)
                     active[idx[np.argmin(np.where(free, s, np.inf))]] = False
                     continue
-            f[idx] = lu.solve(-g[idx])
+            f[idx] = fac.solve(-g[idx])
             free_f = np.where(fixed[idx], np.inf, f[idx])
             if free_f.min() < -tol.force * max(np.abs(f[idx]).max(), 0.0):
                 active[idx[np.argmin(free_f)]] = False
                 continue
-        w = T.T @ (T @ f) + g
+        w = N @ f + g
         cand = np.flatnonzero(~active & ~excluded & (w < -tol.rate * gscale))
         if cand.size == 0:
-            return _result(T, g, f, active, False, None, iteration, n_redundant, fixed)
+            return _result(N, g, f, active, False, None, iteration, n_redundant, fixed)
         active[cand[np.argmin(w[cand])]] = True
     raise LCPError(f"contact-force active set did not converge in {tol.max_iter} changes (Nc = {nc})")
 
 
-def _result(T, g, f, active, jammed, f0, iterations, n_redundant, fixed) -> LCPResult:
+def _result(N, g, f, active, jammed, f0, iterations, n_redundant, fixed) -> LCPResult:
     f = np.where((f > 0) | fixed, f, 0.0)
-    V = T @ f
-    w = T.T @ V + g
+    w = N @ f + g
     gscale = float(np.abs(g).max()) if g.size and np.abs(g).max() > 0 else 1.0
     fscale = float(f.max()) if f.size and f.max() > 0 else 1.0
+    free = ~fixed
     kkt = {
-        "min_f": float(f[~fixed].min() / fscale) if (~fixed).any() else 0.0,
+        "min_f": float(f[free].min() / fscale) if free.any() else 0.0,
         "min_w": float(w.min() / gscale) if w.size else 0.0,
-        "max_fw": float(np.abs(f * w)[~fixed].max() / (fscale * gscale)) if (~fixed).any() else 0.0,
+        "max_fw": float(np.abs(f * w)[free].max() / (fscale * gscale)) if free.any() else 0.0,
         "iterations": iterations,
         "n_redundant": n_redundant,
     }
-    return LCPResult(forces=f, active=active & ((f > 0) | fixed) if not jammed else active, velocities=V,
+    return LCPResult(forces=f, active=active & ((f > 0) | fixed) if not jammed else active,
                      rates=w, jammed=jammed, null_vector=f0, kkt=kkt)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 import scipy.sparse as sp
 
@@ -51,8 +52,7 @@ class Network:
 
     def N(self) -> sp.csc_matrix:
         """Sparse N = T^t T, shape (Nc, Nc), symmetric positive semi-definite."""
-        T = self.T()
-        return (T.T @ T).tocsc()
+        return contact_operator(self.pairs, self.n, self.n_particles)
 
 
 def check_pairs(pairs: np.ndarray, n_particles: int) -> np.ndarray:
@@ -96,6 +96,86 @@ def build_T(pairs: np.ndarray, normals: np.ndarray, n_particles: int) -> sp.csr_
     vals[:, 0, :] = -normals
     vals[:, 1, :] = normals
     return sp.csr_matrix((vals.ravel(), (rows.ravel(), cols)), shape=(n_particles * dim, nc))
+
+
+@nb.njit(cache=True)
+def _incidence(pairs, n_particles):
+    """CSR-like lists of the contacts of each particle: (start (N+1,), contact, sign)."""
+    nc = pairs.shape[0]
+    count = np.zeros(n_particles + 1, dtype=np.int64)
+    for a in range(nc):
+        count[pairs[a, 0] + 1] += 1
+        count[pairs[a, 1] + 1] += 1
+    start = np.cumsum(count)
+    fill = start[:-1].copy()
+    contact = np.empty(2 * nc, dtype=np.int64)
+    sign = np.empty(2 * nc)
+    for a in range(nc):
+        for side in range(2):
+            i = pairs[a, side]
+            contact[fill[i]] = a
+            sign[fill[i]] = -1.0 if side == 0 else 1.0
+            fill[i] += 1
+    return start, contact, sign
+
+
+@nb.njit(cache=True)
+def _operator_triplets(pairs, normals, n_particles):
+    start, contact, sign = _incidence(pairs, n_particles)
+    total = 0
+    for i in range(n_particles):
+        k = start[i + 1] - start[i]
+        total += k * k
+    rows = np.empty(total, dtype=np.int64)
+    cols = np.empty(total, dtype=np.int64)
+    vals = np.empty(total)
+    dim = normals.shape[1]
+    t = 0
+    for i in range(n_particles):
+        for p in range(start[i], start[i + 1]):
+            a = contact[p]
+            for q in range(start[i], start[i + 1]):
+                b = contact[q]
+                dot = 0.0
+                for k in range(dim):
+                    dot += normals[a, k] * normals[b, k]
+                rows[t] = a
+                cols[t] = b
+                vals[t] = sign[p] * sign[q] * dot
+                t += 1
+    return rows, cols, vals
+
+
+def contact_operator(pairs: np.ndarray, normals: np.ndarray, n_particles: int, dense: bool = False):
+    """N = T^t T (Nc, Nc) assembled directly from pairs (Nc, 2) and unit normals
+    (Nc, D): N_ab = sum over shared particles of (+-n_a).(+-n_b). Sparse CSC, or a
+    dense ndarray when ``dense``."""
+    nc = pairs.shape[0]
+    rows, cols, vals = _operator_triplets(np.ascontiguousarray(pairs, dtype=np.int64),
+                                          np.ascontiguousarray(normals, dtype=np.float64), n_particles)
+    if dense:
+        out = np.zeros((nc, nc))
+        np.add.at(out, (rows, cols), vals)
+        return out
+    return sp.csc_matrix((vals, (rows, cols)), shape=(nc, nc))
+
+
+@nb.njit(cache=True)
+def _apply_T(pairs, normals, f, n_particles):
+    dim = normals.shape[1]
+    out = np.zeros(n_particles * dim)
+    for a in range(pairs.shape[0]):
+        i, j = pairs[a, 0], pairs[a, 1]
+        for k in range(dim):
+            out[i * dim + k] -= normals[a, k] * f[a]
+            out[j * dim + k] += normals[a, k] * f[a]
+    return out
+
+
+def apply_T(pairs: np.ndarray, normals: np.ndarray, f: np.ndarray, n_particles: int) -> np.ndarray:
+    """T f, shape (N*D,), without forming T (pairs (Nc, 2), normals (Nc, D), f (Nc,))."""
+    return _apply_T(np.ascontiguousarray(pairs, dtype=np.int64), np.ascontiguousarray(normals, dtype=np.float64),
+                    np.ascontiguousarray(f, dtype=np.float64), n_particles)
 
 
 def contact_counts(pairs: np.ndarray, n_particles: int) -> np.ndarray:

@@ -101,13 +101,13 @@ def isotropic_packing(dim: int, n: int, phi: float, seed: int, energy_tol: float
             break
         if moved < skin / 4 and res.fun / n > 1e-10 and res.nit < 20000:
             break
-    if energy / n > 1e-12:
-        raise PackingError(
-            f"phi = {phi} is above what the soft-sphere protocol reaches for D={dim}, N={n} "
-            f"(residual energy per particle {energy / n:.2e}); choose a lower phi"
-        )
     x, box = _dilate_to_remove_overlaps(x, radii, box)
     actual_phi = particle_volume(radii, dim) / box.volume
+    if energy / n > 1e-12 or abs(actual_phi - phi) > 1e-6 * phi:
+        raise PackingError(
+            f"phi = {phi} is above what the soft-sphere protocol reaches for D={dim}, N={n} "
+            f"(residual energy per particle {energy / n:.2e}, overlap-free phi {actual_phi:.6f}); choose a lower phi"
+        )
     return x, radii, box, actual_phi
 
 

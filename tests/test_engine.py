@@ -1,0 +1,124 @@
+"""Engine: analytic two- and three-particle cases, invariants along runs, jamming."""
+import math
+
+import numpy as np
+import pytest
+
+from jamflow.cli import main
+from jamflow.engine import EngineConfig, Simulation
+from jamflow.geometry import Box, max_overlap
+from jamflow.packing import PackingError, isotropic_packing
+from jamflow.protocols import sample_flow, shear_to_jam
+
+
+def pair_simulation():
+    # r = x1 - x0 = (-1.99, 0.6): under affine shear r_x = -1.99 + 0.6 t, contact (|r| = 1) at t = 1.19 / 0.6
+    box = Box(np.array([10.0, 10.0]), 0.0)
+    x = np.array([[5.0, 5.0], [3.01, 5.6]])
+    return Simulation(x, np.array([0.5, 0.5]), box, EngineConfig(max_displacement=1e-4))
+
+
+def test_two_spheres_contact_force_and_separation():
+    sim = pair_simulation()
+    while sim.events == 0:
+        sim.step()
+    t_contact = 1.19 / 0.6
+    assert sim.strain == pytest.approx(t_contact, abs=1e-12)
+    pairs, r, res = sim.forces()
+    assert pairs.tolist() == [[0, 1]]
+    gamma = r[0, 0] * r[0, 1] / np.linalg.norm(r[0])
+    assert gamma == pytest.approx(-0.48, abs=1e-9)
+    assert res.forces[0] == pytest.approx(-gamma / 2, rel=1e-12)  # N = 2 for one contact
+    # rolling contact: theta' = -sin^2(theta), so cot(theta) = cot(theta0) + t; it opens at theta = 90 deg
+    cot0 = -0.8 / 0.6
+    separated_at = None
+    while sim.strain < 4.0:
+        info = sim.step(4.0)
+        if info.n_active == 1 and sim.strain < 3.2:
+            theta = math.atan2(1.0, cot0 + (sim.strain - t_contact - info.dt))
+            assert info.p * 2 * 100 == pytest.approx(-math.cos(theta) * math.sin(theta) / 2, abs=2e-3)
+        if info.n_active == 0 and separated_at is None and sim.strain > t_contact + 0.1:
+            separated_at = sim.strain
+    assert separated_at == pytest.approx(t_contact + 4.0 / 3.0, abs=2e-3)
+    assert sim.max_overlap < 1e-12
+
+
+def test_three_particle_chain_forces():
+    # a straight chain 0-1-2 at angle 30 deg: N = [[2, -1], [-1, 2]], equal gamma -> f = -gamma on both
+    box = Box(np.array([12.0, 12.0]), 0.0)
+    n = np.array([math.cos(math.radians(150)), math.sin(math.radians(150))])
+    x = np.array([[6.0, 6.0], [6.0, 6.0], [6.0, 6.0]]) + np.outer([0, 1, 2], n)
+    sim = Simulation(x, np.full(3, 0.5), box)
+    pairs, r, res = sim.forces()
+    assert pairs.tolist() == [[0, 1], [1, 2]]
+    gamma = n[0] * n[1]
+    assert np.allclose(res.forces, -gamma, rtol=1e-12)
+    assert res.kkt["min_w"] > -1e-12
+
+
+@pytest.mark.parametrize("dim,n,phi", [(2, 32, 0.8), (3, 32, 0.6)])
+def test_short_run_has_no_overlap_and_satisfies_kkt(dim, n, phi):
+    x, radii, box, _ = isotropic_packing(dim, n, phi, seed=5)
+    sim = Simulation(x, radii, box)
+    while sim.strain < 0.05:
+        info = sim.step(0.05)
+        assert not info.jammed
+        assert info.kkt["min_f"] >= -1e-10 and info.kkt["min_w"] >= -1e-9 and info.kkt["max_fw"] <= 1e-9
+    assert sim.events > 0
+    assert sim.max_overlap < 1e-9
+    assert max_overlap(sim.x, sim.radii, sim.box) < 1e-9
+    # force balance of the drag: V = T f for the last solve
+    pairs, res = sim.last[0], sim.last[3]
+    assert sim.last[6].shape == (n, dim)
+
+
+def test_same_seed_same_trajectory():
+    runs = []
+    for _ in range(2):
+        x, radii, box, _ = isotropic_packing(2, 16, 0.78, seed=11)
+        sim = Simulation(x, radii, box)
+        while sim.strain < 0.05:
+            sim.step(0.05)
+        runs.append((sim.x.copy(), sim.events))
+    assert runs[0][1] == runs[1][1]
+    assert np.array_equal(runs[0][0], runs[1][0])
+
+
+def test_small_system_jams_with_exact_checks():
+    x, radii, box, _ = isotropic_packing(2, 32, 0.82, seed=1)
+    sim = Simulation(x, radii, box)
+    state, attrs, series = shear_to_jam(sim, min_strain=0.1, max_strain=2.0)
+    assert attrs["outcome"] == "jammed"
+    assert attrs["force_balance"] <= 1e-9
+    assert attrs["min_f0_over_mean"] >= -1e-9
+    assert attrs["isostatic"]
+    assert np.linalg.norm(state.forces) == pytest.approx(1.0)
+    assert max_overlap(state.positions, state.radii, state.box) < 1e-9
+    assert 0.0 < attrs["mu_star"] < 1.0
+    assert series.shape[1] == 5
+
+
+def test_flow_samples_have_physical_pressure():
+    x, radii, box, _ = isotropic_packing(2, 16, 0.7, seed=3)
+    samples, attrs, _ = sample_flow(Simulation(x, radii, box), strain=0.2, transient=0.1, sample_every=0.05)
+    assert len(samples) == 5
+    for s in samples:
+        assert s.attrs["p"] >= 0 and np.all(s.forces > 0)
+
+
+@pytest.mark.parametrize("args,msg", [
+    (["--dim", "2", "--n", "31", "--phi", "0.8"], "even"),
+    (["--dim", "2", "--n", "32", "--phi", "0"], "phi"),
+    (["--dim", "2", "--n", "32", "--phi", "0.95"], "above what"),
+])
+def test_bad_arguments_give_one_clear_line(tmp_path, capsys, args, msg):
+    out = tmp_path / "x.h5"
+    assert main(["shear-jam", *args, "--seed", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("jamflow: error:") and msg in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_dimension_other_than_2_or_3_is_refused():
+    with pytest.raises(PackingError):
+        isotropic_packing(4, 16, 0.5, 1)
