@@ -160,6 +160,12 @@ def _add_analysis_parsers(sub) -> None:
     p.set_defaults(func=_cmd_flow_analysis)
 
 
+def _add_workflow_parsers(sub) -> None:
+    from .workflow_cli import add_workflow_parser
+
+    add_workflow_parser(sub)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="jamflow", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -179,6 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sample-every", type=float, required=True, help="strain between snapshots")
     p.set_defaults(func=_cmd_flow)
     _add_analysis_parsers(sub)
+    _add_workflow_parsers(sub)
     return parser
 
 

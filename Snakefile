@@ -1,0 +1,66 @@
+# jamflow workflow: `snakemake --cores 2` regenerates results/<scene>/ (scene from config/config.yaml).
+# Rules are thin: they call the `jamflow` CLI (python -m jamflow ...); the science lives in src/jamflow.
+import os
+import sys
+from pathlib import Path
+
+from snakemake.exceptions import WorkflowError
+
+sys.path.insert(0, str(Path(workflow.basedir) / "src"))
+from jamflow import workflow_config as wfc
+
+configfile: "config/config.yaml"
+
+# One HDF5 file per job; readers tolerate shared file systems without locking.
+os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")
+
+ROOT = Path(workflow.basedir)
+SRC = ROOT / "src" / "jamflow"
+PY = sys.executable
+JF = f"{PY} -m jamflow"
+
+
+def _load(scene=None):
+    try:
+        return wfc.load_scene(config, ROOT, scene)
+    except wfc.ConfigError as exc:
+        raise WorkflowError(f"jamflow config error: {exc}") from None
+
+
+SCENE = _load()
+_SCENES = {SCENE["scene"]: SCENE}
+
+
+def scene_cfg(wildcards):
+    """Validated config of the scene named by the {scene} wildcard."""
+    name = wildcards.scene
+    if name not in _SCENES:
+        _SCENES[name] = _load(name)
+    return _SCENES[name]
+
+
+def src(stage):
+    return wfc.stage_sources(stage, SRC)
+
+
+wildcard_constraints:
+    scene=r"[A-Za-z0-9_-]+",
+    ens=r"D[23]_N\d+_phi[0-9.]+",
+    seed=r"\d+",
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/runs.smk"
+include: "workflow/rules/prune.smk"
+include: "workflow/rules/spectra.smk"
+include: "workflow/rules/flow.smk"
+include: "workflow/rules/aggregate.smk"
+include: "workflow/rules/figures.smk"
+include: "workflow/rules/table.smk"
+include: "workflow/rules/report.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        expand("results/{scene}/{name}", scene=SCENE["scene"],
+               name=["fig1.pdf", "fig2.pdf", "fig3.pdf", "fig4.pdf", "table1.csv", "summary.json"]),

@@ -1,0 +1,35 @@
+# paper: the parameters of Lerner, During & Wyart (EPL 2012).
+# Cost estimate (to be re-measured once the 3D engine is timed): a 3D N = 1000 run needs roughly
+# 340 events per unit strain per 64 particles, i.e. ~5e3 events per unit strain; at ~1 ms per event
+# that is ~5 s per unit strain, so a run to strain >= 2 (jamming typically later) costs minutes to
+# an hour; 600 seeds x ~0.5 h ~ 300 CPU hours. Flow: 4 phi x 20 seeds x 20 strain units ~ 100 CPU
+# hours. Pruning + spectra (dense eigvalsh of Nc ~ 3000) ~ 10 s per constructed configuration.
+# Run it on SLURM: snakemake --profile profiles/slurm --config scene=paper
+description: >-
+  3D N = 1000 at phi = 0.644, 300 states jammed after strain >= 2, 2D states for Fig. 1,
+  flow ensembles with >= 300 configurations per pressure bin.
+shear_jam:
+  ensembles:
+    - {dim: 3, n: 1000, phi: 0.644, seeds: {first: 1, count: 600}}
+    - {dim: 2, n: 1000, phi: 0.84, seeds: {first: 1, count: 100}}
+  min_strain: 2.0
+  max_strain: 20.0
+  target_jammed: 300
+snapshot: {dim: 2}
+prune: {m_dense: 20, n_log: 25, delta_z_max: 1.0}
+spectra:
+  delta_z: [0.01, 0.02, 0.05, 0.1, 0.2, 0.4]
+  p_bins: 6
+  omega_grid: {lo: 1.0e-4, hi: 3.0, n_bins: 60}
+  delta: 0.35
+flow:
+  ensembles:
+    - {dim: 3, n: 1000, phi: [0.60, 0.61, 0.62, 0.63], seeds: {first: 1, count: 20}}
+  transient: 2.0
+  strain: 20.0
+  sample_every: 1.0
+fits:
+  theta_window: [0.01, 0.3]
+  omega_p_window: [null, null]
+  p_dz_window: [null, null]
+  n_boot: 2000

@@ -1,0 +1,86 @@
+# Aggregation tables (CSV with a '# key: value' provenance header) and fits.
+
+AGG = NUMBA_ENV + "{JF} workflow aggregate {params.what} --config {input.config} --out {output} --inputs {input.parts} > {log} 2>&1"
+
+
+def _agg(what):
+    return {"what": what}
+
+
+rule agg_constructed:
+    input:
+        parts=per_jammed("results/{scene}/prune/{ens}/seed{seed}.csv"),
+        config=R + "/config.json",
+        src=src("aggregate"),
+    output: R + "/tables/constructed.csv"
+    params: **_agg("constructed")
+    log: R + "/logs/agg_constructed.log"
+    shell: AGG
+
+
+rule agg_flow:
+    input:
+        parts=per_flow("results/{scene}/flow/{ens}/seed{seed}.csv"),
+        config=R + "/config.json",
+        src=src("aggregate"),
+    output: R + "/tables/flow.csv"
+    params: **_agg("flow")
+    log: R + "/logs/agg_flow.log"
+    shell: AGG
+
+
+rule agg_jammed_forces:
+    """P(f0~/<f0~>) per dimension, theta with bootstrap CI, -1/log fit, mu* statistics (Fig. 1b)."""
+    input:
+        parts=per_jammed("results/{scene}/runs/jam/{ens}/seed{seed}.h5"),
+        config=R + "/config.json",
+        src=src("aggregate"),
+    output:
+        csv=R + "/tables/jammed_forces.csv",
+        json=R + "/tables/jammed_forces.json",
+    params: **_agg("jammed-forces")
+    log: R + "/logs/agg_jammed_forces.log"
+    shell: AGG.replace("{output}", "{output.csv}")
+
+
+rule agg_flow_forces:
+    """P(f/p) per pressure bin, f*, best collapse f/(p dz^kappa), chi (Fig. 4)."""
+    input:
+        parts=per_flow("results/{scene}/runs/flow/{ens}/seed{seed}.h5"),
+        table=R + "/tables/flow.csv",
+        config=R + "/config.json",
+        src=src("aggregate"),
+    output:
+        csv=R + "/tables/flow_forces.csv",
+        json=R + "/tables/flow_forces.json",
+    params: **_agg("flow-forces")
+    log: R + "/logs/agg_flow_forces.log"
+    shell: AGG.replace("{output}", "{output.csv}") + " --table {input.table}"
+
+
+rule agg_dos:
+    """D(omega) per pressure bin, omega p^delta, plateau onsets omega* and delta (Fig. 2)."""
+    input:
+        parts=lambda wc: (per_jammed("results/{scene}/spectra/constructed/{ens}/seed{seed}.h5")(wc)
+                          if wc.kind == "constructed" else per_flow("results/{scene}/spectra/flow/{ens}/seed{seed}.h5")(wc)),
+        config=R + "/config.json",
+        src=src("aggregate"),
+    output:
+        csv=R + "/tables/dos_{kind}.csv",
+        json=R + "/tables/dos_{kind}.json",
+    wildcard_constraints: kind="constructed|flow"
+    params: what="dos"
+    log: R + "/logs/agg_dos_{kind}.log"
+    shell: AGG.replace("{output}", "{output.csv}")
+
+
+rule fits:
+    """Power-law fits of Fig. 3 / Table 1 (constructed and flow), bootstrap over states / runs."""
+    input:
+        constructed=R + "/tables/constructed.csv",
+        flow=R + "/tables/flow.csv",
+        config=R + "/config.json",
+        src=src("aggregate"),
+    output: R + "/tables/fits.json"
+    log: R + "/logs/fits.log"
+    shell: "{JF} workflow fits --constructed {input.constructed} --flow {input.flow} --config {input.config} --out {output} > {log} 2>&1"

@@ -1,0 +1,82 @@
+# One rule per figure (physics.md §6). Each names only the tables it draws, so e.g.
+# `snakemake results/<scene>/fig3.pdf` runs no spectrum.
+
+FIG = ("{JF} workflow figure {rule} --config {input.config} --pdf {output.pdf} --png {output.png} "
+       "--in {params.named} > {log} 2>&1")
+
+
+def named(*keys):
+    """params: 'key=path ...' for the named inputs of a figure rule."""
+    return lambda wc, input: " ".join(f"{k}={input[k]}" for k in keys)
+
+
+def snapshot_state(wc):
+    """Fig. 1a: the first jammed state of the snapshot dimension (else the first jammed state)."""
+    runs = jammed_runs(wc)
+    dim = scene_cfg(wc).get("snapshot", {}).get("dim", 2)
+    pick = [r for r in runs if r["dim"] == dim] or runs
+    return [f"results/{wc.scene}/runs/jam/{pick[0]['ens']}/seed{pick[0]['seed']}.h5"] if pick else []
+
+
+rule fig1:
+    input:
+        snapshot=snapshot_state,
+        pdf_table=R + "/tables/jammed_forces.csv",
+        stats=R + "/tables/jammed_forces.json",
+        config=R + "/config.json",
+        src=src("figures"),
+    output:
+        pdf=report(R + "/fig1.pdf", caption="../report/fig1.rst", category="Figures"),
+        png=R + "/fig1.png",
+    params: named=named("snapshot", "pdf_table", "stats")
+    log: R + "/logs/fig1.log"
+    localrule: True
+    shell: FIG
+
+
+rule fig2:
+    input:
+        dos_constructed=R + "/tables/dos_constructed.csv",
+        dos_flow=R + "/tables/dos_flow.csv",
+        onsets_constructed=R + "/tables/dos_constructed.json",
+        onsets_flow=R + "/tables/dos_flow.json",
+        config=R + "/config.json",
+        src=src("figures"),
+    output:
+        pdf=report(R + "/fig2.pdf", caption="../report/fig2.rst", category="Figures"),
+        png=R + "/fig2.png",
+    params: named=named("dos_constructed", "dos_flow", "onsets_constructed", "onsets_flow")
+    log: R + "/logs/fig2.log"
+    localrule: True
+    shell: FIG
+
+
+rule fig3:
+    input:
+        constructed=R + "/tables/constructed.csv",
+        flow=R + "/tables/flow.csv",
+        fits=R + "/tables/fits.json",
+        config=R + "/config.json",
+        src=src("figures"),
+    output:
+        pdf=report(R + "/fig3.pdf", caption="../report/fig3.rst", category="Figures"),
+        png=R + "/fig3.png",
+    params: named=named("constructed", "flow", "fits")
+    log: R + "/logs/fig3.log"
+    localrule: True
+    shell: FIG
+
+
+rule fig4:
+    input:
+        pdfs=R + "/tables/flow_forces.csv",
+        stats=R + "/tables/flow_forces.json",
+        config=R + "/config.json",
+        src=src("figures"),
+    output:
+        pdf=report(R + "/fig4.pdf", caption="../report/fig4.rst", category="Figures"),
+        png=R + "/fig4.png",
+    params: named=named("pdfs", "stats")
+    log: R + "/logs/fig4.log"
+    localrule: True
+    shell: FIG

@@ -1,0 +1,40 @@
+# Steady flow below jamming, one run per (D, N, phi, seed), and its per-snapshot analysis.
+
+
+rule flow_run:
+    input:
+        warm=ancient(R + "/.numba_warm"),
+        src=src("runs"),
+    output:
+        h5=R + "/runs/flow/{ens}/seed{seed}.h5",
+        outcome=R + "/runs/flow/{ens}/seed{seed}.json",
+    params:
+        ens=lambda wc: wfc.parse_ensemble(wc.ens),
+        fl=lambda wc: scene_cfg(wc)["flow"],
+        engine=engine_args,
+    log: R + "/logs/flow/{ens}/seed{seed}.log"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=120,
+    shell:
+        NUMBA_ENV + "{JF} workflow run --outcome {output.outcome} --out {output.h5} -- flow "
+        "--dim {params.ens[dim]} --n {params.ens[n]} --phi {params.ens[phi]} --seed {wildcards.seed} "
+        "--transient {params.fl[transient]} --strain {params.fl[strain]} --sample-every {params.fl[sample_every]} "
+        "{params.engine} > {log} 2>&1"
+
+
+rule flow_analysis:
+    """p, z, delta z, omega_min per snapshot (no full spectra: see spectra_flow)."""
+    input:
+        h5=R + "/runs/flow/{ens}/seed{seed}.h5",
+        outcome=R + "/runs/flow/{ens}/seed{seed}.json",
+        src=src("flow_analysis"),
+    output: R + "/flow/{ens}/seed{seed}.csv"
+    log: R + "/logs/flow_analysis/{ens}/seed{seed}.log"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=30,
+    shell:
+        NUMBA_ENV + "{JF} workflow if-ok {input.outcome} --csv {output} -- flow-analysis {input.h5} --out {output} > {log} 2>&1"

@@ -1,0 +1,17 @@
+# Constructed configurations: prune the m weakest contacts of every 'jammed' state (physics.md §4).
+
+
+rule prune:
+    input:
+        h5=R + "/runs/jam/{ens}/seed{seed}.h5",
+        src=src("prune"),
+    output: R + "/prune/{ens}/seed{seed}.csv"
+    params: pr=lambda wc: scene_cfg(wc)["prune"]
+    log: R + "/logs/prune/{ens}/seed{seed}.log"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=30,
+    shell:
+        NUMBA_ENV + "{JF} prune {input.h5} --out {output} --m-dense {params.pr[m_dense]} "
+        "--n-log {params.pr[n_log]} --delta-z-max {params.pr[delta_z_max]} > {log} 2>&1"

@@ -1,0 +1,35 @@
+# Shear-to-jam runs, one per (D, N, phi, seed), and the checkpoint that reads their outcomes.
+
+
+rule shear_jam:
+    """Isotropic start, shear until a shear-jammed state (or max_strain). A start that fails is
+    recorded as outcome 'failed' (never silently dropped)."""
+    input:
+        warm=ancient(R + "/.numba_warm"),
+        src=src("runs"),
+    output:
+        h5=R + "/runs/jam/{ens}/seed{seed}.h5",
+        outcome=R + "/runs/jam/{ens}/seed{seed}.json",
+    params:
+        ens=lambda wc: wfc.parse_ensemble(wc.ens),
+        sj=lambda wc: scene_cfg(wc)["shear_jam"],
+        engine=engine_args,
+    log: R + "/logs/jam/{ens}/seed{seed}.log"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=60,
+    shell:
+        NUMBA_ENV + "{JF} workflow run --outcome {output.outcome} --out {output.h5} -- shear-jam "
+        "--dim {params.ens[dim]} --n {params.ens[n]} --phi {params.ens[phi]} --seed {wildcards.seed} "
+        "--min-strain {params.sj[min_strain]} --max-strain {params.sj[max_strain]} {params.engine} > {log} 2>&1"
+
+
+checkpoint outcomes:
+    """Counts of jammed / jammed_early / unjammed / failed runs; gates everything downstream."""
+    input:
+        runs=lambda wc: [f"results/{wc.scene}/runs/jam/{r['ens']}/seed{r['seed']}.json" for r in jam_runs(wc)],
+        config=R + "/config.json",
+    output: csv=R + "/tables/outcomes.csv"
+    localrule: True
+    shell: "{JF} workflow outcomes {input.runs} --config {input.config} --out {output.csv}"
