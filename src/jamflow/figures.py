@@ -122,11 +122,15 @@ def _scatter_fit(ax, table: pd.DataFrame, x: str, y: str, fit, what: str) -> Non
     ok = table[(table[x] > 0) & (table[y] > 0)]
     if "singular" in ok:
         ok = ok[~ok.singular.astype(bool)]
+    if ok.empty:
+        _empty(ax, f"{what}: no positive {x}, {y}")
+        return
     sns.scatterplot(data=ok, x=x, y=y, hue="dim" if "dim" in ok and ok.dim.nunique() > 1 else None, s=12,
                     ax=ax, edgecolor="none", alpha=0.6)
     ax.set(xscale="log", yscale="log", title=what)
     _fit_line(ax, fit, "fit")
-    ax.legend(fontsize=7)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
 
 
 def fig3(inputs: dict) -> plt.Figure:

@@ -171,7 +171,7 @@ def add_workflow_parser(sub) -> None:
     s.add_argument("tail", nargs=argparse.REMAINDER, help="-- shear-jam|flow <arguments>")
     s.set_defaults(step_func=cmd_run)
     s = steps.add_parser("if-ok", help="run `-- <jamflow command>` unless the run's outcome is 'failed'")
-    s.add_argument("outcome")
+    s.add_argument("--outcome", required=True, help="outcome JSON of the run")
     s.add_argument("--csv", required=True, help="table written empty when skipped")
     s.add_argument("--spectra", help="spectra file written empty when skipped")
     s.add_argument("tail", nargs=argparse.REMAINDER, help="-- <jamflow command>")

@@ -37,4 +37,4 @@ rule flow_analysis:
         mem_mb=2000,
         runtime=30,
     shell:
-        NUMBA_ENV + "{JF} workflow if-ok {input.outcome} --csv {output} -- flow-analysis {input.h5} --out {output} > {log} 2>&1"
+        NUMBA_ENV + "{JF} workflow if-ok --outcome {input.outcome} --csv {output} -- flow-analysis {input.h5} --out {output} > {log} 2>&1"
