@@ -24,7 +24,7 @@ import numba as nb
 import numpy as np
 
 from .geometry import Box, neighbour_pairs, separations, wrap
-from .lcp import DENSE_LIMIT, LCPTolerances, solve_contact_forces
+from .lcp import DENSE_LIMIT, FactorCache, LCPTolerances, solve_contact_forces
 from .network import apply_T, contact_operator
 
 
@@ -42,6 +42,9 @@ class EngineConfig:
     overlap_tol: an overlap beyond this aborts the run [d].
     skin: Verlet skin of the neighbour list [d].
     lcp: tolerances of the contact-force solve.
+    reuse_factor: reuse factorisations across steps as PCG preconditioners
+    (False: a fresh factorisation for every linear solve; same results to
+    the solver tolerance).
     """
 
     max_strain_step: float = 1e-2
@@ -50,11 +53,12 @@ class EngineConfig:
     overlap_tol: float = 1e-7
     skin: float = 0.3
     lcp: LCPTolerances = field(default_factory=LCPTolerances)
+    reuse_factor: bool = True
 
     def __post_init__(self):
         for name in ("max_strain_step", "max_displacement", "gap_tol", "overlap_tol", "skin"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"engine setting {name} must be a positive number, got {value!r}")
 
 
@@ -144,6 +148,7 @@ class Simulation:
         self.max_gap_closed = 0.0
         self.max_overlap = 0.0
         self.projection_fallbacks = 0
+        self.cache = FactorCache() if config.reuse_factor else None
         self.projection_passes = 0
         self.time_solve = 0.0
         self.time_search = 0.0
@@ -197,7 +202,8 @@ class Simulation:
         t0 = time.perf_counter()
         N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
         res = solve_contact_forces(N, gamma, warm, self.config.lcp,
-                                   apply_T=lambda f: apply_T(pairs, n_vec, f, self.n))
+                                   apply_T=lambda f: apply_T(pairs, n_vec, f, self.n),
+                                   keys=_keys(pairs, self.n), cache=self.cache)
         vel = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
         self.time_solve += time.perf_counter() - t0
         self.last = (pairs, r, dist_all[closed], res, closed, r_all, vel)
@@ -267,9 +273,12 @@ class Simulation:
             n_vec = r_all[near] / dist_all[near, None]
             N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
             fixed = held[near]
-            res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self.config.lcp, fixed=fixed)
+            keys = self.nbr_keys[near]
+            res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self.config.lcp, fixed=fixed,
+                                       keys=keys, cache=self.cache)
             if res.jammed:
-                res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self.config.lcp)
+                res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self.config.lcp, keys=keys,
+                                           cache=self.cache)
                 self.projection_fallbacks += 1
             dx = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
             self.x = wrap(self.x + dx, self.box)

@@ -23,6 +23,7 @@ A singular N_AA has a self-stress s (T_A s = 0):
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -121,6 +122,93 @@ class SPDFactor:
         return s, float(np.sqrt(max(s @ (self.matrix @ s), 0.0)))
 
 
+class FactorCache:
+    """A factorisation of N on a reference contact set, reused across steps.
+
+    Contacts are identified by integer keys (stable from step to step). For an
+    operator on a nearby set (same contacts at slightly moved positions, a few
+    contacts added or removed), the cached factor is a preconditioner: contacts
+    in the reference set go through the factor (padded with zeros for reference
+    contacts now absent), new contacts are scaled by 1/N_aa. Preconditioned CG
+    then needs a few iterations; when it needs more than ``max_iter`` or the
+    set has drifted by more than ``max_changes`` contacts, the caller refactors.
+    """
+
+    def __init__(self, rtol: float = 1e-12, max_changes: int = 100, min_refresh: int = 6):
+        self.rtol, self.max_changes, self.min_refresh = rtol, max_changes, min_refresh
+        self.stale = False
+        self.keys = None
+        self.factor = None
+        self.factor_seconds = 0.0
+        self.iteration_seconds = np.inf
+        self.n_factor = 0
+        self.n_pcg = 0
+        self.pcg_iterations = 0
+
+    @property
+    def refresh_after(self) -> int:
+        """CG iterations beyond which refactorising is cheaper than iterating:
+        the cost of one factorisation in units of one CG iteration (at least
+        ``min_refresh``)."""
+        ratio = self.factor_seconds / (2.0 * self.iteration_seconds) if np.isfinite(self.iteration_seconds) else 0.0
+        return int(max(self.min_refresh, min(ratio, 60)))
+
+    def store(self, keys: np.ndarray, factor: SPDFactor, seconds: float) -> None:
+        order = np.argsort(keys)
+        self.keys, self._order, self.factor = keys[order], order, factor
+        self.factor_seconds = seconds
+        self.stale = False
+        self.n_factor += 1
+
+    def solve(self, matrix, rhs: np.ndarray, keys: np.ndarray) -> np.ndarray | None:
+        """PCG solution of matrix x = rhs, or None when the cache does not fit."""
+        if self.factor is None or self.stale:
+            return None
+        pos = np.searchsorted(self.keys, keys).clip(0, self.keys.size - 1)
+        known = self.keys[pos] == keys
+        if (~known).sum() + (self.keys.size - known.sum()) > self.max_changes:
+            return None
+        ref_index = self._order[pos[known]]
+        diag = matrix.diagonal()
+
+        def precondition(r):
+            z = np.zeros(self.keys.size)
+            z[ref_index] = r[known]
+            y = r / diag
+            y[known] = self.factor.solve(z)[ref_index]
+            return y
+
+        x = np.zeros_like(rhs)
+        res = rhs.copy()
+        target = self.rtol * np.linalg.norm(rhs)
+        if target == 0.0:
+            return x
+        t0 = time.perf_counter()
+        z = precondition(res)
+        p = z.copy()
+        rz = res @ z
+        max_iter = 2 * self.refresh_after + 10
+        for it in range(1, max_iter + 1):
+            q = matrix @ p
+            pq = p @ q
+            if pq <= 0:
+                return None
+            alpha = rz / pq
+            x += alpha * p
+            res -= alpha * q
+            if np.linalg.norm(res) <= target:
+                self.n_pcg += 1
+                self.pcg_iterations += it
+                self.iteration_seconds = (time.perf_counter() - t0) / it
+                self.stale = it > self.refresh_after
+                return x
+            z = precondition(res)
+            rz_new = res @ z
+            p = z + (rz_new / rz) * p
+            rz = rz_new
+        return None
+
+
 def restrict(matrix, idx: np.ndarray):
     """Principal submatrix matrix[idx][:, idx] (dense below DENSE_LIMIT)."""
     if isinstance(matrix, np.ndarray):
@@ -131,7 +219,7 @@ def restrict(matrix, idx: np.ndarray):
 
 def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
                          tol: LCPTolerances = LCPTolerances(), fixed: np.ndarray | None = None,
-                         apply_T=None) -> LCPResult:
+                         apply_T=None, keys: np.ndarray | None = None, cache: FactorCache | None = None) -> LCPResult:
     """Solve the LCP on the closed contacts.
 
     N: (Nc, Nc) operator T^t T of the closed contacts, dense or sparse. g: (Nc,)
@@ -139,7 +227,9 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
     initial active set. fixed: (Nc,) bool contacts held as equalities (w_a = 0,
     f_a of any sign); they stay active unless they are redundant. apply_T:
     optional callable f (Nc,) -> T f, used to confirm a self-stress by |T s|
-    directly (sqrt(s.N s) loses half the digits).
+    directly (sqrt(s.N s) loses half the digits). keys (Nc,) and cache: reuse
+    a factorisation from earlier solves (see FactorCache); a fresh one, with
+    the exact singularity analysis, is made whenever the cached one fails.
     """
     nc = N.shape[0]
     fixed = np.zeros(nc, dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool).copy()
@@ -153,8 +243,16 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
         idx = np.flatnonzero(active)
         f[:] = 0.0
         if idx.size:
-            fac = SPDFactor(restrict(N, idx))
-            if fac.pivot_ratio < tol.pivot:
+            sub = restrict(N, idx)
+            x = cache.solve(sub, -g[idx], keys[idx]) if cache is not None else None
+            if x is not None:
+                f[idx] = x
+            else:
+                t0 = time.perf_counter()
+                fac = SPDFactor(sub)
+                if cache is not None and fac.pivot_ratio >= tol.pivot:
+                    cache.store(keys[idx], fac, time.perf_counter() - t0)
+            if x is None and fac.pivot_ratio < tol.pivot:
                 s, resid = fac.null_vector()
                 if apply_T is not None:
                     full = np.zeros(nc)
@@ -179,7 +277,8 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
                         return _result(N, g, np.zeros(nc), active, True, f0, iteration, n_redundant, fixed)
                     active[idx[np.argmin(np.where(free, s, np.inf))]] = False
                     continue
-            f[idx] = fac.solve(-g[idx])
+            if x is None:
+                f[idx] = fac.solve(-g[idx])
             free_f = np.where(fixed[idx], np.inf, f[idx])
             if free_f.min() < -tol.force * max(np.abs(f[idx]).max(), 0.0):
                 active[idx[np.argmin(free_f)]] = False
