@@ -4,7 +4,6 @@ import os
 import sys
 from pathlib import Path
 
-from snakemake.exceptions import WorkflowError
 
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))
 from jamflow import workflow_config as wfc
@@ -24,7 +23,8 @@ def _load(scene=None):
     try:
         return wfc.load_scene(config, ROOT, scene)
     except wfc.ConfigError as exc:
-        raise WorkflowError(f"jamflow config error: {exc}") from None
+        print(f"jamflow config error: {exc}", file=sys.stderr)
+        raise SystemExit(1)
 
 
 SCENE = _load()

@@ -1,0 +1,155 @@
+"""The Snakemake workflow: DAG per scene (dry runs), a corrupt config gives one clear
+error, and the smoke scene end to end in a temporary copy of the repository
+(results/ of the checkout is never touched)."""
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SNAKEMAKE = Path(sys.executable).with_name("snakemake")
+COPY = ("Snakefile", "config", "workflow", "profiles", "src")
+
+
+def _copy_repo(dest: Path) -> Path:
+    for name in COPY:
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+        else:
+            shutil.copy2(src, dest / name)
+    return dest
+
+
+def _snakemake(workdir: Path, *args, check=True) -> subprocess.CompletedProcess:
+    proc = subprocess.run([str(SNAKEMAKE), "--cores", "2", *args], cwd=workdir, capture_output=True, text=True,
+                          timeout=600)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"snakemake {' '.join(args)} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+    return proc
+
+
+def _job_counts(text: str) -> dict:
+    """{rule: count} from the job stats table of a dry run."""
+    counts = {}
+    block = text.split("Job stats:", 1)[1] if "Job stats:" in text else ""
+    for line in block.splitlines():
+        m = re.match(r"^(\w+)\s+(\d+)\s*$", line.strip())
+        if m and m.group(1) != "total":
+            counts[m.group(1)] = int(m.group(2))
+        elif line.strip().startswith("total"):
+            break
+    return counts
+
+
+def _dry(workdir: Path, *args) -> dict:
+    proc = _snakemake(workdir, "-n", *args)
+    return _job_counts(proc.stdout + proc.stderr)
+
+
+@pytest.fixture(scope="module")
+def repo(tmp_path_factory):
+    return _copy_repo(tmp_path_factory.mktemp("wf"))
+
+
+@pytest.mark.parametrize("scene", ["smoke", "default", "paper"])
+def test_dag_of_each_scene(repo, scene):
+    from jamflow import workflow_config as wfc
+
+    cfg = wfc.load_scene({"scene": scene}, ROOT)
+    counts = _dry(repo, "--config", f"scene={scene}")
+    assert counts["shear_jam"] == len(wfc.shear_jam_runs(cfg))
+    assert counts["flow_run"] == len(wfc.flow_runs(cfg))
+    assert counts["flow_analysis"] == counts["spectra_flow"] == counts["flow_run"]
+    for rule in ("outcomes", "warm_numba", "fig1", "fig2", "fig3", "fig4", "table1", "summary", "fits"):
+        assert counts[rule] == 1, rule
+    # pruning waits for the outcomes checkpoint: not in the DAG before the runs exist
+    assert "prune" not in counts
+
+
+def test_figure_target_pulls_only_what_it_needs(repo):
+    counts = _dry(repo, "results/smoke/fig3.pdf")
+    assert "spectra_flow" not in counts and "agg_dos" not in counts
+    assert "fig1" not in counts and "table1" not in counts
+    assert counts["fig3"] == 1 and counts["flow_analysis"] == 2
+
+
+@pytest.mark.parametrize("scene_text, expected", [
+    ("shear_jam: {ensembles: [], min_strain: 0, max_strain: 1}\nbogus_key: 1\n", "bogus_key"),
+    ("shear_jam: {ensembles: [{dim: 2, n: 32, phi: 0.95, seeds: [1]}], min_strain: 0, max_strain: 1}\n", "impossible"),
+    ("shear_jam: {ensembles: [{dim: 2, n: 32, phi: 0.8, seeds: [1]}], min_strain: 0, max_strain: one}\n",
+     "max_strain"),
+])
+def test_corrupt_config_gives_one_clear_error(tmp_path, scene_text, expected):
+    repo = _copy_repo(tmp_path)
+    smoke = (repo / "config/scenes/smoke.yaml").read_text()
+    # replace the shear_jam block of the smoke scene by the corrupt text
+    rest = re.sub(r"(?ms)^shear_jam:.*?(?=^\w)", "", smoke)
+    (repo / "config/scenes/broken.yaml").write_text(scene_text + rest)
+    proc = _snakemake(repo, "-n", "--config", "scene=broken", check=False)
+    assert proc.returncode != 0
+    lines = [line for line in (proc.stdout + proc.stderr).splitlines() if "jamflow config error" in line]
+    assert len(lines) == 1, proc.stdout + proc.stderr
+    assert expected in lines[0] and "broken.yaml" in lines[0]
+    assert "Traceback" not in proc.stderr
+
+
+def test_unknown_scene(repo):
+    proc = _snakemake(repo, "-n", "--config", "scene=nope", check=False)
+    assert proc.returncode != 0 and "unknown scene 'nope'" in proc.stdout + proc.stderr
+
+
+@pytest.mark.smoke
+def test_smoke_scene_end_to_end(tmp_path):
+    repo = _copy_repo(tmp_path)
+    t0 = time.perf_counter()
+    _snakemake(repo, "--config", "scene=smoke")
+    wall = time.perf_counter() - t0
+    out = repo / "results" / "smoke"
+    print(f"smoke scene wall time: {wall:.1f} s")
+    assert wall < 180
+    for k in range(1, 5):
+        for ext in ("pdf", "png"):
+            assert (out / f"fig{k}.{ext}").stat().st_size > 1000
+    from matplotlib.image import imread
+
+    assert imread(out / "fig3.png").ndim == 3
+    t1 = pd.read_csv(out / "table1.csv", comment="#")
+    assert {"scaling", "theta", "predicted_theta", "predicted_theta0", "measured", "ci_low", "ci_high",
+            "paper_observed"} <= set(t1.columns)
+    assert len(t1) == 5
+    assert "provenance" in (out / "table1.md").read_text() and (out / "table1.tex").read_text().startswith("% provenance")
+    summary = json.loads((out / "summary.json").read_text())
+    counts = summary["counts"]
+    assert counts["total"] == 4 and counts["jammed"] + counts["jammed_early"] + counts["unjammed"] + counts["failed"] == 4
+    assert counts["jammed_early"] >= 1  # smoke seed 1 jams before min_strain: recorded, not dropped
+    prov = summary["provenance"]
+    assert prov["jamflow_version"] and prov["git_commit"] and prov["config_hash"] and prov["seeds"]["shear_jam"]
+    outcomes = pd.read_csv(out / "tables/outcomes.csv", comment="#")
+    assert set(outcomes.outcome) <= {"jammed", "jammed_early", "unjammed", "failed"}
+    pruned = sorted(p.stem for p in (out / "prune").rglob("*.csv"))
+    assert len(pruned) == counts["jammed"]  # only 'jammed' states go downstream
+    constructed = pd.read_csv(out / "tables/constructed.csv", comment="#")
+    assert {"state", "m", "delta_z", "p", "omega_min", "rayleigh_bound"} <= set(constructed.columns)
+    flow = pd.read_csv(out / "tables/flow.csv", comment="#")
+    assert {"state", "phi", "p", "z", "delta_z", "omega_min"} <= set(flow.columns)
+
+    report = _snakemake(repo, "--config", "scene=smoke", "--report", str(out / "report.html"))
+    assert report.returncode == 0 and (out / "report.html").stat().st_size > 10000
+
+    # nothing to do on a second run; a figure target after removing derived files runs no spectrum
+    again = _snakemake(repo, "-n", "--config", "scene=smoke")
+    assert "Nothing to be done" in again.stdout + again.stderr
+    for path in ("fig3.pdf", "tables/fits.json", "tables/dos_constructed.csv"):
+        (out / path).unlink()
+    counts = _dry(repo, "results/smoke/fig3.pdf")
+    assert set(counts) == {"fits", "fig3"}, counts
+
