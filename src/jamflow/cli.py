@@ -95,11 +95,16 @@ def _add_run_arguments(p) -> None:
     p.add_argument("--phi", type=float, required=True, help="packing fraction")
     p.add_argument("--seed", type=int, required=True, help="random seed of the isotropic start")
     p.add_argument("--out", required=True, help="output state file (.h5)")
-    p.add_argument("--max-strain-step", type=float, default=1e-2, help="cap on one step's strain (default 1e-2)")
-    p.add_argument("--max-displacement", type=float, default=1e-3,
-                   help="cap on one step's largest relative displacement [d] (default 1e-3)")
-    p.add_argument("--gap-tol", type=float, default=1e-9, help="gap below which a pair is in contact [d]")
-    p.add_argument("--overlap-tol", type=float, default=1e-7, help="overlap that aborts the run [d]")
+    from .engine import EngineConfig as E  # defaults live in one place
+
+    p.add_argument("--max-strain-step", type=float, default=E.max_strain_step,
+                   help=f"cap on one step's strain (default {E.max_strain_step:g})")
+    p.add_argument("--max-displacement", type=float, default=E.max_displacement,
+                   help=f"cap on one step's largest relative displacement [d] (default {E.max_displacement:g})")
+    p.add_argument("--gap-tol", type=float, default=E.gap_tol,
+                   help=f"gap below which a pair is in contact [d] (default {E.gap_tol:g})")
+    p.add_argument("--overlap-tol", type=float, default=E.overlap_tol,
+                   help=f"overlap that aborts the run [d] (default {E.overlap_tol:g})")
 
 
 def _int_list(text: str) -> list[int]:

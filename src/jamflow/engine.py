@@ -28,6 +28,9 @@ from .lcp import DENSE_LIMIT, FactorCache, LCPTolerances, solve_contact_forces
 from .network import apply_T, contact_operator
 
 
+PROJECTION_PASSES = 5
+
+
 class EngineError(RuntimeError):
     """A physical invariant was violated (overlap, KKT) beyond its tolerance."""
 
@@ -48,7 +51,7 @@ class EngineConfig:
     """
 
     max_strain_step: float = 1e-2
-    max_displacement: float = 1e-3
+    max_displacement: float = 3e-3
     gap_tol: float = 1e-9
     overlap_tol: float = 1e-7
     skin: float = 0.3
@@ -257,18 +260,22 @@ class Simulation:
         Minimum-norm displacement dX = T lambda with h + T^t dX = 0 on the held
         contacts (the previous active set) and h + T^t dX >= 0 on every other
         pair within gap_tol (the colliding pair included): the same LCP as the
-        forces, with the gaps h in place of |gamma>. If the held contacts are
-        redundant with a self-stress (only at the jamming collision) they are
-        released to inequalities."""
+        forces, with the gaps h in place of |gamma>. Up to ``PROJECTION_PASSES``
+        passes (each a Newton step, so the residual squares). When held
+        contacts and an overlap cannot be reconciled (a self-stress among them,
+        or an overlap left after two passes) the held contacts are released to
+        inequalities: they may then keep a small positive gap."""
         t0 = time.perf_counter()
         held = np.isin(self.nbr_keys, held_keys)
-        for _ in range(3):
+        settled = 1e-2 * self.config.gap_tol
+        for attempt in range(PROJECTION_PASSES):
             r_all, dist_all, _ = self._contacts(self.nbr)
             h = dist_all - self.nbr_sigma
-            near = (h < self.config.gap_tol) | held | (self.nbr_keys == self.pending_key)
-            settled = 1e-2 * self.config.gap_tol
-            if not near.any() or np.abs(h[held]).max(initial=0.0) < settled and h.min(initial=0.0) > -settled:
+            if np.abs(h[held]).max(initial=0.0) < settled and h.min(initial=0.0) > -settled:
                 break
+            if attempt >= 2:
+                held[:] = False
+            near = (h < self.config.gap_tol) | held | (self.nbr_keys == self.pending_key)
             pairs = self.nbr[near]
             n_vec = r_all[near] / dist_all[near, None]
             N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
