@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import h5py
@@ -19,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from . import __version__
-from .io import read_header, read_samples
+from .io import atomic_write, read_header, read_samples
 from .network import build_network, coordination, stress
 from .prune import SINGULAR_TOL, analyze_operator
 
@@ -42,21 +40,6 @@ def provenance(inputs, params: dict) -> dict:
             "units": UNITS}
 
 
-def _atomic(path: Path, write) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
-
-
 def write_csv(path, table: pd.DataFrame, meta: dict) -> Path:
     """Atomically write ``table`` as CSV preceded by ``# key: value`` lines."""
     def write(tmp):
@@ -64,7 +47,7 @@ def write_csv(path, table: pd.DataFrame, meta: dict) -> Path:
             for key, value in meta.items():
                 fh.write(f"# {key}: {str(value).replace(chr(10), ' ')}\n")
             table.to_csv(fh, index=False, float_format="%.17g")
-    return _atomic(path, write)
+    return atomic_write(path, write)
 
 
 def read_csv_meta(path) -> tuple[pd.DataFrame, dict]:
@@ -95,7 +78,7 @@ def write_spectra(path, spectra: dict, meta: dict, table: pd.DataFrame | None = 
                     for col in ("p", "delta_z", "omega_min2", "singular"):
                         if col in table.columns:
                             ds.attrs[col] = table.loc[key, col]
-    return _atomic(path, write)
+    return atomic_write(path, write)
 
 
 def write_outputs(out, spectra_out, table: pd.DataFrame, spectra: dict, meta: dict, key_col: str) -> None:

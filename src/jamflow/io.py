@@ -75,6 +75,24 @@ def _write_group(group: h5py.Group, state: State) -> None:
     contacts.create_dataset("forces", data=np.asarray(state.forces, dtype=np.float64).ravel())
 
 
+def atomic_write(path, write) -> Path:
+    """Create ``path`` atomically: ``write(tmp)`` fills a temporary file in the
+    same directory, which is then renamed to ``path``. On any failure the
+    temporary file is removed and nothing appears under ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
 def write_states(path, header: dict, state: State | None = None, samples: list[State] | None = None,
                  tables: dict | None = None) -> Path:
     """Atomically write a state file.
@@ -83,14 +101,11 @@ def write_states(path, header: dict, state: State | None = None, samples: list[S
     states). state: written to /state. samples: written to /samples/<k>.
     tables: extra datasets {name: array} under /tables (e.g. a time series).
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     first = state if state is not None else (samples[0] if samples else None)
     if first is None:
         raise ValueError("nothing to write: give a state or samples")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+
+    def write(tmp):
         with h5py.File(tmp, "w") as h5:
             h5.attrs["format"] = FORMAT
             h5.attrs["dim"] = first.dim
@@ -107,12 +122,8 @@ def write_states(path, header: dict, state: State | None = None, samples: list[S
                     _write_group(grp.create_group(str(k)), sample)
             for name, values in (tables or {}).items():
                 h5.create_dataset(f"tables/{name}", data=np.asarray(values))
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+
+    return atomic_write(path, write)
 
 
 def _decode(value):

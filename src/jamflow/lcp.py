@@ -164,6 +164,8 @@ class FactorCache:
         """PCG solution of matrix x = rhs, or None when the cache does not fit."""
         if self.factor is None or self.stale:
             return None
+        if np.isfinite(self.iteration_seconds) and self.factor_seconds < 4.0 * self.iteration_seconds:
+            return None  # refactorising is cheaper than the few CG iterations a solve needs
         pos = np.searchsorted(self.keys, keys).clip(0, self.keys.size - 1)
         known = self.keys[pos] == keys
         if (~known).sum() + (self.keys.size - known.sum()) > self.max_changes:

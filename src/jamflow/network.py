@@ -146,6 +146,14 @@ def _operator_triplets(pairs, normals, n_particles):
     return rows, cols, vals
 
 
+@nb.njit(cache=True)
+def _dense_from_triplets(rows, cols, vals, n):
+    out = np.zeros((n, n))
+    for t in range(rows.shape[0]):
+        out[rows[t], cols[t]] += vals[t]
+    return out
+
+
 def contact_operator(pairs: np.ndarray, normals: np.ndarray, n_particles: int, dense: bool = False):
     """N = T^t T (Nc, Nc) assembled directly from pairs (Nc, 2) and unit normals
     (Nc, D): N_ab = sum over shared particles of (+-n_a).(+-n_b). Sparse CSC, or a
@@ -154,9 +162,7 @@ def contact_operator(pairs: np.ndarray, normals: np.ndarray, n_particles: int, d
     rows, cols, vals = _operator_triplets(np.ascontiguousarray(pairs, dtype=np.int64),
                                           np.ascontiguousarray(normals, dtype=np.float64), n_particles)
     if dense:
-        out = np.zeros((nc, nc))
-        np.add.at(out, (rows, cols), vals)
-        return out
+        return _dense_from_triplets(rows, cols, vals, nc)
     return sp.csc_matrix((vals, (rows, cols)), shape=(nc, nc))
 
 
