@@ -297,9 +297,21 @@ def scaling(constructed: pd.DataFrame, flow: pd.DataFrame, cfg: dict) -> dict:
             continue
         try:
             out[name] = scaling_fits(table, "state", windows, n_boot=cfg["fits"]["n_boot"])
-        except ValueError as exc:
-            out[name] = {"error": str(exc)}
+        except ValueError as exc:  # one scaling without data: fit the others one by one
+            out[name] = {"error": str(exc)} | _fits_one_by_one(table, windows, cfg["fits"]["n_boot"])
     return out
+
+
+def _fits_one_by_one(table: pd.DataFrame, windows: dict, n_boot: int) -> dict:
+    """omega_min ~ p alone (needs no delta z), when the delta z scalings cannot be fitted."""
+    from .fits import power_law_fit
+
+    key = "omega_min ~ p^a"
+    ok = table[~table.get("singular", pd.Series(False, index=table.index)).astype(bool)]
+    try:
+        return {key: power_law_fit(ok.p, ok.omega_min, ok.state, windows.get(key), n_boot=n_boot)}
+    except ValueError as exc:
+        return {f"{key} error": str(exc)}
 
 
 def _fit_from(d):
@@ -322,6 +334,8 @@ def table1_frame(fits: dict, jammed: dict, flow_forces_stats: dict) -> pd.DataFr
     measured = {k: v for k, v in measured.items() if v is not None}
     ci = (theta_fit.ci_low, theta_fit.ci_high) if theta_fit and np.isfinite(theta_fit.ci_low) else None
     df = table1(theta, measured, ci)
+    constructed = {k: _fit_from(v) for k, v in (fits.get("constructed") or {}).items()}
+    df["measured_constructed"] = [constructed[k].exponent if constructed.get(k) else np.nan for k in df.scaling]
     df.insert(1, "theta_dim", dim if dim else np.nan)
     if theta_fit:
         df.insert(3, "theta_ci_low", theta_fit.ci_low)
@@ -332,7 +346,7 @@ def table1_frame(fits: dict, jammed: dict, flow_forces_stats: dict) -> pd.DataFr
 def write_table1(df: pd.DataFrame, meta: dict, csv, md, tex) -> None:
     write_csv(csv, df, meta)
     show = df[[c for c in ("scaling", "theta", "predicted_theta", "predicted_theta0", "measured", "ci_low",
-                           "ci_high", "paper_observed") if c in df]]
+                           "ci_high", "measured_constructed", "paper_observed") if c in df]]
     foot = ", ".join(f"{k}={v}" for k, v in meta.items())
     Path(md).write_text(show.to_markdown(index=False, floatfmt=".3g") + f"\n\nprovenance: {foot}\n")
     body = show.to_latex(index=False, float_format="%.3g", na_rep="--")
