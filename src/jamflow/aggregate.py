@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import h5py
@@ -44,13 +42,10 @@ def provenance_meta(cfg: dict) -> dict:
 
 def write_json(path, data) -> Path:
     """Atomic JSON write (NaN written as null)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "w") as fh:
-        json.dump(_clean(data), fh, indent=2, sort_keys=True)
-    os.replace(tmp, path)
-    return path
+    from .io import atomic_write
+
+    text = json.dumps(_clean(data), indent=2, sort_keys=True)
+    return atomic_write(path, lambda tmp: Path(tmp).write_text(text))
 
 
 def _clean(obj):
@@ -77,13 +72,16 @@ def read_table(path) -> pd.DataFrame:
 
 def write_failed_run(path, error: str, header: dict) -> None:
     """Marker for a run that raised an expected error (the outcome JSON says why)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with h5py.File(path, "w") as h5:
-        h5.attrs["format"] = FAILED_FORMAT
-        h5.attrs["error"] = error
-        for key, value in header.items():
-            h5.attrs[key] = value
+    from .io import atomic_write
+
+    def write(tmp):
+        with h5py.File(tmp, "w") as h5:
+            h5.attrs["format"] = FAILED_FORMAT
+            h5.attrs["error"] = error
+            for key, value in header.items():
+                h5.attrs[key] = value
+
+    atomic_write(path, write)
 
 
 def run_record(path, kind: str, error: str | None = None, request: dict | None = None) -> dict:
