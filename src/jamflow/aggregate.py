@@ -214,7 +214,7 @@ def flow_forces(paths, table: pd.DataFrame, cfg: dict) -> tuple[pd.DataFrame, di
                 continue
             f = np.asarray(st.forces)
             pk, dzk = float(rows.loc[k, "p"]), float(rows.loc[k, "delta_z"])
-            if f[f > 0].size and pk > 0 and dzk > 0:
+            if f[f > 0].size and pk > 0:  # delta z (NaN when rattler removal empties the network) only for 4b
                 forces.append(f[f > 0])
                 p.append(pk)
                 dz.append(dzk)
@@ -225,6 +225,10 @@ def flow_forces(paths, table: pd.DataFrame, cfg: dict) -> tuple[pd.DataFrame, di
     edges = pressure_edges(p, cfg["spectra"]["p_bins"])
     pdfs = flow_force_pdfs(forces, p, edges).assign(kind="f/p")
     parts = [pdfs]
+    has_dz = np.isfinite(dz) & (dz > 0)
+    stats["n_samples_with_delta_z"] = int(has_dz.sum())
+    forces = [f for f, ok in zip(forces, has_dz) if ok]
+    p, dz = p[has_dz], dz[has_dz]
     try:
         col = best_collapse(forces, p, dz, edges, chi_n_boot=min(cfg["fits"]["n_boot"], 500))
         kappa = col["kappa"]
@@ -239,6 +243,9 @@ def flow_forces(paths, table: pd.DataFrame, cfg: dict) -> tuple[pd.DataFrame, di
                                        "n_samples": members.size, "x": x, "pdf": pdf, "counts": counts}))
     except (ValueError, RuntimeError) as exc:
         stats["collapse_error"] = str(exc)
+    if not forces:
+        stats["fstar_fit_error"] = "no sample with a finite delta z"
+        return pd.concat(parts, ignore_index=True), stats
     fstar = quantile_fstar(forces, p, dz, edges)
     stats["fstar"] = fstar.to_dict(orient="list")
     try:
