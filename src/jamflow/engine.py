@@ -16,6 +16,7 @@ shear (``LCPResult.jammed``).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -151,7 +152,11 @@ class Simulation:
         self.max_gap_closed = 0.0
         self.max_overlap = 0.0
         self.projection_fallbacks = 0
+        # one cache per system: the force LCP and the gap projection see different contact sets
         self.cache = FactorCache() if config.reuse_factor else None
+        self.projection_cache = FactorCache() if config.reuse_factor else None
+        # gaps are ~1e-6: a CG residual of 1e-6 of them is far below gap_tol
+        self._projection_tol = dataclasses.replace(config.lcp, cg_rtol=1e-6)
         self.projection_passes = 0
         self.time_solve = 0.0
         self.time_search = 0.0
@@ -281,11 +286,11 @@ class Simulation:
             N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
             fixed = held[near]
             keys = self.nbr_keys[near]
-            res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self.config.lcp, fixed=fixed,
-                                       keys=keys, cache=self.cache)
+            res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self._projection_tol, fixed=fixed,
+                                       keys=keys, cache=self.projection_cache)
             if res.jammed:
-                res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self.config.lcp, keys=keys,
-                                           cache=self.cache)
+                res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self._projection_tol, keys=keys,
+                                           cache=self.projection_cache)
                 self.projection_fallbacks += 1
             dx = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
             self.x = wrap(self.x + dx, self.box)

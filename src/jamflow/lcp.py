@@ -46,6 +46,7 @@ class LCPTolerances:
     null: |T s| / |s| below null confirms a self-stress s.
     redundant: |<s|g>| <= redundant * |g_A| makes a self-stress redundant (no work).
     max_iter: active-set changes allowed in one solve.
+    cg_rtol: relative residual of a CG solve with a reused factor.
     """
 
     force: float = 1e-10
@@ -54,6 +55,7 @@ class LCPTolerances:
     null: float = 1e-9
     redundant: float = 1e-8
     max_iter: int = 500
+    cg_rtol: float = 1e-11
 
 
 @dataclass
@@ -125,17 +127,21 @@ class SPDFactor:
 class FactorCache:
     """A factorisation of N on a reference contact set, reused across steps.
 
-    Contacts are identified by integer keys (stable from step to step). For an
-    operator on a nearby set (same contacts at slightly moved positions, a few
-    contacts added or removed), the cached factor is a preconditioner: contacts
-    in the reference set go through the factor (padded with zeros for reference
-    contacts now absent), new contacts are scaled by 1/N_aa. Preconditioned CG
-    then needs a few iterations; when it needs more than ``max_iter`` or the
-    set has drifted by more than ``max_changes`` contacts, the caller refactors.
+    Contacts carry integer keys, stable from step to step. For the operator M
+    of a nearby set A (contacts at slightly moved positions, some contacts of
+    the reference set R removed, some new ones added) the preconditioner is the
+    exact inverse of [[M0_KK, C], [C^t, M_WW]]: M0 the factored reference
+    matrix, K = A & R kept, W = A - R new, C the coupling K-W (frozen when a new
+    contact is first seen). Removed contacts Q = R - A are eliminated with
+    M0_KK^-1 = (M0^-1)_KK - G (G_Q)^-1 G^t, G = M0^-1 E_Q, and new ones by a
+    Schur complement; both need one factor solve per changed contact, cached
+    for the life of the factor. CG then only has to absorb the positional
+    drift of the entries. A solve needing more iterations than a refactor
+    costs marks the factor stale; the caller then refactors.
     """
 
-    def __init__(self, rtol: float = 1e-12, max_changes: int = 100, min_refresh: int = 6):
-        self.rtol, self.max_changes, self.min_refresh = rtol, max_changes, min_refresh
+    def __init__(self, max_changes: int = 150, min_refresh: int = 6):
+        self.max_changes, self.min_refresh = max_changes, min_refresh
         self.stale = False
         self.keys = None
         self.factor = None
@@ -154,38 +160,109 @@ class FactorCache:
         return int(max(self.min_refresh, min(ratio, 60)))
 
     def store(self, keys: np.ndarray, factor: SPDFactor, seconds: float) -> None:
+        """Make ``factor`` (of N on contacts ``keys``, in that order) the reference."""
         order = np.argsort(keys)
         self.keys, self._order, self.factor = keys[order], order, factor
         self.factor_seconds = seconds
         self.stale = False
+        self._removed = {}  # key -> M0^-1 e_key, (|R|,)
+        self._added = {}  # key -> M0^-1 of its coupling to R, (|R|,)
         self.n_factor += 1
 
-    def solve(self, matrix, rhs: np.ndarray, keys: np.ndarray) -> np.ndarray | None:
-        """PCG solution of matrix x = rhs, or None when the cache does not fit."""
+    def _removed_column(self, ref_pos: int, key: int) -> np.ndarray:
+        col = self._removed.get(key)
+        if col is None:
+            e = np.zeros(self.keys.size)
+            e[ref_pos] = 1.0
+            col = self._removed[key] = self.factor.solve(e)
+        return col
+
+    def _added_column(self, key: int, mine: np.ndarray, ref_rows: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """M0^-1 of a new contact's coupling to R (entries ``values[mine]`` at
+        reference rows ``ref_rows[mine]``), frozen at first sight."""
+        col = self._added.get(key)
+        if col is None:
+            coupling = np.zeros(self.keys.size)
+            coupling[ref_rows[mine]] = values[mine]
+            col = self._added[key] = self.factor.solve(coupling)
+        return col
+
+    def _preconditioner(self, matrix, keys: np.ndarray):
+        """Callable r -> P r on the current set, or None when it cannot be built."""
+        nref = self.keys.size
+        pos = np.searchsorted(self.keys, keys).clip(0, nref - 1)
+        known = self.keys[pos] == keys
+        kept_ref = self._order[pos[known]]  # factor index of each kept contact
+        present = np.zeros(nref, dtype=bool)
+        present[kept_ref] = True
+        removed_ref = np.flatnonzero(~present)
+        new = np.flatnonzero(~known)
+        if removed_ref.size + new.size > self.max_changes:
+            return None
+        sorted_keys_of_ref = np.empty(nref, dtype=np.int64)
+        sorted_keys_of_ref[self._order] = self.keys
+        G = np.array([self._removed_column(q, int(sorted_keys_of_ref[q])) for q in removed_ref]).T.reshape(nref, -1)
+        try:
+            GQ = sla.cho_factor(G[removed_ref], check_finite=False) if removed_ref.size else None
+        except np.linalg.LinAlgError:
+            return None
+
+        def kept_inverse(b_ref):
+            """M0_KK^-1 applied to b given on R (zero off K); result on R."""
+            y = self.factor.solve(b_ref)
+            if GQ is not None:
+                y = y - G @ sla.cho_solve(GQ, y[removed_ref], check_finite=False)
+            return y
+
+        if new.size:
+            dense_rows = matrix[new] if isinstance(matrix, np.ndarray) else matrix[new].toarray()
+            ref_of_current = np.full(keys.size, -1)
+            ref_of_current[known] = kept_ref
+            t_idx, cur_idx = np.nonzero(dense_rows * known)
+            C = sp.csc_matrix((dense_rows[t_idx, cur_idx], (ref_of_current[cur_idx], t_idx)), shape=(nref, new.size))
+            Z = np.empty((nref, new.size))
+            for t, a in enumerate(new):
+                Z[:, t] = self._added_column(int(keys[a]), t_idx == t, ref_of_current[cur_idx],
+                                             dense_rows[t_idx, cur_idx])
+            if GQ is not None:
+                Z = Z - G @ sla.cho_solve(GQ, Z[removed_ref], check_finite=False)
+            Z[removed_ref] = 0.0
+            schur = dense_rows[:, new] - (C.T @ Z)
+            try:
+                S = sla.cho_factor(0.5 * (schur + schur.T), check_finite=False)
+            except np.linalg.LinAlgError:
+                return None
+
+        def apply(r):
+            b = np.zeros(nref)
+            b[kept_ref] = r[known]
+            u = kept_inverse(b)
+            out = np.empty_like(r)
+            if new.size:
+                xw = sla.cho_solve(S, r[new] - C.T @ u, check_finite=False)
+                u = u - Z @ xw
+                out[new] = xw
+            out[known] = u[kept_ref]
+            return out
+
+        return apply
+
+    def solve(self, matrix, rhs: np.ndarray, keys: np.ndarray, rtol: float) -> np.ndarray | None:
+        """PCG solution of matrix x = rhs to relative residual rtol, or None when
+        the cache does not fit (the caller then factorises)."""
         if self.factor is None or self.stale:
             return None
         if np.isfinite(self.iteration_seconds) and self.factor_seconds < 4.0 * self.iteration_seconds:
             return None  # refactorising is cheaper than the few CG iterations a solve needs
-        pos = np.searchsorted(self.keys, keys).clip(0, self.keys.size - 1)
-        known = self.keys[pos] == keys
-        if (~known).sum() + (self.keys.size - known.sum()) > self.max_changes:
-            return None
-        ref_index = self._order[pos[known]]
-        diag = matrix.diagonal()
-
-        def precondition(r):
-            z = np.zeros(self.keys.size)
-            z[ref_index] = r[known]
-            y = r / diag
-            y[known] = self.factor.solve(z)[ref_index]
-            return y
-
         x = np.zeros_like(rhs)
-        res = rhs.copy()
-        target = self.rtol * np.linalg.norm(rhs)
+        target = rtol * np.linalg.norm(rhs)
         if target == 0.0:
             return x
+        precondition = self._preconditioner(matrix, keys)
+        if precondition is None:
+            return None
         t0 = time.perf_counter()
+        res = rhs.copy()
         z = precondition(res)
         p = z.copy()
         rz = res @ z
@@ -193,7 +270,7 @@ class FactorCache:
         for it in range(1, max_iter + 1):
             q = matrix @ p
             pq = p @ q
-            if pq <= 0:
+            if pq <= 0 or rz <= 0:
                 return None
             alpha = rz / pq
             x += alpha * p
@@ -246,7 +323,7 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
         f[:] = 0.0
         if idx.size:
             sub = restrict(N, idx)
-            x = cache.solve(sub, -g[idx], keys[idx]) if cache is not None else None
+            x = cache.solve(sub, -g[idx], keys[idx], tol.cg_rtol) if cache is not None else None
             if x is not None:
                 f[idx] = x
             else:
