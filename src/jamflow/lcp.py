@@ -23,7 +23,6 @@ A singular N_AA has a self-stress s (T_A s = 0):
 """
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,16 +81,26 @@ DENSE_LIMIT = 400
 ones with a sparse LU (SuperLU, symmetric mode)."""
 
 
+CALL_OVERHEAD = 2e5
+"""Fixed cost of one factorisation or solve call, in flops (Python and SciPy
+overhead): the cost model below decides between CG and refactorising from
+operation counts only, so that runs are bit-for-bit reproducible."""
+
+
 class SPDFactor:
     """Factorisation of a symmetric positive (semi-)definite matrix (dense ndarray
     or sparse), with ``pivot_ratio`` = smallest / largest pivot (0 when the
     factorisation broke down): the pivots of an SPD matrix are bounded below by
-    its smallest eigenvalue, so a tiny ratio flags an (exactly) singular matrix."""
+    its smallest eigenvalue, so a tiny ratio flags an (exactly) singular matrix.
+    ``factor_cost`` and ``solve_cost`` estimate the work in flops."""
 
     def __init__(self, matrix):
         self.matrix = matrix
         self.dense = isinstance(matrix, np.ndarray)
         if self.dense:
+            n = matrix.shape[0]
+            self.factor_cost = n**3 / 3.0 + CALL_OVERHEAD
+            self.solve_cost = 2.0 * n * n + CALL_OVERHEAD
             try:
                 self._chol = sla.cho_factor(matrix, lower=True, check_finite=False)
                 piv = np.diag(self._chol[0]) ** 2
@@ -104,6 +113,9 @@ class SPDFactor:
                                  options={"SymmetricMode": True})
             piv = np.abs(self._lu.U.diagonal())
             self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
+            col_counts = np.diff(self._lu.L.indptr).astype(np.float64)
+            self.factor_cost = float(col_counts @ col_counts) + CALL_OVERHEAD
+            self.solve_cost = 2.0 * (self._lu.L.nnz + self._lu.U.nnz) + CALL_OVERHEAD
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         if self.dense:
@@ -145,8 +157,7 @@ class FactorCache:
         self.stale = False
         self.keys = None
         self.factor = None
-        self.factor_seconds = 0.0
-        self.iteration_seconds = np.inf
+        self.iteration_cost = 0.0
         self.n_factor = 0
         self.n_pcg = 0
         self.pcg_iterations = 0
@@ -156,14 +167,15 @@ class FactorCache:
         """CG iterations beyond which refactorising is cheaper than iterating:
         the cost of one factorisation in units of one CG iteration (at least
         ``min_refresh``)."""
-        ratio = self.factor_seconds / (2.0 * self.iteration_seconds) if np.isfinite(self.iteration_seconds) else 0.0
+        ratio = self.factor.factor_cost / (2.0 * self.iteration_cost) if self.factor is not None else 0.0
         return int(max(self.min_refresh, min(ratio, 60)))
 
-    def store(self, keys: np.ndarray, factor: SPDFactor, seconds: float) -> None:
+    def store(self, keys: np.ndarray, factor: SPDFactor) -> None:
         """Make ``factor`` (of N on contacts ``keys``, in that order) the reference."""
         order = np.argsort(keys)
         self.keys, self._order, self.factor = keys[order], order, factor
-        self.factor_seconds = seconds
+        nnz = factor.matrix.size if factor.dense else factor.matrix.nnz
+        self.iteration_cost = factor.solve_cost + 2.0 * nnz + CALL_OVERHEAD
         self.stale = False
         self._removed = {}  # key -> M0^-1 e_key, (|R|,)
         self._added = {}  # key -> M0^-1 of its coupling to R, (|R|,)
@@ -252,7 +264,7 @@ class FactorCache:
         the cache does not fit (the caller then factorises)."""
         if self.factor is None or self.stale:
             return None
-        if np.isfinite(self.iteration_seconds) and self.factor_seconds < 4.0 * self.iteration_seconds:
+        if self.factor.factor_cost < 4.0 * self.iteration_cost:
             return None  # refactorising is cheaper than the few CG iterations a solve needs
         x = np.zeros_like(rhs)
         target = rtol * np.linalg.norm(rhs)
@@ -261,7 +273,6 @@ class FactorCache:
         precondition = self._preconditioner(matrix, keys)
         if precondition is None:
             return None
-        t0 = time.perf_counter()
         res = rhs.copy()
         z = precondition(res)
         p = z.copy()
@@ -278,7 +289,6 @@ class FactorCache:
             if np.linalg.norm(res) <= target:
                 self.n_pcg += 1
                 self.pcg_iterations += it
-                self.iteration_seconds = (time.perf_counter() - t0) / it
                 self.stale = it > self.refresh_after
                 return x
             z = precondition(res)
@@ -327,10 +337,9 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
             if x is not None:
                 f[idx] = x
             else:
-                t0 = time.perf_counter()
                 fac = SPDFactor(sub)
                 if cache is not None and fac.pivot_ratio >= tol.pivot:
-                    cache.store(keys[idx], fac, time.perf_counter() - t0)
+                    cache.store(keys[idx], fac)
             if x is None and fac.pivot_ratio < tol.pivot:
                 s, resid = fac.null_vector()
                 if apply_T is not None:
