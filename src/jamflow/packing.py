@@ -5,8 +5,11 @@ soft-sphere energy minimisation (harmonic overlaps, L-BFGS) to zero energy, then
 uniform dilation of the box by the smallest factor that opens every remaining
 overlap (of order the minimiser tolerance, so phi changes by ~1e-9; the actual
 phi is returned). This reaches any phi below the soft-sphere jamming point of a
-fast quench (about 0.84 in 2D, 0.64 in 3D for this mixture); above it the
-minimum has finite energy and the protocol fails with a clear error.
+fast quench (for N = 32 about 0.81-0.83 in 2D and 0.63-0.64 in 3D; larger
+systems reach higher phi); a start that ends with finite energy is replaced by
+a new random start, up to QUENCH_ATTEMPTS. Soft-sphere minimisation was chosen
+over Lubachevsky–Stillinger growth: short, robust, and no event calendar of
+its own.
 
 Units: small diameter d = 1 (radii 0.5 and 0.7, ratio 1.4, half and half).
 """
@@ -74,16 +77,15 @@ def _soft_energy_grad(x, radii, pairs, lengths, offset):
     return energy, grad
 
 
-def isotropic_packing(dim: int, n: int, phi: float, seed: int, energy_tol: float = 1e-20,
-                      max_rounds: int = 200) -> tuple[np.ndarray, np.ndarray, Box, float]:
-    """Overlap-free isotropic configuration; returns (positions (N, D), radii (N,),
-    box, actual phi). Reproducible from the seed."""
-    validate_request(dim, n, phi)
-    radii = bidisperse_radii(n)
-    box = box_for(radii, dim, phi)
-    rng = np.random.default_rng(seed)
-    x = rng.uniform(0.0, 1.0, size=(n, dim)) * box.lengths
-    skin = 0.4
+QUENCH_ATTEMPTS = 8
+"""Random starts tried (from the same seeded generator) before giving up."""
+
+
+def _quench(x, radii, box, energy_tol, max_rounds=200, skin=0.4):
+    """Soft-sphere minimisation (harmonic overlaps, L-BFGS; the neighbour list
+    is rebuilt until particles move less than a quarter skin); returns
+    (positions, energy)."""
+    n, dim = x.shape
     energy = np.inf
     for _ in range(max_rounds):
         pairs = neighbour_pairs(x, radii, box, skin)
@@ -97,16 +99,32 @@ def isotropic_packing(dim: int, n: int, phi: float, seed: int, energy_tol: float
         moved = np.abs(res.x.reshape(n, dim) - x).max()
         x = wrap(res.x.reshape(n, dim), box)
         energy = res.fun
-        if moved < skin / 4 and energy / n < energy_tol:
+        if moved < skin / 4 and (energy / n < energy_tol or res.nit < 20000):
             break
-        if moved < skin / 4 and res.fun / n > 1e-10 and res.nit < 20000:
+    return x, energy
+
+
+def isotropic_packing(dim: int, n: int, phi: float, seed: int,
+                      energy_tol: float = 1e-20) -> tuple[np.ndarray, np.ndarray, Box, float]:
+    """Overlap-free isotropic configuration; returns (positions (N, D), radii (N,),
+    box, actual phi). Reproducible from the seed: up to QUENCH_ATTEMPTS random
+    starts drawn from one generator seeded with ``seed``; the first that
+    relaxes to zero energy is kept."""
+    validate_request(dim, n, phi)
+    radii = bidisperse_radii(n)
+    box = box_for(radii, dim, phi)
+    rng = np.random.default_rng(seed)
+    for _ in range(QUENCH_ATTEMPTS):
+        x, energy = _quench(rng.uniform(0.0, 1.0, size=(n, dim)) * box.lengths, radii, box, energy_tol)
+        if energy / n <= 1e-12:
             break
     x, box = _dilate_to_remove_overlaps(x, radii, box)
     actual_phi = particle_volume(radii, dim) / box.volume
     if energy / n > 1e-12 or abs(actual_phi - phi) > 1e-6 * phi:
         raise PackingError(
             f"phi = {phi} is above what the soft-sphere protocol reaches for D={dim}, N={n} "
-            f"(residual energy per particle {energy / n:.2e}, overlap-free phi {actual_phi:.6f}); choose a lower phi"
+            f"in {QUENCH_ATTEMPTS} random starts (residual energy per particle {energy / n:.2e}); "
+            f"choose a lower phi"
         )
     return x, radii, box, actual_phi
 
