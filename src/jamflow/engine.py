@@ -30,6 +30,9 @@ from .network import apply_T, contact_operator
 
 
 PROJECTION_PASSES = 5
+PROJECTION_AMPLIFICATION = 1e3
+"""A projection moving particles by more than this many times the largest gap it
+corrects is ill-conditioned (nearly redundant held contacts) and is not applied."""
 
 
 class EngineError(RuntimeError):
@@ -44,6 +47,8 @@ class EngineConfig:
     max_displacement: cap on one step's largest non-affine displacement [d].
     gap_tol: a pair with gap below this is a closed contact [d].
     overlap_tol: an overlap beyond this aborts the run [d].
+    hold_tol: a contact active in the last step stays closed while its gap is
+    below this [d] (only reached when a projection had to be relaxed).
     skin: Verlet skin of the neighbour list [d].
     lcp: tolerances of the contact-force solve.
     reuse_factor: reuse factorisations across steps as PCG preconditioners
@@ -55,12 +60,13 @@ class EngineConfig:
     max_displacement: float = 3e-3
     gap_tol: float = 1e-9
     overlap_tol: float = 1e-7
+    hold_tol: float = 1e-6
     skin: float = 0.3
     lcp: LCPTolerances = field(default_factory=LCPTolerances)
     reuse_factor: bool = True
 
     def __post_init__(self):
-        for name in ("max_strain_step", "max_displacement", "gap_tol", "overlap_tol", "skin"):
+        for name in ("max_strain_step", "max_displacement", "gap_tol", "overlap_tol", "hold_tol", "skin"):
             value = getattr(self, name)
             if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"engine setting {name} must be a positive number, got {value!r}")
@@ -200,7 +206,11 @@ class Simulation:
         self.max_overlap = max(self.max_overlap, -hmin)
         if -hmin > self.config.overlap_tol:
             raise EngineError(f"overlap {-hmin:.3e} d exceeds overlap_tol at strain {self.strain:.6f}")
-        closed = (h < self.config.gap_tol) | (self.nbr_keys == self.pending_key)
+        # contacts that carried force in the last step, and the pair that just collided, stay
+        # closed while their gap is below hold_tol (hysteresis: a projection that could not
+        # zero their drift does not open them)
+        held = (np.isin(self.nbr_keys, self.active_keys) | (self.nbr_keys == self.pending_key)) & (h < self.config.hold_tol)
+        closed = (h < self.config.gap_tol) | held
         pairs = self.nbr[closed]
         r = r_all[closed]
         self.max_gap_closed = max(self.max_gap_closed, float(np.abs(h[closed]).max()) if closed.any() else 0.0)
@@ -271,7 +281,7 @@ class Simulation:
         or an overlap left after two passes) the held contacts are released to
         inequalities: they may then keep a small positive gap."""
         t0 = time.perf_counter()
-        held = np.isin(self.nbr_keys, held_keys)
+        held = np.isin(self.nbr_keys, held_keys) | (self.nbr_keys == self.pending_key)
         settled = 1e-2 * self.config.gap_tol
         for attempt in range(PROJECTION_PASSES):
             r_all, dist_all, _ = self._contacts(self.nbr)
@@ -293,6 +303,12 @@ class Simulation:
                                            cache=self.projection_cache)
                 self.projection_fallbacks += 1
             dx = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
+            if fixed.any() and np.abs(dx).max() > PROJECTION_AMPLIFICATION * np.abs(h[near]).max():
+                # nearly redundant held contacts: zeroing their gaps would need a displacement far
+                # larger than the gaps themselves; release them and only remove overlaps
+                held[:] = False
+                self.projection_fallbacks += 1
+                continue
             self.x = wrap(self.x + dx, self.box)
             self._disp_since_build += float(np.abs(dx).max())
             self.projection_passes += 1

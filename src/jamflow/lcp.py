@@ -361,7 +361,8 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
                     if s.min() >= -tol.force * np.abs(s).max() or not (free & (s < 0)).any():
                         f0 = np.zeros(nc)
                         f0[idx] = np.clip(s, 0.0, None)
-                        f0 /= np.linalg.norm(f0)
+                        norm = np.linalg.norm(f0)
+                        f0 = f0 / norm if norm > 0 else f0  # zero only for an inconsistent set of equalities
                         return _result(N, g, np.zeros(nc), active, True, f0, iteration, n_redundant, fixed)
                     active[idx[np.argmin(np.where(free, s, np.inf))]] = False
                     continue
