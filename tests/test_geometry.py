@@ -49,14 +49,26 @@ def test_le_offset_range_and_wrap_is_an_image():
     assert np.abs(d).max() < 1e-12
 
 
+def image_shifts(box, reach):
+    """All explicit Lees–Edwards image shifts nx*Lx + ny*(off, Ly) (+ nz*Lz), shape (S, D)."""
+    lx, ly = box.lengths[:2]
+    shifts = []
+    for idx in itertools.product(*[range(-reach, reach + 1)] * box.dim):
+        v = np.zeros(box.dim)
+        v[0] = idx[0] * lx + idx[1] * box.le_offset
+        v[1] = idx[1] * ly
+        if box.dim == 3:
+            v[2] = idx[2] * box.lengths[2]
+        shifts.append(v)
+    return np.array(shifts)
+
+
 def all_pairs_brute(x, radii, box, skin):
-    out = []
-    for i in range(len(x)):
-        for j in range(i + 1, len(x)):
-            ref = brute_min_image(x[j] - x[i], box, reach=2)
-            if np.linalg.norm(ref) - radii[i] - radii[j] < skin:
-                out.append((i, j))
-    return np.array(out, dtype=np.int64).reshape(-1, 2)
+    i, j = np.triu_indices(len(x), 1)
+    dr = x[j] - x[i]
+    dist = np.min(np.linalg.norm(dr[:, None, :] + image_shifts(box, 2)[None], axis=2), axis=1)
+    keep = dist - radii[i] - radii[j] < skin
+    return np.stack([i[keep], j[keep]], axis=1).astype(np.int64).reshape(-1, 2)
 
 
 @pytest.mark.parametrize("dim,length,n", [(2, 12.0, 120), (3, 7.0, 150), (2, 4.0, 12), (3, 3.9, 10)])

@@ -148,6 +148,18 @@ def gaps(positions: np.ndarray, radii: np.ndarray, pairs: np.ndarray, box: Box) 
     return np.linalg.norm(r, axis=1) - (radii[pairs[:, 0]] + radii[pairs[:, 1]])
 
 
+@nb.njit(cache=True, inline="always")
+def _pair_gap(x, radii, i, j, lengths, offset, dr):
+    """Gap of pair (i, j) under the minimum image; dr (D,) is scratch space."""
+    for k in range(x.shape[1]):
+        dr[k] = x[j, k] - x[i, k]
+    r = min_image_kernel(dr, lengths, offset)
+    dist = 0.0
+    for k in range(x.shape[1]):
+        dist += r[k] * r[k]
+    return np.sqrt(dist) - radii[i] - radii[j]
+
+
 @nb.njit(cache=True)
 def _brute_pairs(x, radii, lengths, offset, skin):
     n, dim = x.shape
@@ -156,13 +168,7 @@ def _brute_pairs(x, radii, lengths, offset, skin):
     dr = np.empty(dim)
     for i in range(n):
         for j in range(i + 1, n):
-            for k in range(dim):
-                dr[k] = x[j, k] - x[i, k]
-            r = min_image_kernel(dr, lengths, offset)
-            dist = 0.0
-            for k in range(dim):
-                dist += r[k] * r[k]
-            if np.sqrt(dist) - radii[i] - radii[j] < skin:
+            if _pair_gap(x, radii, i, j, lengths, offset, dr) < skin:
                 out_i.append(i)
                 out_j.append(j)
     res = np.empty((len(out_i), 2), dtype=np.int64)
@@ -224,16 +230,9 @@ def _cell_pairs(x, radii, lengths, offset, skin, ncell):
                     c = (cz * ncell[1] + cy) * ncell[0] + xcells[t]
                     j = head[c]
                     while j >= 0:
-                        if j > i:
-                            for k in range(dim):
-                                dr[k] = x[j, k] - x[i, k]
-                            r = min_image_kernel(dr, lengths, offset)
-                            dist = 0.0
-                            for k in range(dim):
-                                dist += r[k] * r[k]
-                            if np.sqrt(dist) - radii[i] - radii[j] < skin:
-                                out_i.append(i)
-                                out_j.append(j)
+                        if j > i and _pair_gap(x, radii, i, j, lengths, offset, dr) < skin:
+                            out_i.append(i)
+                            out_j.append(j)
                         j = nxt[j]
     res = np.empty((len(out_i), 2), dtype=np.int64)
     for a in range(len(out_i)):
