@@ -1,0 +1,84 @@
+"""Contact-force LCP and the factorisation cache, on operators from real contact networks."""
+import numpy as np
+import pytest
+
+from jamflow.engine import EngineConfig, Simulation
+from jamflow.geometry import Box
+from jamflow.lcp import FactorCache, LCPTolerances, SPDFactor, restrict, solve_contact_forces
+from jamflow.network import contact_operator
+from jamflow.packing import isotropic_packing
+
+
+def random_operator(n_contacts=120, n=60, dim=2, seed=0):
+    rng = np.random.default_rng(seed)
+    pairs = set()
+    while len(pairs) < n_contacts:
+        i, j = sorted(rng.choice(n, 2, replace=False))
+        pairs.add((i, j))
+    pairs = np.array(sorted(pairs))
+    normals = rng.normal(size=(len(pairs), dim))
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    return pairs, normals
+
+
+@pytest.mark.parametrize("dense", [True, False])
+def test_cache_solves_changed_sets_exactly(dense):
+    pairs, normals = random_operator()
+    n = 60
+    N = contact_operator(pairs, normals, n, dense=dense)
+    keys = pairs[:, 0] * n + pairs[:, 1]
+    rng = np.random.default_rng(1)
+    ref = np.sort(rng.choice(len(pairs), 80, replace=False))
+    cache = FactorCache(min_refresh=50)
+    cache.store(keys[ref], SPDFactor(restrict(N, ref)))
+    cache.iteration_cost = 1.0  # force the CG path regardless of size
+    # current set: 10 reference contacts removed, 12 others added
+    cur = np.sort(np.concatenate([ref[10:], np.setdiff1d(np.arange(len(pairs)), ref)[:12]]))
+    M = restrict(N, cur)
+    dense_M = M if isinstance(M, np.ndarray) else M.toarray()
+    if np.linalg.eigvalsh(dense_M)[0] < 1e-8:
+        pytest.skip("random set happens to be singular")
+    b = rng.normal(size=cur.size)
+    x = cache.solve(M, b, keys[cur], 1e-12)
+    assert x is not None
+    assert np.linalg.norm(dense_M @ x - b) <= 1e-11 * np.linalg.norm(b)
+    # the low-rank corrections make the preconditioner exact for set changes: CG needs ~1 step
+    assert cache.pcg_iterations <= 3
+
+
+def test_pair_lcp_and_kkt():
+    # one contact: N = 2, f = -gamma/2 when gamma < 0, f = 0 when gamma > 0
+    N = np.array([[2.0]])
+    res = solve_contact_forces(N, np.array([-0.3]))
+    assert res.forces[0] == pytest.approx(0.15) and not res.jammed
+    res = solve_contact_forces(N, np.array([0.3]))
+    assert res.forces[0] == 0.0 and res.rates[0] == pytest.approx(0.3)
+
+
+def test_redundant_contacts_keep_unique_velocities():
+    # two identical columns (the same contact twice): N singular, consistent g -> one is dropped
+    N = np.array([[2.0, 2.0], [2.0, 2.0]])
+    res = solve_contact_forces(N, np.array([-0.4, -0.4]), warm=np.array([True, True]))
+    assert not res.jammed and res.kkt["n_redundant"] == 1
+    assert res.forces.sum() == pytest.approx(0.2)
+    assert res.kkt["min_w"] >= -1e-12
+
+
+def test_self_stress_resisting_shear_is_jammed():
+    # two columns with T f = 0 for f = (1, 1): N = [[2, -2], [-2, 2]], g pushes both to close
+    N = np.array([[2.0, -2.0], [-2.0, 2.0]])
+    res = solve_contact_forces(N, np.array([-0.5, -0.5]), warm=np.array([True, True]))
+    assert res.jammed
+    assert np.allclose(res.null_vector, [2**-0.5, 2**-0.5])
+
+
+def test_factor_reuse_does_not_change_the_trajectory():
+    x, radii, box, _ = isotropic_packing(2, 32, 0.8, seed=4)
+    finals = []
+    for reuse in (True, False):
+        sim = Simulation(x, radii, box, EngineConfig(reuse_factor=reuse))
+        while sim.strain < 0.1:
+            sim.step(0.1)
+        finals.append((sim.x.copy(), sim.events))
+    assert finals[0][1] == finals[1][1]
+    assert np.abs(finals[0][0] - finals[1][0]).max() < 1e-8
