@@ -133,6 +133,15 @@ def _max_relative_speed(r: np.ndarray, vel: np.ndarray, pairs: np.ndarray) -> fl
     return float(np.sqrt((u * u).sum(axis=1)).max())
 
 
+def _member(keys: np.ndarray, subset: np.ndarray) -> np.ndarray:
+    """keys (P,) in subset (S,), as a bool mask (subset need not be sorted)."""
+    if subset.size == 0:
+        return np.zeros(keys.shape, dtype=bool)
+    ref = np.sort(subset)
+    pos = np.searchsorted(ref, keys).clip(0, ref.size - 1)
+    return ref[pos] == keys
+
+
 def _keys(pairs: np.ndarray, n: int) -> np.ndarray:
     return pairs[:, 0] * n + pairs[:, 1]
 
@@ -148,6 +157,7 @@ class Simulation:
         self.radii = np.ascontiguousarray(radii, dtype=np.float64)
         self.lengths = box.lengths.copy()
         self.strain = box.strain
+        self._box = box
         self.x = wrap(positions, box)
         self.n, self.dim = self.x.shape
         self.active_keys = np.zeros(0, dtype=np.int64)
@@ -172,7 +182,10 @@ class Simulation:
     # -- geometry -------------------------------------------------------------------------
     @property
     def box(self) -> Box:
-        return Box(self.lengths, self.strain)
+        """The box at the current strain (rebuilt only when the strain changed)."""
+        if self._box.strain != self.strain:
+            self._box = Box(self.lengths, self.strain)
+        return self._box
 
     def _rebuild_neighbours(self):
         t0 = time.perf_counter()
@@ -209,14 +222,14 @@ class Simulation:
         # contacts that carried force in the last step, and the pair that just collided, stay
         # closed while their gap is below hold_tol (hysteresis: a projection that could not
         # zero their drift does not open them)
-        held = (np.isin(self.nbr_keys, self.active_keys) | (self.nbr_keys == self.pending_key)) & (h < self.config.hold_tol)
+        held = (_member(self.nbr_keys, self.active_keys) | (self.nbr_keys == self.pending_key)) & (h < self.config.hold_tol)
         closed = (h < self.config.gap_tol) | held
         pairs = self.nbr[closed]
         r = r_all[closed]
         self.max_gap_closed = max(self.max_gap_closed, float(np.abs(h[closed]).max()) if closed.any() else 0.0)
         n_vec = r / dist_all[closed, None]
         gamma = r[:, 0] * r[:, 1] / dist_all[closed]
-        warm = np.isin(_keys(pairs, self.n), self.active_keys)
+        warm = _member(_keys(pairs, self.n), self.active_keys)
         t0 = time.perf_counter()
         N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
         res = solve_contact_forces(N, gamma, warm, self.config.lcp,
@@ -281,7 +294,7 @@ class Simulation:
         or an overlap left after two passes) the held contacts are released to
         inequalities: they may then keep a small positive gap."""
         t0 = time.perf_counter()
-        held = np.isin(self.nbr_keys, held_keys) | (self.nbr_keys == self.pending_key)
+        held = _member(self.nbr_keys, held_keys) | (self.nbr_keys == self.pending_key)
         settled = 1e-2 * self.config.gap_tol
         for attempt in range(PROJECTION_PASSES):
             r_all, dist_all, _ = self._contacts(self.nbr)
