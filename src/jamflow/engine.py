@@ -30,6 +30,9 @@ from .network import apply_T, contact_operator
 
 
 PROJECTION_PASSES = 5
+STEP_RETRIES = 12
+"""A step whose gap projection does not converge is redone with a quarter of its
+strain increment, at most this many times before the run fails."""
 PROJECTION_AMPLIFICATION = 1e3
 """A projection moving particles by more than this many times the largest gap it
 corrects is ill-conditioned (nearly redundant held contacts) and is not applied."""
@@ -168,6 +171,7 @@ class Simulation:
         self.max_gap_closed = 0.0
         self.max_overlap = 0.0
         self.projection_fallbacks = 0
+        self.step_rejections = 0
         # one cache per system: the force LCP and the gap projection see different contact sets
         self.cache = FactorCache() if config.reuse_factor else None
         self.projection_cache = FactorCache() if config.reuse_factor else None
@@ -182,9 +186,13 @@ class Simulation:
     # -- geometry -------------------------------------------------------------------------
     @property
     def box(self) -> Box:
-        """The box at the current strain (rebuilt only when the strain changed)."""
-        if self._box.strain != self.strain:
-            self._box = Box(self.lengths, self.strain)
+        """The box at the current strain."""
+        return self.box_at(self.strain)
+
+    def box_at(self, strain: float) -> Box:
+        """The box at a given strain (rebuilt only when the strain changed)."""
+        if self._box.strain != strain:
+            self._box = Box(self.lengths, strain)
         return self._box
 
     def _rebuild_neighbours(self):
@@ -258,23 +266,29 @@ class Simulation:
         umax = max(vmax, _max_relative_speed(r_closed, vel, pairs))
         if umax > 0:
             t_cap = min(t_cap, cfg.max_displacement / umax)
-        t0 = time.perf_counter()
         closed, r_all = self.last[4], self.last[5]
-        dt, which = _collision_time(r_all, vel, self.nbr, self.nbr_sigma, closed, t_cap)
-        self.time_search += time.perf_counter() - t0
-        # move: affine flow from the start-of-step y, plus the non-affine velocity
-        disp = vel * dt
-        disp[:, 0] += self.x[:, 1] * dt
-        self.x = self.x + disp
-        self.strain += dt
-        self.x = wrap(self.x, self.box)
-        self._disp_since_build += vmax * dt
         held_keys = _keys(pairs[res.active], self.n)
-        self.pending_key = -1
-        if which >= 0:
-            self.pending_key = int(self.nbr_keys[which])
-            self.events += 1
-        self._project(held_keys)
+        start = (self.x, self.strain, self._disp_since_build, self.pending_key)
+        for _ in range(STEP_RETRIES):
+            t0 = time.perf_counter()
+            dt, which = _collision_time(r_all, vel, self.nbr, self.nbr_sigma, closed, t_cap)
+            self.time_search += time.perf_counter() - t0
+            # move: affine flow from the start-of-step y, plus the non-affine velocity
+            disp = vel * dt
+            disp[:, 0] += self.x[:, 1] * dt
+            self.x = wrap(self.x + disp, self.box_at(self.strain + dt))
+            self.strain += dt
+            self._disp_since_build += vmax * dt
+            self.pending_key = int(self.nbr_keys[which]) if which >= 0 else -1
+            if self._project(held_keys):
+                break
+            # the gap projection did not converge (ill-conditioned near jamming): retry shorter
+            self.x, self.strain, self._disp_since_build, self.pending_key = start
+            t_cap = dt / 4
+            self.step_rejections += 1
+        else:
+            raise EngineError(f"gap projection failed after {STEP_RETRIES} step reductions at strain {self.strain:.6f}")
+        self.events += which >= 0
         self.active_keys = np.append(held_keys, self.pending_key) if which >= 0 else held_keys
         self.steps += 1
         self._maybe_rebuild()
@@ -292,14 +306,21 @@ class Simulation:
         passes (each a Newton step, so the residual squares). When held
         contacts and an overlap cannot be reconciled (a self-stress among them,
         or an overlap left after two passes) the held contacts are released to
-        inequalities: they may then keep a small positive gap."""
+        inequalities: they may then keep a small positive gap. Returns whether the
+        result is acceptable (no overlap beyond overlap_tol / 10)."""
         t0 = time.perf_counter()
         held = _member(self.nbr_keys, held_keys) | (self.nbr_keys == self.pending_key)
         settled = 1e-2 * self.config.gap_tol
-        for attempt in range(PROJECTION_PASSES):
+        converged = False
+        for attempt in range(PROJECTION_PASSES + 1):
             r_all, dist_all, _ = self._contacts(self.nbr)
             h = dist_all - self.nbr_sigma
             if np.abs(h[held]).max(initial=0.0) < settled and h.min(initial=0.0) > -settled:
+                converged = True
+                break
+            if attempt == PROJECTION_PASSES:
+                # accepted if no overlap is left beyond a tenth of overlap_tol (held gaps below hold_tol)
+                converged = h.min(initial=0.0) > -0.1 * self.config.overlap_tol
                 break
             if attempt >= 2:
                 held[:] = False
@@ -326,6 +347,7 @@ class Simulation:
             self._disp_since_build += float(np.abs(dx).max())
             self.projection_passes += 1
         self.time_solve += time.perf_counter() - t0
+        return converged
 
     # -- outputs ---------------------------------------------------------------------------
     def jammed_forces(self):

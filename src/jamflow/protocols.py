@@ -66,6 +66,7 @@ def run_stats(sim: Simulation, wall: float) -> dict:
         "kkt_max_fw": sim.max_kkt["max_fw"],
         "max_overlap": sim.max_overlap,
         "projection_fallbacks": sim.projection_fallbacks,
+        "step_rejections": sim.step_rejections,
     }
 
 
