@@ -40,12 +40,16 @@ def provenance_meta(cfg: dict) -> dict:
     return {k: prov[k] for k in ("jamflow_version", "git_commit", "scene", "config_hash")}
 
 
-def write_json(path, data) -> Path:
-    """Atomic JSON write (NaN written as null)."""
+def write_text(path, text: str) -> Path:
+    """Atomic text write."""
     from .io import atomic_write
 
-    text = json.dumps(_clean(data), indent=2, sort_keys=True)
     return atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+
+
+def write_json(path, data) -> Path:
+    """Atomic JSON write (NaN written as null)."""
+    return write_text(path, json.dumps(_clean(data), indent=2, sort_keys=True))
 
 
 def _clean(obj):
@@ -353,9 +357,9 @@ def write_table1(df: pd.DataFrame, meta: dict, csv, md, tex) -> None:
     show = df[[c for c in ("scaling", "theta", "predicted_theta", "predicted_theta0", "measured", "ci_low",
                            "ci_high", "measured_constructed", "paper_observed") if c in df]]
     foot = ", ".join(f"{k}={v}" for k, v in meta.items())
-    Path(md).write_text(show.to_markdown(index=False, floatfmt=".3g") + f"\n\nprovenance: {foot}\n")
+    write_text(md, show.to_markdown(index=False, floatfmt=".3g") + f"\n\nprovenance: {foot}\n")
     body = show.to_latex(index=False, float_format="%.3g", na_rep="--")
-    Path(tex).write_text(f"% provenance: {foot}\n" + body)
+    write_text(tex, f"% provenance: {foot}\n" + body)
 
 
 def summary(outcomes: pd.DataFrame, jammed: dict, fits: dict, flow_forces_stats: dict, dos: dict,
