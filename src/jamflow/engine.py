@@ -306,8 +306,10 @@ class Simulation:
         passes (each a Newton step, so the residual squares). When held
         contacts and an overlap cannot be reconciled (a self-stress among them,
         or an overlap left after two passes) the held contacts are released to
-        inequalities: they may then keep a small positive gap. Returns whether the
-        result is acceptable (no overlap beyond overlap_tol / 10)."""
+        inequalities: they may then keep a small positive gap. If the passes end
+        with an overlap beyond overlap_tol / 10 (a nearly jammed, overconstrained
+        set) the unprojected positions are kept when they have none. Returns
+        whether the result is acceptable."""
         t0 = time.perf_counter()
         held = _member(self.nbr_keys, held_keys) | (self.nbr_keys == self.pending_key)
         settled = 1e-2 * self.config.gap_tol
@@ -318,9 +320,16 @@ class Simulation:
             if np.abs(h[held]).max(initial=0.0) < settled and h.min(initial=0.0) > -settled:
                 converged = True
                 break
+            if attempt == 0:
+                x_before, h_before = self.x, h
             if attempt == PROJECTION_PASSES:
-                # accepted if no overlap is left beyond a tenth of overlap_tol (held gaps below hold_tol)
+                # accepted if no overlap is left beyond a tenth of overlap_tol (held gaps below hold_tol);
+                # otherwise the unprojected positions are kept if they have no such overlap
                 converged = h.min(initial=0.0) > -0.1 * self.config.overlap_tol
+                if not converged and h_before.min(initial=0.0) > -0.1 * self.config.overlap_tol:
+                    self.x = x_before
+                    converged = True
+                    self.projection_fallbacks += 1
                 break
             if attempt >= 2:
                 held[:] = False
