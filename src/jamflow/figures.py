@@ -125,8 +125,9 @@ def _scatter_fit(ax, table: pd.DataFrame, x: str, y: str, fit, what: str) -> Non
     if ok.empty:
         _empty(ax, f"{what}: no positive {x}, {y}")
         return
-    sns.scatterplot(data=ok, x=x, y=y, hue="dim" if "dim" in ok and ok.dim.nunique() > 1 else None, s=12,
-                    ax=ax, edgecolor="none", alpha=0.6)
+    if "dim" in ok and ok.dim.nunique() > 1:
+        ok = ok.assign(D=ok.dim.map(lambda d: f"D = {d}"))
+    sns.scatterplot(data=ok, x=x, y=y, hue="D" if "D" in ok else None, s=12, ax=ax, edgecolor="none", alpha=0.6)
     ax.set(xscale="log", yscale="log", title=what)
     _fit_line(ax, fit, "fit")
     if ax.get_legend_handles_labels()[0]:
@@ -141,8 +142,8 @@ def fig3(inputs: dict) -> plt.Figure:
         f = fits.get(name) or {}
         _scatter_fit(axes[row, 0], table, "p", "omega_min", f.get("omega_min ~ p^a"), f"{name}: omega_min vs p")
         _scatter_fit(axes[row, 1], table, "delta_z", "p", f.get("p ~ dz^a"), f"{name}: p vs delta z")
-        axes[row, 0].set(xlabel="p", ylabel="omega_min")
-        axes[row, 1].set(xlabel="delta z", ylabel="p")
+        axes[row, 0].set(xlabel="p = p_p d^(D-2) / (gammadot xi0)", ylabel="omega_min (dimensionless)")
+        axes[row, 1].set(xlabel="delta z = z_c - z", ylabel="p = p_p d^(D-2) / (gammadot xi0)")
     for ax, letter in zip(axes.ravel(), "abcd"):
         _label(ax, letter)
     return fig
