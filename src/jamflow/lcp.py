@@ -152,7 +152,7 @@ class FactorCache:
     costs marks the factor stale; the caller then refactors.
     """
 
-    def __init__(self, max_changes: int = 150, min_refresh: int = 6):
+    def __init__(self, max_changes: int = 12, min_refresh: int = 6):
         self.max_changes, self.min_refresh = max_changes, min_refresh
         self.stale = False
         self.keys = None
