@@ -29,7 +29,7 @@ def test_cache_solves_changed_sets_exactly(dense):
     keys = pairs[:, 0] * n + pairs[:, 1]
     rng = np.random.default_rng(1)
     ref = np.sort(rng.choice(len(pairs), 80, replace=False))
-    cache = FactorCache(min_refresh=50)
+    cache = FactorCache(max_changes=40, min_refresh=50)
     cache.store(keys[ref], SPDFactor(restrict(N, ref)))
     cache.iteration_cost = 1.0  # force the CG path regardless of size
     # current set: 10 reference contacts removed, 12 others added
