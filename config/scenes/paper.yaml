@@ -1,9 +1,11 @@
 # paper: the parameters of Lerner, During & Wyart (EPL 2012).
-# Cost estimate (to be re-measured once the 3D engine is timed): a 3D N = 1000 run needs roughly
-# 340 events per unit strain per 64 particles, i.e. ~5e3 events per unit strain; at ~1 ms per event
-# that is ~5 s per unit strain, so a run to strain >= 2 (jamming typically later) costs minutes to
-# an hour; 600 seeds x ~0.5 h ~ 300 CPU hours. Flow: 4 phi x 20 seeds x 20 strain units ~ 100 CPU
-# hours. Pruning + spectra (dense eigvalsh of Nc ~ 3000) ~ 10 s per constructed configuration.
+# Cost estimate, measured on this project's 2-core machine (2026-12-13, benchmarks/engine.py):
+# 3D N = 1000 flow at phi = 0.62 has 3.8e4 collision events per unit strain at ~20-25 ms per event,
+# i.e. ~900 s (15 min) per unit strain per run; phi = 0.644 is closer to jamming (more events).
+# Jamming strains at N = 1000 are not measured yet; with a mean of ~5 a shear-jam run costs ~1.5 h,
+# so 600 seeds ~ 900 CPU hours. Flow: 4 phi x 20 seeds x 22 strain units x 15 min ~ 450 CPU hours.
+# Pruning: ~0.1 s per m (factorisation + shift-invert Lanczos at Nc ~ 3000), ~5 s per state;
+# full spectra (dense eigvalsh, Nc ~ 3000) ~10 s per configuration. Not runnable on 2 cores.
 # Run it on SLURM: snakemake --profile profiles/slurm --config scene=paper
 description: >-
   3D N = 1000 at phi = 0.644, 300 states jammed after strain >= 2, 2D states for Fig. 1,
