@@ -1,0 +1,54 @@
+"""Run-level robustness: identical files from the same seed, nothing left by a killed run."""
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+
+TIMING_ATTRS = {"wall_seconds", "time_solve", "time_search"}
+
+
+def _run(out, *extra):
+    cmd = [sys.executable, "-m", "jamflow", "shear-jam", "--dim", "2", "--n", "16", "--phi", "0.78", "--seed", "5",
+           "--min-strain", "0", "--out", str(out), *extra]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+
+
+def _contents(path):
+    out = {}
+    with h5py.File(path) as h5:
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset):
+                out[name] = obj[()]
+            for key, value in obj.attrs.items():
+                if key not in TIMING_ATTRS:
+                    out[f"{name}@{key}"] = value
+        h5.visititems(visit)
+        for key, value in h5.attrs.items():
+            out[f"@{key}"] = value
+    return out
+
+
+def test_same_seed_gives_identical_state_files(tmp_path):
+    a, b = tmp_path / "a.h5", tmp_path / "b.h5"
+    for path in (a, b):
+        assert _run(path, "--max-strain", "0.3").returncode == 0
+    ca, cb = _contents(a), _contents(b)
+    assert ca.keys() == cb.keys()
+    for key in ca:
+        x, y = np.asarray(ca[key]), np.asarray(cb[key])
+        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), key
+
+
+def test_killed_run_leaves_no_file(tmp_path):
+    out = tmp_path / "killed.h5"
+    cmd = [sys.executable, "-m", "jamflow", "shear-jam", "--dim", "2", "--n", "32", "--phi", "0.70", "--seed", "1",
+           "--min-strain", "0", "--max-strain", "50", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    time.sleep(4.0)
+    assert proc.poll() is None, "the run finished before it could be killed"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert list(tmp_path.iterdir()) == []
