@@ -7,6 +7,7 @@ import pytest
 from jamflow.cli import main
 from jamflow.engine import EngineConfig, Simulation
 from jamflow.geometry import Box, max_overlap
+from jamflow.network import build_network
 from jamflow.packing import PackingError, isotropic_packing
 from jamflow.protocols import sample_flow, shear_to_jam
 
@@ -67,9 +68,11 @@ def test_short_run_has_no_overlap_and_satisfies_kkt(dim, n, phi):
     assert sim.events > 0
     assert sim.max_overlap < 1e-9
     assert max_overlap(sim.x, sim.radii, sim.box) < 1e-9
-    # force balance of the drag: V = T f for the last solve
-    pairs, res = sim.last[0], sim.last[3]
-    assert sim.last[6].shape == (n, dim)
+    # force balance of the drag, xi0 V = T f, with T rebuilt independently from the positions
+    pairs, _, res = sim.forces()
+    T = build_network(sim.x, pairs, sim.box).T()
+    assert np.allclose(T @ res.forces, sim.last.velocities.ravel(), atol=1e-12)
+    assert np.abs(sim.last.velocities).max() > 0
 
 
 def test_same_seed_same_trajectory():

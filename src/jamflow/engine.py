@@ -25,7 +25,7 @@ import numba as nb
 import numpy as np
 
 from .geometry import Box, neighbour_pairs, separations, wrap
-from .lcp import DENSE_LIMIT, FactorCache, LCPTolerances, solve_contact_forces
+from .lcp import DENSE_LIMIT, FactorCache, LCPResult, LCPTolerances, solve_contact_forces
 from .network import apply_T, contact_operator
 
 
@@ -127,6 +127,24 @@ def _collision_time(r, vel, pairs, sigma, skip, t_max):
     return best, which
 
 
+@dataclass
+class ForceSolve:
+    """The contact-force solve at the current positions.
+
+    pairs (Nc, 2), r (Nc, D), dist (Nc,): the closed contacts; result: the LCP
+    solution on them; closed (P,) bool: which neighbour pairs are closed;
+    r_all (P, D): separations of all neighbour pairs; velocities (N, D) = T f.
+    """
+
+    pairs: np.ndarray
+    r: np.ndarray
+    dist: np.ndarray
+    result: LCPResult
+    closed: np.ndarray
+    r_all: np.ndarray
+    velocities: np.ndarray
+
+
 def _max_relative_speed(r: np.ndarray, vel: np.ndarray, pairs: np.ndarray) -> float:
     """Largest relative speed |r_y e_x + V_j - V_i| over contacts (r (Nc, D))."""
     if pairs.shape[0] == 0:
@@ -180,7 +198,7 @@ class Simulation:
         self.projection_passes = 0
         self.time_solve = 0.0
         self.time_search = 0.0
-        self.last = None  # last LCP result and its contacts
+        self.last: ForceSolve | None = None  # the last contact-force solve
         self._rebuild_neighbours()
 
     # -- geometry -------------------------------------------------------------------------
@@ -245,14 +263,14 @@ class Simulation:
                                    keys=_keys(pairs, self.n), cache=self.cache)
         vel = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
         self.time_solve += time.perf_counter() - t0
-        self.last = (pairs, r, dist_all[closed], res, closed, r_all, vel)
+        self.last = ForceSolve(pairs, r, dist_all[closed], res, closed, r_all, vel)
         return pairs, r, res
 
     def step(self, strain_limit: float = np.inf) -> StepInfo:
         """Advance by one step (to the next collision, a cap, or strain_limit)."""
         cfg = self.config
         pairs, r_closed, res = self.forces()
-        dist_closed = self.last[2]
+        dist_closed = self.last.dist
         p = float(dist_closed @ res.forces) / (self.dim * np.prod(self.lengths))
         info = StepInfo(0.0, False, res.jammed, p, pairs.shape[0], int(res.active.sum()), res.kkt)
         if res.jammed:
@@ -260,13 +278,13 @@ class Simulation:
         for key in ("min_f", "min_w"):
             self.max_kkt[key] = min(self.max_kkt[key], res.kkt[key])
         self.max_kkt["max_fw"] = max(self.max_kkt["max_fw"], res.kkt["max_fw"])
-        vel = self.last[6]
+        vel = self.last.velocities
         vmax = float(np.abs(vel).max()) if vel.size else 0.0
         t_cap = min(cfg.max_strain_step, strain_limit - self.strain)
         umax = max(vmax, _max_relative_speed(r_closed, vel, pairs))
         if umax > 0:
             t_cap = min(t_cap, cfg.max_displacement / umax)
-        closed, r_all = self.last[4], self.last[5]
+        closed, r_all = self.last.closed, self.last.r_all
         held_keys = _keys(pairs[res.active], self.n)
         start = (self.x, self.strain, self._disp_since_build, self.pending_key)
         for _ in range(STEP_RETRIES):
@@ -362,13 +380,13 @@ class Simulation:
     def jammed_forces(self):
         """(pairs (Nc, 2), f0 (Nc,)) of the jammed state found by the last solve:
         the support of the self-stress, renormalised to unit norm."""
-        pairs, res = self.last[0], self.last[3]
+        pairs, res = self.last.pairs, self.last.result
         support = res.null_vector > self.config.lcp.force * res.null_vector.max()
         f0 = res.null_vector[support]
         return pairs[support], f0 / np.linalg.norm(f0)
 
     def snapshot_forces(self):
         """(pairs (Nc, 2), f (Nc,)) of the contacts carrying force in the last solve."""
-        pairs, res = self.last[0], self.last[3]
+        pairs, res = self.last.pairs, self.last.result
         keep = res.forces > 0
         return pairs[keep], res.forces[keep]
