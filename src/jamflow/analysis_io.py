@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from . import __version__
-from .io import atomic_write, read_header, read_samples
+from .io import StateFileError, atomic_write, read_header, read_samples
 from .network import build_network, coordination, stress
 from .prune import SINGULAR_TOL, analyze_operator
 
@@ -104,6 +104,8 @@ def flow_analysis(path, spectra_every: int = 0, force_tol: float = 1e-12,
     """
     header = read_header(path)
     _, samples = read_samples(path)
+    if not samples:
+        raise StateFileError(f"{path}: no flow snapshots (/samples); is it a shear-jam file?")
     rows, spectra = [], {}
     for k, st in enumerate(samples):
         f = np.asarray(st.forces, dtype=np.float64)

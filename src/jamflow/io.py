@@ -174,7 +174,7 @@ def _read_group(path, group: h5py.Group, dim: int, n: int) -> State:
 def _open(path):
     path = Path(path)
     if not path.is_file():
-        raise StateFileError(f"{path}: no such file")
+        raise StateFileError(f"{path}: no such file" if not path.exists() else f"{path}: not a regular file")
     try:
         return h5py.File(path, "r")
     except OSError:
