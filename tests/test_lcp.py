@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from jamflow.engine import EngineConfig, Simulation
-from jamflow.lcp import FactorCache, SPDFactor, restrict, solve_contact_forces
+from jamflow.geometry import Box
+from jamflow.lcp import FactorCache, LCPTolerances, SPDFactor, restrict, solve_contact_forces
 from jamflow.network import contact_operator
 from jamflow.packing import isotropic_packing
 
@@ -21,8 +22,7 @@ def random_operator(n_contacts=120, n=60, dim=2, seed=0):
 
 
 @pytest.mark.parametrize("dense", [True, False])
-def test_cache_solves_changed_sets_exactly(dense, monkeypatch):
-    monkeypatch.setattr("jamflow.lcp.PCG_SETUP", 0.0)  # force the CG path regardless of size
+def test_cache_solves_changed_sets_exactly(dense):
     pairs, normals = random_operator()
     n = 60
     N = contact_operator(pairs, normals, n, dense=dense)
@@ -31,7 +31,7 @@ def test_cache_solves_changed_sets_exactly(dense, monkeypatch):
     ref = np.sort(rng.choice(len(pairs), 80, replace=False))
     cache = FactorCache(max_changes=40, min_refresh=50)
     cache.store(keys[ref], SPDFactor(restrict(N, ref)))
-    cache.iteration_cost = 1.0
+    cache.iteration_cost = 1.0  # force the CG path regardless of size
     # current set: 10 reference contacts removed, 12 others added
     cur = np.sort(np.concatenate([ref[10:], np.setdiff1d(np.arange(len(pairs)), ref)[:12]]))
     M = restrict(N, cur)

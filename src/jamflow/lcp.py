@@ -87,12 +87,6 @@ overhead): the cost model below decides between CG and refactorising from
 operation counts only, so that runs are bit-for-bit reproducible."""
 
 
-PCG_SETUP = 1e7
-"""Cost, in the same flop units, of building the corrected preconditioner and
-running CG from Python; calibrated with benchmarks/factor_reuse.py (reuse pays at
-3D N = 1000, Nc ~ 2200, and not at 2D N = 1000 or 3D N = 256)."""
-
-
 class SPDFactor:
     """Factorisation of a symmetric positive (semi-)definite matrix (dense ndarray
     or sparse), with ``pivot_ratio`` = smallest / largest pivot (0 when the
@@ -270,8 +264,8 @@ class FactorCache:
         the cache does not fit (the caller then factorises)."""
         if self.factor is None or self.stale:
             return None
-        if self.factor.factor_cost < 4.0 * self.iteration_cost + PCG_SETUP:
-            return None  # refactorising is cheaper than setting up and running a few CG iterations
+        if self.factor.factor_cost < 4.0 * self.iteration_cost:
+            return None  # refactorising is cheaper than the few CG iterations a solve needs
         x = np.zeros_like(rhs)
         target = rtol * np.linalg.norm(rhs)
         if target == 0.0:
