@@ -16,10 +16,9 @@ shear (``LCPResult.jammed``).
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numba as nb
 import numpy as np
@@ -194,7 +193,7 @@ class Simulation:
         self.cache = FactorCache() if config.reuse_factor else None
         self.projection_cache = FactorCache() if config.reuse_factor else None
         # gaps are ~1e-6: a CG residual of 1e-6 of them is far below gap_tol
-        self._projection_tol = dataclasses.replace(config.lcp, cg_rtol=1e-6)
+        self._projection_tol = replace(config.lcp, cg_rtol=1e-6)
         self.projection_passes = 0
         self.time_solve = 0.0
         self.time_search = 0.0
@@ -255,12 +254,13 @@ class Simulation:
         self.max_gap_closed = max(self.max_gap_closed, float(np.abs(h[closed]).max()) if closed.any() else 0.0)
         n_vec = r / dist_all[closed, None]
         gamma = r[:, 0] * r[:, 1] / dist_all[closed]
-        warm = _member(_keys(pairs, self.n), self.active_keys)
+        keys = _keys(pairs, self.n)
+        warm = _member(keys, self.active_keys)
         t0 = time.perf_counter()
         N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
         res = solve_contact_forces(N, gamma, warm, self.config.lcp,
                                    apply_T=lambda f: apply_T(pairs, n_vec, f, self.n),
-                                   keys=_keys(pairs, self.n), cache=self.cache)
+                                   keys=keys, cache=self.cache)
         vel = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
         self.time_solve += time.perf_counter() - t0
         self.last = ForceSolve(pairs, r, dist_all[closed], res, closed, r_all, vel)

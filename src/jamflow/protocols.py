@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .engine import EngineConfig, EngineError, Simulation
+from .engine import Simulation
 from .io import State
 from .network import Stress, build_network, coordination, isostatic_count, stress
 
@@ -65,6 +65,7 @@ def run_stats(sim: Simulation, wall: float) -> dict:
         "kkt_min_w": sim.max_kkt["min_w"],
         "kkt_max_fw": sim.max_kkt["max_fw"],
         "max_overlap": sim.max_overlap,
+        "max_closed_gap": sim.max_gap_closed,
         "projection_fallbacks": sim.projection_fallbacks,
         "step_rejections": sim.step_rejections,
     }
@@ -172,7 +173,3 @@ def _flow_snapshot(sim: Simulation) -> State:
     attrs = {"p": st.p, "sigma": st.sigma, "mu": st.mu, "z": coord.z, "delta_z": coord.delta_z,
              "n_nonrattlers": coord.n_nonrattlers}
     return State(sim.x.copy(), sim.radii.copy(), sim.box, pairs, forces, attrs)
-
-
-__all__ = ["EngineConfig", "EngineError", "Progress", "Simulation", "TIMESERIES_COLUMNS", "sample_flow",
-           "shear_to_jam", "jammed_checks"]
