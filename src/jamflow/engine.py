@@ -32,6 +32,9 @@ PROJECTION_PASSES = 5
 STEP_RETRIES = 12
 """A step whose gap projection does not converge is redone with a quarter of its
 strain increment, at most this many times before the run fails."""
+PROJECTION_CG_RTOL = 1e-4
+"""Relative CG residual of a projection solve: the gaps it zeroes are <~1e-5 d,
+so the residual gap is <~1e-9 d before the next (Newton) pass squares it."""
 PROJECTION_AMPLIFICATION = 1e3
 """A projection moving particles by more than this many times the largest gap it
 corrects is ill-conditioned (nearly redundant held contacts) and is not applied."""
@@ -162,6 +165,16 @@ def _member(keys: np.ndarray, subset: np.ndarray) -> np.ndarray:
     return ref[pos] == keys
 
 
+def _lookup(keys: np.ndarray, ref_keys: np.ndarray, ref_values: np.ndarray) -> np.ndarray:
+    """values (P,) of keys (P,) in the table ref_keys (R,) -> ref_values (R,); 0 where absent."""
+    if ref_keys.size == 0:
+        return np.zeros(keys.shape)
+    order = np.argsort(ref_keys)
+    ref = ref_keys[order]
+    pos = np.searchsorted(ref, keys).clip(0, ref.size - 1)
+    return np.where(ref[pos] == keys, ref_values[order][pos], 0.0)
+
+
 def _keys(pairs: np.ndarray, n: int) -> np.ndarray:
     return pairs[:, 0] * n + pairs[:, 1]
 
@@ -189,11 +202,10 @@ class Simulation:
         self.max_overlap = 0.0
         self.projection_fallbacks = 0
         self.step_rejections = 0
-        # one cache per system: the force LCP and the gap projection see different contact sets
+        # one cache shared by the force LCP and the gap projection: their contact sets differ by
+        # a few contacts, which the cache absorbs as low-rank corrections
         self.cache = FactorCache() if config.reuse_factor else None
-        self.projection_cache = FactorCache() if config.reuse_factor else None
-        # gaps are ~1e-6: a CG residual of 1e-6 of them is far below gap_tol
-        self._projection_tol = replace(config.lcp, cg_rtol=1e-6)
+        self._projection_tol = replace(config.lcp, cg_rtol=PROJECTION_CG_RTOL)
         self.projection_passes = 0
         self.time_solve = 0.0
         self.time_search = 0.0
@@ -256,11 +268,14 @@ class Simulation:
         gamma = r[:, 0] * r[:, 1] / dist_all[closed]
         keys = _keys(pairs, self.n)
         warm = _member(keys, self.active_keys)
+        guess = None
+        if self.last is not None and not self.last.result.jammed:
+            guess = _lookup(keys, _keys(self.last.pairs, self.n), self.last.result.forces)
         t0 = time.perf_counter()
         N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
         res = solve_contact_forces(N, gamma, warm, self.config.lcp,
                                    apply_T=lambda f: apply_T(pairs, n_vec, f, self.n),
-                                   keys=keys, cache=self.cache)
+                                   keys=keys, cache=self.cache, guess=guess)
         vel = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
         self.time_solve += time.perf_counter() - t0
         self.last = ForceSolve(pairs, r, dist_all[closed], res, closed, r_all, vel)
@@ -358,10 +373,10 @@ class Simulation:
             fixed = held[near]
             keys = self.nbr_keys[near]
             res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self._projection_tol, fixed=fixed,
-                                       keys=keys, cache=self.projection_cache)
+                                       keys=keys, cache=self.cache)
             if res.jammed:
                 res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self._projection_tol, keys=keys,
-                                           cache=self.projection_cache)
+                                           cache=self.cache)
                 self.projection_fallbacks += 1
             dx = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
             if fixed.any() and np.abs(dx).max() > PROJECTION_AMPLIFICATION * np.abs(h[near]).max():

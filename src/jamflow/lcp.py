@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
@@ -227,7 +228,7 @@ class FactorCache:
             return y
 
         if new.size:
-            dense_rows = matrix[new] if isinstance(matrix, np.ndarray) else matrix[new].toarray()
+            dense_rows = matrix[new] if isinstance(matrix, np.ndarray) else _dense_columns(matrix, new).T  # symmetric
             ref_of_current = np.full(keys.size, -1)
             ref_of_current[known] = kept_ref
             t_idx, cur_idx = np.nonzero(dense_rows * known)
@@ -259,21 +260,25 @@ class FactorCache:
 
         return apply
 
-    def solve(self, matrix, rhs: np.ndarray, keys: np.ndarray, rtol: float) -> np.ndarray | None:
-        """PCG solution of matrix x = rhs to relative residual rtol, or None when
-        the cache does not fit (the caller then factorises)."""
+    def solve(self, matrix, rhs: np.ndarray, keys: np.ndarray, rtol: float,
+              x0: np.ndarray | None = None) -> np.ndarray | None:
+        """PCG solution of matrix x = rhs to relative residual rtol, started
+        from x0 (default 0), or None when the cache does not fit (the caller
+        then factorises)."""
         if self.factor is None or self.stale:
             return None
         if self.factor.factor_cost < 4.0 * self.iteration_cost:
             return None  # refactorising is cheaper than the few CG iterations a solve needs
-        x = np.zeros_like(rhs)
         target = rtol * np.linalg.norm(rhs)
         if target == 0.0:
+            return np.zeros_like(rhs)
+        x = np.zeros_like(rhs) if x0 is None else x0.astype(np.float64, copy=True)
+        res = rhs - matrix @ x if x0 is not None else rhs.copy()
+        if np.linalg.norm(res) <= target:
             return x
         precondition = self._preconditioner(matrix, keys)
         if precondition is None:
             return None
-        res = rhs.copy()
         z = precondition(res)
         p = z.copy()
         rz = res @ z
@@ -298,17 +303,60 @@ class FactorCache:
         return None
 
 
+@nb.njit(cache=True)
+def _principal_csc(indptr, indices, data, idx, n):
+    """CSC arrays of the principal submatrix on the sorted indices idx (rows
+    stay sorted: the renumbering is monotone)."""
+    new = np.full(n, -1, dtype=np.int64)
+    for k in range(idx.size):
+        new[idx[k]] = k
+    out_ptr = np.zeros(idx.size + 1, dtype=np.int64)
+    for k in range(idx.size):
+        c = idx[k]
+        count = 0
+        for t in range(indptr[c], indptr[c + 1]):
+            if new[indices[t]] >= 0:
+                count += 1
+        out_ptr[k + 1] = out_ptr[k] + count
+    out_idx = np.empty(out_ptr[-1], dtype=np.int64)
+    out_val = np.empty(out_ptr[-1])
+    for k in range(idx.size):
+        c = idx[k]
+        u = out_ptr[k]
+        for t in range(indptr[c], indptr[c + 1]):
+            row = new[indices[t]]
+            if row >= 0:
+                out_idx[u] = row
+                out_val[u] = data[t]
+                u += 1
+    return out_ptr, out_idx, out_val
+
+
+def _dense_columns(matrix, cols: np.ndarray) -> np.ndarray:
+    """Columns cols (k,) of a sparse matrix as a dense (n, k) array."""
+    csc = matrix if sp.isspmatrix_csc(matrix) else sp.csc_matrix(matrix)
+    out = np.zeros((csc.shape[0], cols.size))
+    for t, c in enumerate(cols):
+        lo, hi = csc.indptr[c], csc.indptr[c + 1]
+        out[csc.indices[lo:hi], t] = csc.data[lo:hi]
+    return out
+
+
 def restrict(matrix, idx: np.ndarray):
-    """Principal submatrix matrix[idx][:, idx] (dense below DENSE_LIMIT)."""
+    """Principal submatrix matrix[idx][:, idx] for sorted idx (dense below DENSE_LIMIT)."""
     if isinstance(matrix, np.ndarray):
         return matrix[np.ix_(idx, idx)]
-    sub = matrix[idx][:, idx]
-    return sub.toarray() if idx.size <= DENSE_LIMIT else sub.tocsc()
+    csc = matrix if sp.isspmatrix_csc(matrix) else sp.csc_matrix(matrix)
+    csc.sort_indices()
+    ptr, rows, vals = _principal_csc(csc.indptr, csc.indices, csc.data, np.asarray(idx, dtype=np.int64), csc.shape[0])
+    sub = sp.csc_matrix((vals, rows, ptr), shape=(idx.size, idx.size))
+    return sub.toarray() if idx.size <= DENSE_LIMIT else sub
 
 
 def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
                          tol: LCPTolerances = LCPTolerances(), fixed: np.ndarray | None = None,
-                         apply_T=None, keys: np.ndarray | None = None, cache: FactorCache | None = None) -> LCPResult:
+                         apply_T=None, keys: np.ndarray | None = None, cache: FactorCache | None = None,
+                         guess: np.ndarray | None = None) -> LCPResult:
     """Solve the LCP on the closed contacts.
 
     N: (Nc, Nc) operator T^t T of the closed contacts, dense or sparse. g: (Nc,)
@@ -319,6 +367,8 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
     directly (sqrt(s.N s) loses half the digits). keys (Nc,) and cache: reuse
     a factorisation from earlier solves (see FactorCache); a fresh one, with
     the exact singularity analysis, is made whenever the cached one fails.
+    guess: (Nc,) starting forces of the cached (CG) solves, e.g. the last
+    step's forces; later iterations start from the previous iterate.
     """
     nc = N.shape[0]
     fixed = np.zeros(nc, dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool).copy()
@@ -327,13 +377,14 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
     excluded = np.zeros(nc, dtype=bool)
     gscale = float(np.abs(g).max()) if nc and np.abs(g).max() > 0 else 1.0
     f = np.zeros(nc)
+    start = np.zeros(nc) if guess is None else np.asarray(guess, dtype=np.float64)
     n_redundant = 0
     for iteration in range(tol.max_iter):
         idx = np.flatnonzero(active)
         f[:] = 0.0
         if idx.size:
             sub = restrict(N, idx)
-            x = cache.solve(sub, -g[idx], keys[idx], tol.cg_rtol) if cache is not None else None
+            x = cache.solve(sub, -g[idx], keys[idx], tol.cg_rtol, start[idx]) if cache is not None else None
             if x is not None:
                 f[idx] = x
             else:
@@ -368,6 +419,7 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
                     continue
             if x is None:
                 f[idx] = fac.solve(-g[idx])
+            start = f.copy()
             free_f = np.where(fixed[idx], np.inf, f[idx])
             if free_f.min() < -tol.force * max(np.abs(f[idx]).max(), 0.0):
                 active[idx[np.argmin(free_f)]] = False

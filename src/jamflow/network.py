@@ -120,37 +120,57 @@ def _incidence(pairs, n_particles):
 
 
 @nb.njit(cache=True)
-def _operator_triplets(pairs, normals, n_particles):
+def _operator_csc(pairs, normals, n_particles):
+    """N = T^t T of the contacts as CSC arrays (indptr, indices, data), rows
+    sorted within each column: N_aa = 2 and, for contacts a != b sharing one
+    particle, N_ab = (+-n_a).(+-n_b)."""
     start, contact, sign = _incidence(pairs, n_particles)
-    total = 0
-    for i in range(n_particles):
-        k = start[i + 1] - start[i]
-        total += k * k
-    rows = np.empty(total, dtype=np.int64)
-    cols = np.empty(total, dtype=np.int64)
-    vals = np.empty(total)
+    nc = pairs.shape[0]
     dim = normals.shape[1]
-    t = 0
-    for i in range(n_particles):
-        for p in range(start[i], start[i + 1]):
-            a = contact[p]
+    indptr = np.zeros(nc + 1, dtype=np.int64)
+    for a in range(nc):
+        i, j = pairs[a, 0], pairs[a, 1]
+        indptr[a + 1] = indptr[a] + (start[i + 1] - start[i]) + (start[j + 1] - start[j]) - 1
+    indices = np.empty(indptr[nc], dtype=np.int64)
+    data = np.empty(indptr[nc])
+    for a in range(nc):
+        t = indptr[a]
+        indices[t] = a
+        data[t] = 2.0
+        t += 1
+        for side in range(2):
+            i = pairs[a, side]
+            sa = -1.0 if side == 0 else 1.0
             for q in range(start[i], start[i + 1]):
                 b = contact[q]
+                if b == a:
+                    continue
                 dot = 0.0
                 for k in range(dim):
                     dot += normals[a, k] * normals[b, k]
-                rows[t] = a
-                cols[t] = b
-                vals[t] = sign[p] * sign[q] * dot
+                indices[t] = b
+                data[t] = sa * sign[q] * dot
                 t += 1
-    return rows, cols, vals
+        lo = indptr[a]
+        for u in range(lo + 1, t):  # insertion sort of the short column
+            row, val = indices[u], data[u]
+            v = u - 1
+            while v >= lo and indices[v] > row:
+                indices[v + 1] = indices[v]
+                data[v + 1] = data[v]
+                v -= 1
+            indices[v + 1] = row
+            data[v + 1] = val
+    return indptr, indices, data
 
 
 @nb.njit(cache=True)
-def _dense_from_triplets(rows, cols, vals, n):
+def _dense_from_csc(indptr, indices, data):
+    n = indptr.shape[0] - 1
     out = np.zeros((n, n))
-    for t in range(rows.shape[0]):
-        out[rows[t], cols[t]] += vals[t]
+    for a in range(n):
+        for t in range(indptr[a], indptr[a + 1]):
+            out[indices[t], a] = data[t]
     return out
 
 
@@ -159,11 +179,13 @@ def contact_operator(pairs: np.ndarray, normals: np.ndarray, n_particles: int, d
     (Nc, D): N_ab = sum over shared particles of (+-n_a).(+-n_b). Sparse CSC, or a
     dense ndarray when ``dense``."""
     nc = pairs.shape[0]
-    rows, cols, vals = _operator_triplets(np.ascontiguousarray(pairs, dtype=np.int64),
+    indptr, indices, data = _operator_csc(np.ascontiguousarray(pairs, dtype=np.int64),
                                           np.ascontiguousarray(normals, dtype=np.float64), n_particles)
     if dense:
-        return _dense_from_triplets(rows, cols, vals, nc)
-    return sp.csc_matrix((vals, (rows, cols)), shape=(nc, nc))
+        return _dense_from_csc(indptr, indices, data)
+    out = sp.csc_matrix((data, indices, indptr), shape=(nc, nc))
+    out.has_sorted_indices = True
+    return out
 
 
 @nb.njit(cache=True)
