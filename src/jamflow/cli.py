@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from .engine import EngineError
 from .geometry import GeometryError
@@ -165,6 +166,50 @@ def _add_analysis_parsers(sub) -> None:
     p.set_defaults(func=_cmd_flow_analysis)
 
 
+def _system(text: str) -> tuple[int, int, float]:
+    """'D,N,phi' -> (D, N, phi)."""
+    try:
+        d, n, phi = text.split(",")
+        return int(d), int(n), float(phi)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected D,N,phi (e.g. 2,32,0.82), got {text!r}") from None
+
+
+def _cmd_precision(args) -> int:
+    import json
+
+    from .analysis_io import write_csv
+    from .io import atomic_write
+    from .packing import validate_request
+    from .precision import markdown, run, summarize
+
+    seeds = _int_list(args.seeds)
+    if not seeds:
+        raise ValueError("--seeds: give at least one seed")
+    for dim, n, phi in args.system:
+        validate_request(dim, n, phi)
+    table = run(args.system, seeds)
+    summary = summarize(table)
+    meta = {"what": "float64 (sparse, dense) vs longdouble QR reference for p and omega_min^2 of N = T^t T",
+            "systems": json.dumps(args.system), "seeds": json.dumps(seeds), "summary": json.dumps(summary)}
+    write_csv(args.out, table, meta)
+    text = markdown(table, summary)
+    atomic_write(args.md, lambda tmp: Path(tmp).write_text(text))
+    print(f"{args.out}: {len(table)} networks; float64 p within {summary['rel_tol']:g} up to cond "
+          f"{summary['cond_at_tol']:.3g}")
+    return 0
+
+
+def _add_precision_parser(sub) -> None:
+    p = sub.add_parser("precision", help="numerical stress test: float64 vs longdouble p, omega_min near jamming")
+    p.add_argument("--system", type=_system, action="append", required=True,
+                   help="D,N,phi of a shear-jammed system (repeatable), e.g. 2,32,0.82")
+    p.add_argument("--seeds", required=True, help="comma-separated seeds of every system")
+    p.add_argument("--out", required=True, help="CSV table, one row per network")
+    p.add_argument("--md", required=True, help="markdown summary")
+    p.set_defaults(func=_cmd_precision)
+
+
 def _add_workflow_parsers(sub) -> None:
     from .workflow_cli import add_workflow_parser
 
@@ -190,6 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sample-every", type=float, required=True, help="strain between snapshots")
     p.set_defaults(func=_cmd_flow)
     _add_analysis_parsers(sub)
+    _add_precision_parser(sub)
     _add_workflow_parsers(sub)
     return parser
 

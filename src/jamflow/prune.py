@@ -18,6 +18,9 @@ Numerics (float64 throughout):
 - N is declared *singular* when omega_min^2 <= ``singular_tol`` * lambda_max
   (Gershgorin bound), default 1e-12: then p, sigma, mu are NaN and the flag is
   set. A jammed state (m = 0) has an exact self-stress and is always singular.
+- cond > ``COND_MAX_FLOAT64`` (1e10, measured by ``jamflow.precision``) sets
+  ``float64_unreliable`` and refuses the direct p, sigma, mu (NaN); p_deflated,
+  accurate to ~eps sqrt(cond), is kept.
 - p is also computed by a deflated solve (the lowest mode handled exactly,
   the rest by the factor): error ~ eps lambda_max / omega_2^2 instead of
   eps lambda_max / omega_min^2. ``p_rel_diff`` = |p - p_deflated| / |p| is the
@@ -39,6 +42,11 @@ from .io import State, read_state
 from .network import build_network, contact_counts, coordination, remove_rattlers, stress
 
 SINGULAR_TOL = 1e-12
+# Above this cond = lambda_max / omega_min^2 the direct float64 solve N^-1 gamma is refused:
+# ``float64_unreliable`` is set and p, sigma, mu are NaN (p_deflated is kept). Measured by
+# jamflow.precision against a longdouble QR reference: the direct p errs by <= 3e-17 cond,
+# i.e. 1e-6 relative at cond ~ 3e10 (README, "Numerical stress and bad input").
+COND_MAX_FLOAT64 = 1e10
 
 
 def default_m_grid(nc: int, n_prime: int, m_dense: int = 20, n_log: int = 25,
@@ -163,7 +171,7 @@ def deflated_solve(lu, mode: LowestMode, b: np.ndarray) -> np.ndarray:
 
 def analyze_operator(T: sp.spmatrix, r: np.ndarray, gamma: np.ndarray, volume: float, dim: int,
                      singular_tol: float = SINGULAR_TOL, v0: np.ndarray | None = None,
-                     want_spectrum: bool = False) -> tuple[dict, LowestMode]:
+                     want_spectrum: bool = False, cond_max: float = COND_MAX_FLOAT64) -> tuple[dict, LowestMode]:
     """p, sigma, mu, omega_min of the contact network with operator T (N*D, Nc).
 
     r, gamma: (Nc,) contact lengths [d] and affine shear rates [d]; volume Omega
@@ -172,6 +180,7 @@ def analyze_operator(T: sp.spmatrix, r: np.ndarray, gamma: np.ndarray, volume: f
     the record holds Nc, singular, omega_min2, omega_min, proj_gamma, lam_max_bound,
     cond, eig_iterations, p, p_residual, p_deflated, p_rel_diff, sigma, mu and,
     when ``want_spectrum``, "spectrum": all eigenvalues of N (dense eigvalsh).
+    cond > ``cond_max`` sets float64_unreliable and p, sigma, mu to NaN.
     """
     T = sp.csc_matrix(T)
     N = (T.T @ T).tocsc()
@@ -179,15 +188,16 @@ def analyze_operator(T: sp.spmatrix, r: np.ndarray, gamma: np.ndarray, volume: f
     lu = factor_spd(N)
     shift = 0.0
     if lu is None:  # exactly singular for SuperLU: shift off zero for the eigensolver
-        shift = max(singular_tol * lam_max, 1e-300) * 1e3
+        shift = max(singular_tol, 1e-15) * max(lam_max, 1e-300) * 1e3  # N + shift I must factor
     mode = lowest_mode(N, T, lu=None if shift else lu, v0=v0, shift=shift)
     singular = bool(lu is None or mode.lam <= singular_tol * lam_max)
+    cond = lam_max / mode.lam if mode.lam > 0 else float("inf")
     norm_g = np.linalg.norm(gamma)
     nan = float("nan")
     rec = dict(
         Nc=N.shape[0], singular=singular, omega_min2=mode.lam, omega_min=float(np.sqrt(max(mode.lam, 0.0))),
         proj_gamma=float(abs(mode.v @ gamma) / norm_g) if norm_g > 0 else nan,
-        lam_max_bound=lam_max, cond=lam_max / mode.lam if mode.lam > 0 else float("inf"),
+        lam_max_bound=lam_max, cond=cond, float64_unreliable=bool(cond > cond_max),
         eig_iterations=mode.iterations, p=nan, p_residual=nan, p_deflated=nan, p_rel_diff=nan,
         sigma=nan, mu=nan,
     )
@@ -199,6 +209,8 @@ def analyze_operator(T: sp.spmatrix, r: np.ndarray, gamma: np.ndarray, volume: f
         sigma = float(gamma @ x) / volume
         rec.update(p=p, p_residual=res, p_deflated=p_def, p_rel_diff=abs(p - p_def) / abs(p) if p else nan,
                    sigma=sigma, mu=sigma / p if p != 0 else nan)
+        if rec["float64_unreliable"]:
+            rec.update(p=nan, sigma=nan, mu=nan)
     if want_spectrum:
         rec["spectrum"] = sla.eigvalsh(N.toarray())
     return rec, mode

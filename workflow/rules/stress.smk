@@ -1,0 +1,22 @@
+# Numerical stress near jamming (issue #6): float64 p and omega_min of N = T^t T against a
+# longdouble reference, on pruned and approaching-jam states of small systems and an engineered
+# near-jammed ring. Justifies prune.COND_MAX_FLOAT64. Target: results/benchmarks/precision.csv.
+
+PRECISION_SOURCES = [str(SRC / name) for name in ("precision.py", "prune.py", "network.py", "engine.py", "lcp.py",
+                                                   "packing.py", "protocols.py", "geometry.py")]
+
+
+rule precision:
+    input: src=PRECISION_SOURCES
+    output:
+        csv="results/benchmarks/precision.csv",
+        md="results/benchmarks/precision.md",
+    log: "results/benchmarks/logs/precision.log"
+    params: systems="--system 2,32,0.82 --system 3,32,0.62", seeds="1,2,3"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    shell:
+        NUMBA_ENV + "{JF} precision {params.systems} --seeds {params.seeds} --out {output.csv} --md {output.md} "
+        "> {log} 2>&1"
