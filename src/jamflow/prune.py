@@ -249,8 +249,13 @@ def prune_state(state: State, m_grid=None, spectra_m=None, spectra: dict | None 
     largest removed f0~ component), n_underconstrained (non-rattlers of the jammed
     state left with < D+1 contacts), lam_max_bound, cond, eig_iterations, seconds.
     """
+    if state.attrs.get("jammed", True) is False:
+        raise ValueError(f"not a shear-jammed state (outcome {state.attrs.get('outcome', 'unjammed')}): "
+                         "its forces are not a self-stress, nothing to prune")
     jn = jammed_network(state)
     nc = jn.f0.size
+    if nc == 0:
+        raise ValueError("no contacts between non-rattlers: not a jammed state, nothing to prune")
     grid = default_m_grid(nc, jn.n_prime) if m_grid is None else np.unique(np.asarray(list(m_grid), dtype=np.int64))
     grid = grid[(grid >= 0) & (grid < nc)]
     wanted = set() if spectra_m is None else {int(m) for m in np.ravel(spectra_m)}
