@@ -57,6 +57,7 @@ include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/table.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/benchmarks.smk"
 include: "workflow/rules/stress.smk"
 
 
