@@ -210,6 +210,7 @@ class Simulation:
         self.time_solve = 0.0
         self.time_search = 0.0
         self.last: ForceSolve | None = None  # the last contact-force solve
+        self._separation_memo = None
         self._rebuild_neighbours()
 
     # -- geometry -------------------------------------------------------------------------
@@ -239,18 +240,22 @@ class Simulation:
         if drift > 0.9 * self.config.skin:
             self._rebuild_neighbours()
 
-    def _contacts(self, pairs: np.ndarray):
-        """(r (P, D), |r| (P,), n (P, D)) of pairs at the current positions."""
-        r = separations(self.x, pairs, self.box)
-        dist = np.linalg.norm(r, axis=1)
-        return r, dist, r / dist[:, None]
+    def _neighbour_separations(self):
+        """(r (P, D), |r| (P,)) of the neighbour pairs at the current positions,
+        computed once per (positions, strain, neighbour list): positions are
+        never modified in place, so the identity of self.x tells them apart."""
+        memo = self._separation_memo
+        if memo is None or memo[0] is not self.x or memo[1] != self.strain or memo[2] is not self.nbr:
+            r = separations(self.x, self.nbr, self.box)
+            memo = self._separation_memo = (self.x, self.strain, self.nbr, r, np.sqrt(np.einsum("ij,ij->i", r, r)))
+        return memo[3], memo[4]
 
     # -- one step --------------------------------------------------------------------------
     def forces(self):
         """Solve the LCP on the closed set at the current positions.
 
         Returns (closed pairs (Nc, 2), r (Nc, D), LCPResult)."""
-        r_all, dist_all, _ = self._contacts(self.nbr)
+        r_all, dist_all = self._neighbour_separations()
         h = dist_all - self.nbr_sigma
         hmin = float(h.min()) if h.size else 0.0
         self.max_overlap = max(self.max_overlap, -hmin)
@@ -348,7 +353,7 @@ class Simulation:
         settled = 1e-2 * self.config.gap_tol
         converged = False
         for attempt in range(PROJECTION_PASSES + 1):
-            r_all, dist_all, _ = self._contacts(self.nbr)
+            r_all, dist_all = self._neighbour_separations()
             h = dist_all - self.nbr_sigma
             if np.abs(h[held]).max(initial=0.0) < settled and h.min(initial=0.0) > -settled:
                 converged = True

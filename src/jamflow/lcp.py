@@ -145,7 +145,7 @@ class FactorCache:
     the reference set R removed, some new ones added) the preconditioner is the
     exact inverse of [[M0_KK, C], [C^t, M_WW]]: M0 the factored reference
     matrix, K = A & R kept, W = A - R new, C the coupling K-W (frozen when a new
-    contact is first seen). Removed contacts Q = R - A are eliminated with
+    contact is first seen, which keeps the preconditioner symmetric). Removed contacts Q = R - A are eliminated with
     M0_KK^-1 = (M0^-1)_KK - G (G_Q)^-1 G^t, G = M0^-1 E_Q, and new ones by a
     Schur complement; both need one factor solve per changed contact, cached
     for the life of the factor. CG then only has to absorb the positional
@@ -190,15 +190,13 @@ class FactorCache:
             col = self._removed[key] = self.factor.solve(e)
         return col
 
-    def _added_column(self, key: int, mine: np.ndarray, ref_rows: np.ndarray, values: np.ndarray) -> np.ndarray:
-        """M0^-1 of a new contact's coupling to R (entries ``values[mine]`` at
-        reference rows ``ref_rows[mine]``), frozen at first sight."""
-        col = self._added.get(key)
-        if col is None:
-            coupling = np.zeros(self.keys.size)
-            coupling[ref_rows[mine]] = values[mine]
-            col = self._added[key] = self.factor.solve(coupling)
-        return col
+    def _added_column(self, key: int, coupling: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(C, M0^-1 C) of a new contact: its coupling C (|R|,) to the reference
+        set, frozen at first sight so that the preconditioner stays symmetric."""
+        entry = self._added.get(key)
+        if entry is None:
+            entry = self._added[key] = (coupling, self.factor.solve(coupling))
+        return entry
 
     def _preconditioner(self, matrix, keys: np.ndarray):
         """Callable r -> P r on the current set, or None when it cannot be built."""
@@ -214,33 +212,33 @@ class FactorCache:
             return None
         sorted_keys_of_ref = np.empty(nref, dtype=np.int64)
         sorted_keys_of_ref[self._order] = self.keys
-        G = np.array([self._removed_column(q, int(sorted_keys_of_ref[q])) for q in removed_ref]).T.reshape(nref, -1)
+        G = np.zeros((nref, removed_ref.size))
+        for t, q in enumerate(removed_ref):
+            G[:, t] = self._removed_column(q, int(sorted_keys_of_ref[q]))
         try:
             GQ = sla.cho_factor(G[removed_ref], check_finite=False) if removed_ref.size else None
         except np.linalg.LinAlgError:
             return None
 
         def kept_inverse(b_ref):
-            """M0_KK^-1 applied to b given on R (zero off K); result on R."""
+            """M0_KK^-1 applied to b given on R; result on R (zero on the removed set)."""
             y = self.factor.solve(b_ref)
             if GQ is not None:
                 y = y - G @ sla.cho_solve(GQ, y[removed_ref], check_finite=False)
             return y
 
         if new.size:
-            dense_rows = matrix[new] if isinstance(matrix, np.ndarray) else _dense_columns(matrix, new).T  # symmetric
-            ref_of_current = np.full(keys.size, -1)
-            ref_of_current[known] = kept_ref
-            t_idx, cur_idx = np.nonzero(dense_rows * known)
-            C = sp.csc_matrix((dense_rows[t_idx, cur_idx], (ref_of_current[cur_idx], t_idx)), shape=(nref, new.size))
-            Z = np.empty((nref, new.size))
+            rows = matrix[new] if isinstance(matrix, np.ndarray) else _dense_columns(matrix, new).T  # symmetric
+            C = np.zeros((nref, new.size))
+            Z = np.zeros((nref, new.size))
             for t, a in enumerate(new):
-                Z[:, t] = self._added_column(int(keys[a]), t_idx == t, ref_of_current[cur_idx],
-                                             dense_rows[t_idx, cur_idx])
+                coupling = np.zeros(nref)
+                coupling[kept_ref] = rows[t, known]
+                C[:, t], Z[:, t] = self._added_column(int(keys[a]), coupling)
+            C[removed_ref] = 0.0
             if GQ is not None:
                 Z = Z - G @ sla.cho_solve(GQ, Z[removed_ref], check_finite=False)
-            Z[removed_ref] = 0.0
-            schur = dense_rows[:, new] - (C.T @ Z)
+            schur = rows[:, new] - C.T @ Z
             try:
                 S = sla.cho_factor(0.5 * (schur + schur.T), check_finite=False)
             except np.linalg.LinAlgError:
