@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,10 +24,13 @@ import h5py
 import numpy as np
 
 from . import __version__
-from .geometry import Box
+from .geometry import Box, GeometryError, max_overlap, separations
 from .network import check_pairs
 
 FORMAT = "jamflow-state/1"
+# A file written by the engine (root attr engine_overlap_tol) is refused when its particles
+# overlap by more than this many times that tolerance (the engine aborts at 1x).
+OVERLAP_SLACK = 2.0
 
 
 class StateFileError(ValueError):
@@ -138,16 +142,30 @@ def _fail(path, why) -> StateFileError:
     return StateFileError(f"{path}: not a valid jamflow state file ({why})")
 
 
-def _read_group(path, group: h5py.Group, dim: int, n: int) -> State:
+def _numeric(path, group, name, arr) -> np.ndarray:
+    if not isinstance(arr, np.ndarray) or arr.dtype.kind not in "fiu":
+        raise _fail(path, f"{group.name}/{name} is not a numeric array")
+    return arr
+
+
+def _read_group(path, group: h5py.Group, header: dict) -> State:
+    dim, n = header["dim"], header["n"]
+    if not isinstance(group, h5py.Group):
+        raise _fail(path, f"{group.name} is not a group")
     try:
-        positions = group["positions"][()]
-        radii = group["radii"][()]
-        lengths = group["box"][()]
-        pairs = group["contacts/pairs"][()]
-        forces = group["contacts/forces"][()]
-        strain = float(group.attrs["strain"])
+        arrays = {name: group[key][()] for name, key in (("positions", "positions"), ("radii", "radii"),
+                                                          ("box", "box"), ("pairs", "contacts/pairs"),
+                                                          ("forces", "contacts/forces"))}
+        strain = group.attrs["strain"]
     except KeyError as exc:
         raise _fail(path, f"missing {exc.args[0] if exc.args else 'entry'} in {group.name}") from None
+    except (TypeError, AttributeError):  # a group where a dataset belongs
+        raise _fail(path, f"{group.name} holds a group where a dataset belongs") from None
+    positions, radii, lengths, pairs, forces = (_numeric(path, group, k, v) for k, v in arrays.items())
+    try:
+        strain = float(strain)
+    except (TypeError, ValueError):
+        raise _fail(path, f"{group.name} attribute strain = {strain!r} is not a number") from None
     if positions.shape != (n, dim) or radii.shape != (n,) or lengths.shape != (dim,):
         raise _fail(path, f"shapes in {group.name} do not match n={n}, dim={dim}")
     for name, arr in (("positions", positions), ("radii", radii), ("box", lengths), ("forces", forces)):
@@ -167,8 +185,29 @@ def _read_group(path, group: h5py.Group, dim: int, n: int) -> State:
         raise _fail(path, str(exc)) from None
     if np.any(positions < 0) or np.any(positions >= lengths):
         raise _fail(path, f"positions in {group.name} lie outside the primary box")
+    _check_overlaps(path, group.name, positions.astype(np.float64), radii.astype(np.float64), box, pairs, header)
     attrs = {k: _decode(v) for k, v in group.attrs.items() if k not in ("strain", "le_offset")}
     return State(positions=positions, radii=radii, box=box, pairs=pairs, forces=forces, attrs=attrs)
+
+
+def _check_overlaps(path, where, positions, radii, box, pairs, header) -> None:
+    """Contacts of zero length are refused in every file; a file written by the engine
+    (root attr engine_overlap_tol) must also respect its own overlap tolerance."""
+    if pairs.shape[0]:
+        r = separations(positions, pairs, box)
+        zero = np.flatnonzero(np.einsum("ij,ij->i", r, r) == 0.0)
+        if zero.size:
+            i, j = pairs[zero[0]]
+            raise _fail(path, f"particles {i} and {j} of contact {zero[0]} in {where} coincide")
+    tol = header.get("engine_overlap_tol")
+    if isinstance(tol, (int, float)) and not isinstance(tol, bool) and tol > 0:
+        try:
+            overlap = max_overlap(positions, radii, box)
+        except GeometryError as exc:
+            raise _fail(path, f"{where}: {exc}") from None
+        if overlap > OVERLAP_SLACK * tol:
+            raise _fail(path, f"particles in {where} overlap by {overlap:.3g} d, beyond the engine's "
+                              f"overlap_tol {tol:g}")
 
 
 def _open(path):
@@ -181,9 +220,20 @@ def _open(path):
         raise _fail(path, "not readable as HDF5, truncated or foreign") from None
 
 
+@contextmanager
+def _reading(path):
+    """Open ``path``; HDF5 errors while reading (corrupt metadata or chunks) become StateFileError."""
+    try:
+        with _open(path) as h5:
+            yield h5
+    except (OSError, RuntimeError, KeyError) as exc:
+        raise _fail(path, f"corrupt HDF5 content: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") \
+            from None
+
+
 def read_header(path) -> dict:
     """Root attributes of a state file, validated."""
-    with _open(path) as h5:
+    with _reading(path) as h5:
         return _header(path, h5)
 
 
@@ -194,34 +244,42 @@ def _header(path, h5) -> dict:
     for key in ("dim", "n", "phi", "seed"):
         if key not in header:
             raise _fail(path, f"root attribute {key!r} missing")
-    if header["dim"] not in (2, 3):
-        raise _fail(path, f"dim = {header['dim']}")
+    if not isinstance(header["dim"], int) or header["dim"] not in (2, 3):
+        raise _fail(path, f"dim = {header['dim']!r}")
+    if not isinstance(header["n"], int) or isinstance(header["n"], bool) or header["n"] < 1:
+        raise _fail(path, f"n = {header['n']!r} is not a positive integer")
+    if not isinstance(header["phi"], (int, float)) or not np.isfinite(header["phi"]):
+        raise _fail(path, f"phi = {header['phi']!r} is not a finite number")
     return header
 
 
 def read_state(path, group: str = "state") -> tuple[dict, State]:
     """(header, State) of the group ``state`` or ``samples/<k>``."""
-    with _open(path) as h5:
+    with _reading(path) as h5:
         header = _header(path, h5)
         if group not in h5:
             raise _fail(path, f"no group /{group}")
-        return header, _read_group(path, h5[group], int(header["dim"]), int(header["n"]))
+        return header, _read_group(path, h5[group], header)
 
 
 def read_samples(path) -> tuple[dict, list[State]]:
     """(header, [State, ...]) of all /samples/<k>, in order."""
-    with _open(path) as h5:
+    with _reading(path) as h5:
         header = _header(path, h5)
         if "samples" not in h5:
             return header, []
         grp = h5["samples"]
+        if not isinstance(grp, h5py.Group):
+            raise _fail(path, "/samples is not a group")
+        if not all(k.isdigit() for k in grp.keys()):
+            raise _fail(path, f"/samples holds non-numeric keys {sorted(k for k in grp.keys() if not k.isdigit())}")
         keys = sorted(grp.keys(), key=int)
-        return header, [_read_group(path, grp[k], int(header["dim"]), int(header["n"])) for k in keys]
+        return header, [_read_group(path, grp[k], header) for k in keys]
 
 
 def read_table(path, name: str) -> np.ndarray | None:
     """Dataset /tables/<name>, or None when absent."""
-    with _open(path) as h5:
+    with _reading(path) as h5:
         _header(path, h5)
         key = f"tables/{name}"
         return h5[key][()] if key in h5 else None
