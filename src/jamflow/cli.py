@@ -6,7 +6,9 @@ the code detects) ends with one line ``jamflow: error: ...`` and exit code 2.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from .engine import EngineError
@@ -240,11 +242,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _exit_on_sigterm(signum, frame):
+    """SIGTERM (e.g. from Snakemake or a scheduler) unwinds like an exception, so the atomic
+    writers remove their temporary files; exit status 128 + 15."""
+    raise SystemExit(128 + signal.SIGTERM)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _exit_on_sigterm) if main_thread else None
     try:
         return args.func(args)
     except EXPECTED_ERRORS as exc:
         print(f"jamflow: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)

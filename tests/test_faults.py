@@ -1,0 +1,101 @@
+"""Faults: a shear-jam run killed by SIGTERM leaves nothing at (or next to) its output path
+(SIGKILL: test_runs_robustness.py); a Snakemake run of the smoke scene killed mid-run
+finishes with --rerun-incomplete and reproduces an uninterrupted run (slow: --run-slow)."""
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from test_runs_robustness import TIMING_ATTRS, _contents
+from test_workflow import SNAKEMAKE, _copy_repo, _snakemake
+
+
+def _start_long_run(out):
+    cmd = [sys.executable, "-m", "jamflow", "shear-jam", "--dim", "2", "--n", "32", "--phi", "0.70", "--seed", "1",
+           "--min-strain", "0", "--max-strain", "50", "--out", str(out)]
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def test_sigterm_run_leaves_no_file_and_no_traceback(tmp_path):
+    out = tmp_path / "terminated.h5"
+    proc = _start_long_run(out)
+    time.sleep(4.0)
+    assert proc.poll() is None, "the run finished before it could be terminated"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM
+    assert "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_sigterm_during_the_write_removes_the_temporary_file(tmp_path, monkeypatch):
+    """The handler turns SIGTERM into SystemExit, which atomic_write cleans up after."""
+    from jamflow import cli, io
+
+    def slow_write(tmp):
+        with open(tmp, "w") as fh:
+            fh.write("partial")
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)
+
+    monkeypatch.setattr(io, "write_states", lambda path, *a, **k: io.atomic_write(path, slow_write))
+    out = tmp_path / "x.h5"
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.82", "--seed", "1", "--min-strain", "0",
+                  "--max-strain", "1", "--out", str(out)])
+    assert exc.value.code == 128 + signal.SIGTERM
+    assert list(tmp_path.iterdir()) == []
+    assert signal.getsignal(signal.SIGTERM) is not cli._exit_on_sigterm  # restored after main
+
+
+def _tables(out):
+    """Numeric content of the smoke scene's tables, without timing columns and provenance."""
+    tables = {}
+    for path in sorted((out / "tables").glob("*.csv")):
+        df = pd.read_csv(path, comment="#")
+        tables[path.name] = df.drop(columns=[c for c in df.columns if "second" in c or "wall" in c or "time" in c])
+    return tables
+
+
+@pytest.mark.slow
+def test_killed_snakemake_resumes_with_rerun_incomplete(tmp_path):
+    ref = _copy_repo(tmp_path / "ref")
+    _snakemake(ref, "--config", "scene=smoke")
+    run = _copy_repo(tmp_path / "run")
+    proc = subprocess.Popen([str(SNAKEMAKE), "--cores", "2", "--config", "scene=smoke"], cwd=run,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    jam = run / "results" / "smoke" / "runs" / "jam"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(list(jam.rglob("*.h5"))) < 2:
+        time.sleep(0.5)
+    assert proc.poll() is None, "the workflow finished before it could be killed"
+    os.killpg(proc.pid, signal.SIGKILL)  # snakemake and every running job
+    proc.wait(timeout=30)
+    assert not (run / "results" / "smoke" / "summary.json").exists()
+    _snakemake(run, "--unlock", "--config", "scene=smoke")
+    _snakemake(run, "--rerun-incomplete", "--config", "scene=smoke")
+    a, b = ref / "results" / "smoke", run / "results" / "smoke"
+    states = sorted(p.relative_to(a) for p in a.rglob("*.h5"))
+    assert states == sorted(p.relative_to(b) for p in b.rglob("*.h5"))
+    for rel in states:
+        ca, cb = _contents(a / rel), _contents(b / rel)
+        assert ca.keys() == cb.keys(), rel
+        for key in ca:
+            if key.rsplit("@", 1)[-1] in TIMING_ATTRS:
+                continue
+            x, y = np.asarray(ca[key]), np.asarray(cb[key])
+            assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), (rel, key)
+    ta, tb = _tables(a), _tables(b)
+    assert ta.keys() == tb.keys() and ta
+    for name in ta:
+        pd.testing.assert_frame_equal(ta[name], tb[name], check_exact=False, rtol=1e-12, obj=name)
+    for k in range(1, 5):
+        assert (b / f"fig{k}.pdf").stat().st_size > 1000
+    leftovers = [p for p in b.rglob(".*.tmp")]
+    assert leftovers == []
