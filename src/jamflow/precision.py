@@ -222,7 +222,7 @@ RING_LIFT = np.array([0.0, 1.0, 0.3, -0.7, 0.0])
 
 def ring_network(delta: float) -> Net:
     """An engineered near-jammed network: five disks on a ring that wraps the
-    periodic square box once along its diagonal (period 5 d, L = 5/sqrt 2;
+    periodic square box once along its anti-diagonal (period 5 d, L = 5/sqrt 2;
     contacts i, i+1 and 0, 4 across the corner). Straight (delta = 0) the ring
     carries a positive self-stress that resists shear, <gamma|f0> != 0, like a
     one-chain shear-jammed state; moving the disks by delta * RING_LIFT normal to
