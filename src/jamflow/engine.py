@@ -211,6 +211,7 @@ class Simulation:
         self.time_search = 0.0
         self.last: ForceSolve | None = None  # the last contact-force solve
         self._separation_memo = None
+        self._last_projection = (np.zeros(0, dtype=np.int64), np.zeros(0))  # (keys, multipliers)
         self._rebuild_neighbours()
 
     # -- geometry -------------------------------------------------------------------------
@@ -377,8 +378,13 @@ class Simulation:
             N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
             fixed = held[near]
             keys = self.nbr_keys[near]
+            # the drift pattern changes little from step to step: the last multipliers (rescaled
+            # by the solver) start the CG
+            guess = _lookup(keys, *self._last_projection) if attempt == 0 else None
             res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self._projection_tol, fixed=fixed,
-                                       keys=keys, cache=self.cache)
+                                       keys=keys, cache=self.cache, guess=guess)
+            if attempt == 0:
+                self._last_projection = (keys, res.forces)
             if res.jammed:
                 res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self._projection_tol, keys=keys,
                                            cache=self.cache)

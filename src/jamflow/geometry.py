@@ -85,20 +85,17 @@ def wrap(positions: np.ndarray, box: Box) -> np.ndarray:
 
 
 @nb.njit(cache=True, inline="always")
-def min_image_kernel(dr, lengths, offset):
-    """Exact minimum image of the separation dr (D,) under Lees–Edwards shift.
+def min_image_inplace(dr, lengths, offset):
+    """Replace the separation dr (D,) by its exact minimum image under the
+    Lees–Edwards shift (in place: no allocation in the hot loops).
 
     Tries the nearest y image and its two neighbours; exact for boxes with
     aspect ratio L_x / L_y < 2.8 (all boxes this package builds are cubic).
     """
     dim = dr.shape[0]
     lx, ly = lengths[0], lengths[1]
-    best = np.empty(dim)
     for k in range(2, dim):
         dr[k] -= np.round(dr[k] / lengths[k]) * lengths[k]
-    rest = 0.0
-    for k in range(2, dim):
-        rest += dr[k] * dr[k]
     n0 = np.round(dr[1] / ly)
     best_r2 = np.inf
     bx = 0.0
@@ -113,11 +110,8 @@ def min_image_kernel(dr, lengths, offset):
             best_r2 = r2
             bx = dx
             by = dy
-    best[0] = bx
-    best[1] = by
-    for k in range(2, dim):
-        best[k] = dr[k]
-    return best
+    dr[0] = bx
+    dr[1] = by
 
 
 @nb.njit(cache=True)
@@ -125,12 +119,12 @@ def _pair_separations(x, pairs, lengths, offset):
     m = pairs.shape[0]
     dim = x.shape[1]
     out = np.empty((m, dim))
-    dr = np.empty(dim)
     for a in range(m):
         i, j = pairs[a, 0], pairs[a, 1]
+        row = out[a]
         for k in range(dim):
-            dr[k] = x[j, k] - x[i, k]
-        out[a] = min_image_kernel(dr, lengths, offset)
+            row[k] = x[j, k] - x[i, k]
+        min_image_inplace(row, lengths, offset)
     return out
 
 
@@ -153,10 +147,10 @@ def _pair_gap(x, radii, i, j, lengths, offset, dr):
     """Gap of pair (i, j) under the minimum image; dr (D,) is scratch space."""
     for k in range(x.shape[1]):
         dr[k] = x[j, k] - x[i, k]
-    r = min_image_kernel(dr, lengths, offset)
+    min_image_inplace(dr, lengths, offset)
     dist = 0.0
     for k in range(x.shape[1]):
-        dist += r[k] * r[k]
+        dist += dr[k] * dr[k]
     return np.sqrt(dist) - radii[i] - radii[j]
 
 

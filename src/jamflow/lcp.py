@@ -179,7 +179,8 @@ class FactorCache:
         self.iteration_cost = factor.solve_cost + 2.0 * nnz + CALL_OVERHEAD
         self.stale = False
         self._removed = {}  # key -> M0^-1 e_key, (|R|,)
-        self._added = {}  # key -> M0^-1 of its coupling to R, (|R|,)
+        self._added = {}  # key -> (its coupling C to R, M0^-1 C), both (|R|,)
+        self._last_preconditioner = (None, None)  # (keys, callable) of the last one built
         self.n_factor += 1
 
     def _removed_column(self, ref_pos: int, key: int) -> np.ndarray:
@@ -195,7 +196,7 @@ class FactorCache:
         set, frozen at first sight so that the preconditioner stays symmetric."""
         entry = self._added.get(key)
         if entry is None:
-            entry = self._added[key] = (coupling, self.factor.solve(coupling))
+            entry = self._added[key] = (coupling.copy(), self.factor.solve(coupling))
         return entry
 
     def _preconditioner(self, matrix, keys: np.ndarray):
@@ -230,11 +231,10 @@ class FactorCache:
         if new.size:
             rows = matrix[new] if isinstance(matrix, np.ndarray) else _dense_columns(matrix, new).T  # symmetric
             C = np.zeros((nref, new.size))
+            C[kept_ref] = rows[:, known].T
             Z = np.zeros((nref, new.size))
             for t, a in enumerate(new):
-                coupling = np.zeros(nref)
-                coupling[kept_ref] = rows[t, known]
-                C[:, t], Z[:, t] = self._added_column(int(keys[a]), coupling)
+                C[:, t], Z[:, t] = self._added_column(int(keys[a]), C[:, t])
             C[removed_ref] = 0.0
             if GQ is not None:
                 Z = Z - G @ sla.cho_solve(GQ, Z[removed_ref], check_finite=False)
@@ -270,11 +270,20 @@ class FactorCache:
         target = rtol * np.linalg.norm(rhs)
         if target == 0.0:
             return np.zeros_like(rhs)
-        x = np.zeros_like(rhs) if x0 is None else x0.astype(np.float64, copy=True)
-        res = rhs - matrix @ x if x0 is not None else rhs.copy()
+        x, res = np.zeros_like(rhs), rhs.copy()
+        if x0 is not None and x0.any():
+            # the multiple of x0 closest to the solution in the energy norm (never worse than 0 or x0)
+            m0 = matrix @ x0
+            scale = float(x0 @ rhs) / float(x0 @ m0) if x0 @ m0 > 0 else 0.0
+            x, res = scale * x0, rhs - scale * m0
         if np.linalg.norm(res) <= target:
             return x
-        precondition = self._preconditioner(matrix, keys)
+        last_keys, precondition = self._last_preconditioner
+        if last_keys is None or not np.array_equal(last_keys, keys):
+            # the preconditioner depends on the matrix only through the new contacts' rows, which
+            # move little between solves on the same set (a projection, then the next force solve)
+            precondition = self._preconditioner(matrix, keys)
+            self._last_preconditioner = (keys.copy(), precondition)
         if precondition is None:
             return None
         z = precondition(res)

@@ -21,7 +21,7 @@ import numba as nb
 import numpy as np
 from scipy.optimize import minimize
 
-from .geometry import Box, gaps, min_image_kernel, neighbour_pairs, wrap
+from .geometry import Box, gaps, min_image_inplace, neighbour_pairs, wrap
 
 SMALL_RADIUS = 0.5
 SIZE_RATIO = 1.4
@@ -65,7 +65,8 @@ def _soft_energy_grad(x, radii, pairs, lengths, offset):
     energy = 0.0
     for a in range(pairs.shape[0]):
         i, j = pairs[a, 0], pairs[a, 1]
-        dr = min_image_kernel(x[j] - x[i], lengths, offset)
+        dr = x[j] - x[i]
+        min_image_inplace(dr, lengths, offset)
         dist = np.sqrt(np.sum(dr * dr))
         overlap = radii[i] + radii[j] - dist
         if overlap > 0:
