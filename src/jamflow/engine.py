@@ -32,6 +32,10 @@ PROJECTION_PASSES = 5
 STEP_RETRIES = 12
 """A step whose gap projection does not converge is redone with a quarter of its
 strain increment, at most this many times before the run fails."""
+PROJECTION_SETTLED = 0.1
+"""The projection stops once every held gap and every overlap is below this
+fraction of gap_tol; one Newton pass usually reaches it (its residual is the
+square of a drift of <~5e-6 d)."""
 PROJECTION_CG_RTOL = 1e-4
 """Relative CG residual of a projection solve: the gaps it zeroes are <~1e-5 d,
 so the residual gap is <~1e-9 d before the next (Newton) pass squares it."""
@@ -351,7 +355,7 @@ class Simulation:
         whether the result is acceptable."""
         t0 = time.perf_counter()
         held = _member(self.nbr_keys, held_keys) | (self.nbr_keys == self.pending_key)
-        settled = 1e-2 * self.config.gap_tol
+        settled = PROJECTION_SETTLED * self.config.gap_tol
         converged = False
         for attempt in range(PROJECTION_PASSES + 1):
             r_all, dist_all = self._neighbour_separations()
