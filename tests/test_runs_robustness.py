@@ -52,3 +52,17 @@ def test_killed_run_leaves_no_file(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_pruning_gives_the_same_bits_every_call():
+    """Lanczos used ARPACK's own random start: two calls differed in the last bits of omega_min2
+    (and two `jamflow prune` processes in their CSVs)."""
+    from jamflow.prune import prune_state
+    from jamflow.synthetic import soft_packing
+
+    state = soft_packing(32, 2, 0.86, seed=2)
+    for warm in (False, True):
+        a, b = (prune_state(state, [0, 5, 10, 15, 20], warm_start=warm).drop(columns="seconds") for _ in range(2))
+        for col in a.columns:
+            x, y = a[col].to_numpy(), b[col].to_numpy()
+            assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), col

@@ -129,7 +129,9 @@ def lowest_mode(N: sp.spmatrix, T: sp.spmatrix, lu=None, v0: np.ndarray | None =
     """omega_min^2 and its eigenvector by shift-invert Lanczos around ``-shift``.
 
     lu: factor of N + shift I (computed when None). shift > 0 keeps the operator
-    definite when N is singular. Tiny systems (Nc <= 3) use dense eigh.
+    definite when N is singular. Tiny systems (Nc <= 3) use dense eigh. Without v0
+    Lanczos starts from a fixed pseudo-random vector (seeded by Nc), so the same
+    input gives the same bits in every call and process.
     """
     n = N.shape[0]
     if n <= 3:
@@ -145,6 +147,8 @@ def lowest_mode(N: sp.spmatrix, T: sp.spmatrix, lu=None, v0: np.ndarray | None =
             return lu.solve(np.asarray(b, dtype=np.float64).ravel())
 
         op = spla.LinearOperator((n, n), matvec=solve, dtype=np.float64)
+        if v0 is None:  # ARPACK's own random start differs from call to call: results would too
+            v0 = np.random.default_rng(n).standard_normal(n)
         _, V = spla.eigsh(N, k=1, sigma=-shift, which="LM", OPinv=op, v0=v0, tol=tol)
         v = V[:, 0]
     v = v / np.linalg.norm(v)
