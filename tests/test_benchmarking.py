@@ -39,7 +39,7 @@ def test_accuracy_sweep_reference_error_is_exactly_zero():
     assert (coarse.err_p > 0).any(), "a 3x coarser step cap left the mean pressure bit-identical"
     summary = bm.accuracy_summary(runs)
     assert summary.seeds.tolist() == [2, 2]
-    assert summary.set_index("value").loc[3e-3, "max_err_p"] == 0.0
+    assert summary.set_index("value").loc[3e-3, "max_err_p"] == 0.0 == summary.set_index("value").loc[3e-3, "med_err_p"]
     assert summary.cpu_s.gt(0).all()
 
 
@@ -141,7 +141,7 @@ def test_scaling_cli_writes_every_file_atomically(tmp_path):
                "solve_share": 0.9, "window_cut": False}
         points.append(str(write_csv(tmp_path / f"D2_N{n}.csv", pd.DataFrame([row]), {})))
     stem = tmp_path / "out" / "scaling"
-    rc = bcli.main(["--config", str(ROOT / "config" / "benchmarks.yaml"), "scaling", "--points", *points,
+    rc = bcli.main(["--config", str(ROOT / "config" / "benchmarks.yaml"), "report", "scaling", "--in", *points,
                     "--out", str(stem)])
     assert rc == 0
     names = sorted(p.name for p in stem.parent.iterdir())

@@ -149,15 +149,16 @@ def accuracy_runs(case: dict, sweeps: dict, kind: str, repeats: int = 1, log=pri
 
 
 def accuracy_summary(runs: pd.DataFrame) -> pd.DataFrame:
-    """Per (kind, sweep, value): the largest relative error over seeds of each observable,
-    CPU seconds summed over seeds (each the min of its repeats), events summed."""
+    """Per (kind, sweep, value): the largest (max_err_*) and median (med_err_*) relative
+    error over seeds of each observable, CPU seconds summed over seeds (each the min of
+    its repeats), events summed."""
     err_cols = [c for c in runs.columns if c.startswith("err_")]
-    agg = {c: (c, lambda s: float(np.nanmax(s)) if s.notna().any() else float("nan")) for c in err_cols}
+    agg = {f"max_{c}": (c, lambda s: float(np.nanmax(s)) if s.notna().any() else float("nan")) for c in err_cols}
+    agg |= {f"med_{c}": (c, lambda s: float(np.nanmedian(s)) if s.notna().any() else float("nan")) for c in err_cols}
     agg |= {"cpu_s": ("cpu", "sum"), "events": ("events", "sum"), "seeds": ("seed", "count"),
             "default": ("default", "first"), "reference": ("reference", "first"),
             "deterministic": ("deterministic", "all")}
-    out = runs.groupby(["kind", "sweep", "value"], sort=False).agg(**agg).reset_index()
-    return out.rename(columns={c: f"max_{c}" for c in err_cols})
+    return runs.groupby(["kind", "sweep", "value"], sort=False).agg(**agg).reset_index()
 
 
 # ----------------------------------------------------------------------------- windows, 2. solver
