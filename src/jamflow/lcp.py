@@ -77,15 +77,28 @@ class LCPResult:
     kkt: dict
 
 
-DENSE_LIMIT = 400
+DENSE_LIMIT = 200
 """Active sets up to this size are factorised densely (LAPACK Cholesky); larger
-ones with a sparse LU (SuperLU, symmetric mode)."""
+ones with a sparse LU (SuperLU, symmetric mode). At 2D N = 256 (377 active
+contacts) the sparse path costs 5.4 CPU ms per event against 14.3 dense."""
 
 
-CALL_OVERHEAD = 2e5
-"""Fixed cost of one factorisation or solve call, in flops (Python and SciPy
-overhead): the cost model below decides between CG and refactorising from
-operation counts only, so that runs are bit-for-bit reproducible."""
+COST_NS = {
+    "call": 2.0e4,  # one factorisation or solve call: Python and SciPy overhead
+    "sparse_factor_fill": 0.36,  # per (column count of L)^2, summed over columns
+    "sparse_factor_nnz": 260.0,  # per nonzero of the matrix: ordering and symbolic analysis
+    "sparse_solve_nnz": 0.55,  # per nonzero of L + U
+    "sparse_solve_row": 39.0,  # per row
+    "dense_factor": 0.014,  # per n^3
+    "dense_solve": 0.6,  # per n^2
+    "matvec_nnz": 1.4,  # per stored entry of the matrix
+    "cg_iteration": 5.0e4,  # vector updates and the low-rank corrections of one PCG iteration
+}
+"""Modelled cost, in nanoseconds, of the linear-algebra steps: fitted to SuperLU
+(MMD ordering, symmetric mode) and LAPACK timings of N on the active sets of 2D
+and 3D flow states with N = 256 and 1000 on the 2-core development machine
+(single-threaded BLAS). CG versus refactorising is decided from this model,
+never from timings, so that a seed gives the same trajectory on every run."""
 
 
 class SPDFactor:
@@ -93,15 +106,15 @@ class SPDFactor:
     or sparse), with ``pivot_ratio`` = smallest / largest pivot (0 when the
     factorisation broke down): the pivots of an SPD matrix are bounded below by
     its smallest eigenvalue, so a tiny ratio flags an (exactly) singular matrix.
-    ``factor_cost`` and ``solve_cost`` estimate the work in flops."""
+    ``factor_cost`` and ``solve_cost`` are the modelled costs in ns (COST_NS)."""
 
     def __init__(self, matrix):
         self.matrix = matrix
         self.dense = isinstance(matrix, np.ndarray)
         if self.dense:
             n = matrix.shape[0]
-            self.factor_cost = n**3 / 3.0 + CALL_OVERHEAD
-            self.solve_cost = 2.0 * n * n + CALL_OVERHEAD
+            self.factor_cost = COST_NS["dense_factor"] * n**3 + COST_NS["call"]
+            self.solve_cost = COST_NS["dense_solve"] * n * n + COST_NS["call"]
             try:
                 self._chol = sla.cho_factor(matrix, lower=True, check_finite=False)
                 piv = np.diag(self._chol[0]) ** 2
@@ -115,8 +128,11 @@ class SPDFactor:
             piv = np.abs(self._lu.U.diagonal())
             self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
             col_counts = np.diff(self._lu.L.indptr).astype(np.float64)
-            self.factor_cost = float(col_counts @ col_counts) + CALL_OVERHEAD
-            self.solve_cost = 2.0 * (self._lu.L.nnz + self._lu.U.nnz) + CALL_OVERHEAD
+            n = matrix.shape[0]
+            self.factor_cost = (COST_NS["sparse_factor_fill"] * float(col_counts @ col_counts)
+                                + COST_NS["sparse_factor_nnz"] * matrix.nnz + COST_NS["call"])
+            self.solve_cost = (COST_NS["sparse_solve_nnz"] * (self._lu.L.nnz + self._lu.U.nnz)
+                               + COST_NS["sparse_solve_row"] * n + COST_NS["call"])
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         if self.dense:
@@ -176,7 +192,7 @@ class FactorCache:
         order = np.argsort(keys)
         self.keys, self._order, self.factor = keys[order], order, factor
         nnz = factor.matrix.size if factor.dense else factor.matrix.nnz
-        self.iteration_cost = factor.solve_cost + 2.0 * nnz + CALL_OVERHEAD
+        self.iteration_cost = factor.solve_cost + COST_NS["matvec_nnz"] * nnz + COST_NS["cg_iteration"]
         self.stale = False
         self._removed = {}  # key -> M0^-1 e_key, (|R|,)
         self._added = {}  # key -> (its coupling C to R, M0^-1 C), both (|R|,)
