@@ -65,6 +65,8 @@ def _tables(out):
 
 @pytest.mark.slow
 def test_killed_snakemake_resumes_with_rerun_incomplete(tmp_path):
+    (tmp_path / "ref").mkdir()
+    (tmp_path / "run").mkdir()
     ref = _copy_repo(tmp_path / "ref")
     _snakemake(ref, "--config", "scene=smoke")
     run = _copy_repo(tmp_path / "run")
@@ -87,7 +89,8 @@ def test_killed_snakemake_resumes_with_rerun_incomplete(tmp_path):
         ca, cb = _contents(a / rel), _contents(b / rel)
         assert ca.keys() == cb.keys(), rel
         for key in ca:
-            if key.rsplit("@", 1)[-1] in TIMING_ATTRS:
+            # timing attrs differ, and so does the sha256 of an input file that holds them
+            if key.rsplit("@", 1)[-1] in TIMING_ATTRS | {"inputs"}:
                 continue
             x, y = np.asarray(ca[key]), np.asarray(cb[key])
             assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), (rel, key)
