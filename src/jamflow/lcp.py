@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg.lapack import dpotrf, dpotrs
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -115,11 +116,12 @@ class SPDFactor:
             n = matrix.shape[0]
             self.factor_cost = COST_NS["dense_factor"] * n**3 + COST_NS["call"]
             self.solve_cost = COST_NS["dense_solve"] * n * n + COST_NS["call"]
-            try:
-                self._chol = sla.cho_factor(matrix, lower=True, check_finite=False)
-                piv = np.diag(self._chol[0]) ** 2
+            # LAPACK directly: the scipy.linalg wrappers cost more than the factorisation at small n
+            self._chol, info = dpotrf(matrix, lower=1, clean=0)
+            if info == 0:
+                piv = np.diag(self._chol) ** 2
                 self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
-            except np.linalg.LinAlgError:
+            else:  # not positive definite: the factorisation broke down
                 self._chol = None
                 self.pivot_ratio = 0.0
         else:
@@ -136,7 +138,7 @@ class SPDFactor:
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         if self.dense:
-            return sla.cho_solve(self._chol, rhs, check_finite=False)
+            return dpotrs(self._chol, rhs, lower=1)[0]
         return self._lu.solve(rhs)
 
     def null_vector(self) -> tuple[np.ndarray, float]:
@@ -368,7 +370,7 @@ def _dense_columns(matrix, cols: np.ndarray) -> np.ndarray:
 def restrict(matrix, idx: np.ndarray):
     """Principal submatrix matrix[idx][:, idx] for sorted idx (dense below DENSE_LIMIT)."""
     if isinstance(matrix, np.ndarray):
-        return matrix[np.ix_(idx, idx)]
+        return matrix.take(idx, axis=0).take(idx, axis=1)
     csc = matrix if sp.isspmatrix_csc(matrix) else sp.csc_matrix(matrix)
     csc.sort_indices()
     ptr, rows, vals = _principal_csc(csc.indptr, csc.indices, csc.data, np.asarray(idx, dtype=np.int64), csc.shape[0])
@@ -458,13 +460,16 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
 def _result(N, g, f, active, jammed, f0, iterations, n_redundant, fixed) -> LCPResult:
     f = np.where((f > 0) | fixed, f, 0.0)
     w = N @ f + g
-    gscale = float(np.abs(g).max()) if g.size and np.abs(g).max() > 0 else 1.0
-    fscale = float(f.max()) if f.size and f.max() > 0 else 1.0
+    gmax = float(np.abs(g).max()) if g.size else 0.0
+    fmax = float(f.max()) if f.size else 0.0
+    gscale = gmax if gmax > 0 else 1.0
+    fscale = fmax if fmax > 0 else 1.0
     free = ~fixed
+    f_free = f[free]
     kkt = {
-        "min_f": float(f[free].min() / fscale) if free.any() else 0.0,
-        "min_w": float(w.min() / gscale) if w.size else 0.0,
-        "max_fw": float(np.abs(f * w)[free].max() / (fscale * gscale)) if free.any() else 0.0,
+        "min_f": float(f_free.min()) / fscale if f_free.size else 0.0,
+        "min_w": float(w.min()) / gscale if w.size else 0.0,
+        "max_fw": float(np.abs(f_free * w[free]).max()) / (fscale * gscale) if f_free.size else 0.0,
         "iterations": iterations,
         "n_redundant": n_redundant,
     }
