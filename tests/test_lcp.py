@@ -82,3 +82,15 @@ def test_factor_reuse_does_not_change_the_trajectory():
         finals.append((sim.x.copy(), sim.events))
     assert finals[0][1] == finals[1][1]
     assert np.abs(finals[0][0] - finals[1][0]).max() < 1e-8
+
+
+def test_warm_start_far_from_the_solution_is_shed_completely():
+    # gaps g >= 0 with every contact warm: the solution is f = 0, reached by dropping the whole
+    # warm set one contact at a time (a 2D N = 256 projection fallback needed 500+ such changes)
+    pairs, normals = random_operator(n_contacts=600, n=300)
+    N = contact_operator(pairs, normals, 300)
+    g = np.random.default_rng(2).uniform(0.0, 1e-7, size=len(pairs))
+    res = solve_contact_forces(N, g, warm=np.ones(len(pairs), dtype=bool))
+    assert not res.jammed
+    assert np.all(res.forces == 0.0) and not res.active.any()
+    assert np.allclose(res.rates, g)

@@ -390,8 +390,8 @@ class Simulation:
             if attempt == 0:
                 self._last_projection = (keys, res.forces)
             if res.jammed:
-                res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self._projection_tol, keys=keys,
-                                           cache=self.cache)
+                # the held contacts carry a self-stress: release them and only remove overlaps
+                res = solve_contact_forces(N, h[near], h[near] < 0, self._projection_tol, keys=keys, cache=self.cache)
                 self.projection_fallbacks += 1
             dx = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
             if fixed.any() and np.abs(dx).max() > PROJECTION_AMPLIFICATION * np.abs(h[near]).max():

@@ -46,7 +46,8 @@ class LCPTolerances:
     pivot: an LU pivot below pivot * max pivot flags a singular N_AA.
     null: |T s| / |s| below null confirms a self-stress s.
     redundant: |<s|g>| <= redundant * |g_A| makes a self-stress redundant (no work).
-    max_iter: active-set changes allowed in one solve.
+    max_iter: active-set changes allowed in one solve beyond 2 Nc (a warm start
+    may have to shed or admit every contact once).
     cg_rtol: relative residual of a CG solve with a reused factor.
     """
 
@@ -404,7 +405,8 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
     f = np.zeros(nc)
     start = np.zeros(nc) if guess is None else np.asarray(guess, dtype=np.float64)
     n_redundant = 0
-    for iteration in range(tol.max_iter):
+    limit = tol.max_iter + 2 * nc
+    for iteration in range(limit):
         idx = np.flatnonzero(active)
         f[:] = 0.0
         if idx.size:
@@ -454,7 +456,7 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
         if cand.size == 0:
             return _result(N, g, f, active, False, None, iteration, n_redundant, fixed)
         active[cand[np.argmin(w[cand])]] = True
-    raise LCPError(f"contact-force active set did not converge in {tol.max_iter} changes (Nc = {nc})")
+    raise LCPError(f"contact-force active set did not converge in {limit} changes (Nc = {nc})")
 
 
 def _result(N, g, f, active, jammed, f0, iterations, n_redundant, fixed) -> LCPResult:
