@@ -344,9 +344,10 @@ def ci_width_table(fits: pd.DataFrame) -> pd.DataFrame:
 
 def precision_extrapolation(widths: pd.DataFrame, targets=(0.1, 0.05), n_ref: int = 300) -> pd.DataFrame:
     """Per quantity: width ~ c n^-1/2 fitted to the median widths (c = geometric mean of
-    width * sqrt(n)), the free log-log slope (NaN with fewer than 2 sizes), the width
-    predicted at n_ref states and the states needed for each target width,
-    n = (c / target)^2."""
+    width * sqrt(n)), the width predicted at n_ref states and the states needed for each
+    target width, n = (c / target)^2; next to them the free log-log fit width = A n^s
+    (NaN with fewer than 2 sizes) and its extrapolations (``*_free``). A free slope
+    shallower than -1/2 means the n^-1/2 extrapolation is optimistic."""
     rows = []
     for quantity, g in widths.groupby("quantity"):
         g = g[np.isfinite(g.width_median) & (g.width_median > 0)]
@@ -354,10 +355,15 @@ def precision_extrapolation(widths: pd.DataFrame, targets=(0.1, 0.05), n_ref: in
             continue
         n, w = g.n.to_numpy(float), g.width_median.to_numpy(float)
         c = float(np.exp(np.mean(np.log(w) + 0.5 * np.log(n))))
-        slope = float(np.polyfit(np.log(n), np.log(w), 1)[0]) if np.unique(n).size >= 2 else float("nan")
+        slope, log_a = np.polyfit(np.log(n), np.log(w), 1) if np.unique(n).size >= 2 else (np.nan, np.nan)
         row = {"quantity": quantity, "n_max": int(n.max()), "width_at_n_max": float(w[np.argmax(n)]),
-               "c_sqrt_n": c, "free_slope": slope, f"width_at_{n_ref}": c / math.sqrt(n_ref)}
+               "c_sqrt_n": c, f"width_at_{n_ref}": c / math.sqrt(n_ref)}
         row |= {f"n_for_width_{t:g}": int(math.ceil((c / t) ** 2)) for t in targets}
+        row |= {"free_slope": float(slope), f"width_at_{n_ref}_free": float(np.exp(log_a) * n_ref**slope)}
+        for t in targets:
+            log_n = (math.log(t) - log_a) / slope if np.isfinite(slope) and slope < 0 else float("nan")
+            row[f"n_for_width_{t:g}_free"] = float(math.ceil(math.exp(min(log_n, 700.0)))) if log_n == log_n \
+                else float("nan")
         rows.append(row)
     return pd.DataFrame(rows)
 
