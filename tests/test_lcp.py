@@ -94,3 +94,16 @@ def test_warm_start_far_from_the_solution_is_shed_completely():
     assert not res.jammed
     assert np.all(res.forces == 0.0) and not res.active.any()
     assert np.allclose(res.rates, g)
+
+
+def test_projection_lcp_that_used_to_cycle_converges():
+    # a gap projection of a 2D N = 256 flow at phi = 0.831 (449 held contacts, 2 free): admitting
+    # free contact 437 made the set singular with a self-stress only its own release removed, so it
+    # was admitted and dropped until the change limit (LCPError at strain 1.08 of the flow run)
+    import scipy.sparse as sp
+    from pathlib import Path
+    d = np.load(Path(__file__).parent / "data" / "lcp_cycle_2d_n256.npz")
+    N = sp.csc_matrix((d["data"], d["indices"], d["indptr"]), shape=tuple(d["shape"]))
+    res = solve_contact_forces(N, d["g"], d["warm"], LCPTolerances(cg_rtol=1e-4), fixed=d["fixed"], keys=d["keys"])
+    assert res.kkt["iterations"] <= 3 * 3  # the cycling contact is released CYCLE_TOGGLES times at most
+    assert np.all(res.forces[~d["fixed"]] >= 0)

@@ -358,6 +358,27 @@ def _principal_csc(indptr, indices, data, idx, n):
     return out_ptr, out_idx, out_val
 
 
+CYCLE_TOGGLES = 3
+"""A contact dropped this many times in one solve (re-admitted in between) makes
+the active set cycle: with CG solutions their sign decisions are only as good as
+cg_rtol, and a contact whose admission creates a self-stress that only its own
+release removes (a projection whose held contacts cannot all stay closed)
+would be admitted and dropped forever. It then stays out for the rest of the
+solve, whose remaining solves are exact factorisations; its residual w < 0 is
+kept in the KKT summary."""
+
+
+def _drop(a: int, active: np.ndarray, excluded: np.ndarray, toggles: np.ndarray, cache):
+    """Release contact a from the active set; returns the cache to use from now on
+    (None once a has cycled CYCLE_TOGGLES times, and then a is excluded)."""
+    active[a] = False
+    toggles[a] += 1
+    if toggles[a] >= CYCLE_TOGGLES:
+        excluded[a] = True
+        return None
+    return cache
+
+
 def _dense_columns(matrix, cols: np.ndarray) -> np.ndarray:
     """Columns cols (k,) of a sparse matrix as a dense (n, k) array."""
     csc = matrix if sp.isspmatrix_csc(matrix) else sp.csc_matrix(matrix)
@@ -405,6 +426,7 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
     f = np.zeros(nc)
     start = np.zeros(nc) if guess is None else np.asarray(guess, dtype=np.float64)
     n_redundant = 0
+    toggles = np.zeros(nc, dtype=np.int64)  # releases of each contact (see CYCLE_TOGGLES)
     limit = tol.max_iter + 2 * nc
     for iteration in range(limit):
         idx = np.flatnonzero(active)
@@ -442,14 +464,14 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
                         norm = np.linalg.norm(f0)
                         f0 = f0 / norm if norm > 0 else f0  # zero only for an inconsistent set of equalities
                         return _result(N, g, np.zeros(nc), active, True, f0, iteration, n_redundant, fixed)
-                    active[idx[np.argmin(np.where(free, s, np.inf))]] = False
+                    cache = _drop(idx[np.argmin(np.where(free, s, np.inf))], active, excluded, toggles, cache)
                     continue
             if x is None:
                 f[idx] = fac.solve(-g[idx])
             start = f.copy()
             free_f = np.where(fixed[idx], np.inf, f[idx])
             if free_f.min() < -tol.force * max(np.abs(f[idx]).max(), 0.0):
-                active[idx[np.argmin(free_f)]] = False
+                cache = _drop(idx[np.argmin(free_f)], active, excluded, toggles, cache)
                 continue
         w = N @ f + g
         cand = np.flatnonzero(~active & ~excluded & (w < -tol.rate * gscale))
