@@ -1,9 +1,10 @@
 """The dynamics does not depend on particle order, on a rigid translation, or on how the
-Lees–Edwards offset is represented (physics.md §7)."""
+Lees–Edwards offset is represented, and the mirror image x -> -x sheared with gammadot -> -gammadot
+is the mirror of the flow (physics.md §7)."""
 import numpy as np
 import pytest
 
-from jamflow.engine import Simulation
+from jamflow.engine import EngineConfig, Simulation
 from jamflow.geometry import Box, wrap
 from jamflow.packing import isotropic_packing
 from jamflow.protocols import shear_to_jam
@@ -47,3 +48,23 @@ def test_lees_edwards_offset_representation(reference):
     x, radii, box, ref = reference
     attrs = _jam(x, radii, Box(box.lengths, 1.0))
     _same(ref, attrs)
+
+
+def test_mirror_image_sheared_backwards(reference):
+    # x -> -x maps the flow v_x = y onto v_x = -y: the mirror configuration sheared with
+    # gammadot = -1 jams at the same strain, with the same contacts and the opposite shear stress
+    x, radii, box, ref = reference
+    mirror = wrap(x * np.array([-1.0, 1.0]), box)
+    _, attrs, _ = shear_to_jam(Simulation(mirror, radii, box, EngineConfig(shear_rate=-1.0)), 0.0, 1.0)
+    assert attrs["outcome"] == "jammed"
+    assert attrs["jam_strain"] == pytest.approx(ref["jam_strain"], rel=1e-6)
+    assert attrs["mu_star"] == pytest.approx(-ref["mu_star"], rel=1e-5)
+    assert attrs["n_contacts_nonrattler"] == ref["n_contacts_nonrattler"]
+
+
+def test_mirror_image_sheared_forwards_differs(reference):
+    # the same mirror configuration sheared the usual way is a different experiment: the test
+    # above can fail
+    x, radii, box, ref = reference
+    attrs = _jam(wrap(x * np.array([-1.0, 1.0]), box), radii, box)
+    assert attrs["outcome"] != "jammed" or abs(attrs["jam_strain"] - ref["jam_strain"]) > 1e-3 * ref["jam_strain"]

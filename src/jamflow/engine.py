@@ -63,6 +63,9 @@ class EngineConfig:
     reuse_factor: reuse factorisations across steps as PCG preconditioners
     (False: a fresh factorisation for every linear solve; same results to
     the solver tolerance).
+    shear_rate: +1 (gammadot = xi0 = 1, the units) or -1 (the mirror flow
+    v_x = -y). Simulation.strain counts elapsed time (it always grows); the box
+    strain, which sets the Lees-Edwards offset, moves by shear_rate per unit time.
     """
 
     max_strain_step: float = 1e-2
@@ -73,8 +76,11 @@ class EngineConfig:
     skin: float = 0.3
     lcp: LCPTolerances = field(default_factory=LCPTolerances)
     reuse_factor: bool = True
+    shear_rate: float = 1.0
 
     def __post_init__(self):
+        if self.shear_rate not in (1.0, -1.0) or isinstance(self.shear_rate, bool):
+            raise ValueError(f"engine setting shear_rate must be +1 or -1 (units gammadot = 1), got {self.shear_rate!r}")
         for name in ("max_strain_step", "max_displacement", "gap_tol", "overlap_tol", "hold_tol", "skin"):
             value = getattr(self, name)
             if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -96,10 +102,11 @@ class StepInfo:
 
 
 @nb.njit(cache=True)
-def _collision_time(r, vel, pairs, sigma, skip, t_max):
+def _collision_time(r, vel, pairs, sigma, skip, t_max, rate):
     """Smallest t in (0, t_max] with |r_a + u_a t| = sigma_a over pairs not skipped.
 
-    r: (P, D) separations, vel: (N, D) non-affine velocities, u_a = r_a,y e_x + V_j - V_i.
+    r: (P, D) separations, vel: (N, D) non-affine velocities, rate: the shear
+    rate (+1 or -1), u_a = rate r_a,y e_x + V_j - V_i.
     Returns (t, index) with index -1 when no collision happens before t_max.
     """
     best = t_max
@@ -115,7 +122,7 @@ def _collision_time(r, vel, pairs, sigma, skip, t_max):
         for k in range(dim):
             u = vel[j, k] - vel[i, k]
             if k == 0:
-                u += r[a, 1]
+                u += rate * r[a, 1]
             aa += u * u
             bb += r[a, k] * u
             cc += r[a, k] * r[a, k]
@@ -151,12 +158,12 @@ class ForceSolve:
     velocities: np.ndarray
 
 
-def _max_relative_speed(r: np.ndarray, vel: np.ndarray, pairs: np.ndarray) -> float:
-    """Largest relative speed |r_y e_x + V_j - V_i| over contacts (r (Nc, D))."""
+def _max_relative_speed(r: np.ndarray, vel: np.ndarray, pairs: np.ndarray, rate: float) -> float:
+    """Largest relative speed |rate r_y e_x + V_j - V_i| over contacts (r (Nc, D))."""
     if pairs.shape[0] == 0:
         return 0.0
     u = vel[pairs[:, 1]] - vel[pairs[:, 0]]
-    u[:, 0] += r[:, 1]
+    u[:, 0] += rate * r[:, 1]
     return float(np.sqrt((u * u).sum(axis=1)).max())
 
 
@@ -194,6 +201,7 @@ class Simulation:
         self.radii = np.ascontiguousarray(radii, dtype=np.float64)
         self.lengths = box.lengths.copy()
         self.strain = box.strain
+        self._strain0 = box.strain  # box strain = _strain0 + shear_rate * (strain - _strain0)
         self._box = box
         self.x = wrap(positions, box)
         self.n, self.dim = self.x.shape
@@ -226,8 +234,9 @@ class Simulation:
 
     def box_at(self, strain: float) -> Box:
         """The box at a given strain (rebuilt only when the strain changed)."""
-        if self._box.strain != strain:
-            self._box = Box(self.lengths, strain)
+        box_strain = strain if self.config.shear_rate > 0 else 2.0 * self._strain0 - strain
+        if self._box.strain != box_strain:
+            self._box = Box(self.lengths, box_strain)
         return self._box
 
     def _rebuild_neighbours(self):
@@ -275,7 +284,7 @@ class Simulation:
         r = r_all[closed]
         self.max_gap_closed = max(self.max_gap_closed, float(np.abs(h[closed]).max()) if closed.any() else 0.0)
         n_vec = r / dist_all[closed, None]
-        gamma = r[:, 0] * r[:, 1] / dist_all[closed]
+        gamma = self.config.shear_rate * r[:, 0] * r[:, 1] / dist_all[closed]  # affine gap opening rate
         keys = _keys(pairs, self.n)
         warm = _member(keys, self.active_keys)
         guess = None
@@ -306,7 +315,7 @@ class Simulation:
         vel = self.last.velocities
         vmax = float(np.abs(vel).max()) if vel.size else 0.0
         t_cap = min(cfg.max_strain_step, strain_limit - self.strain)
-        umax = max(vmax, _max_relative_speed(r_closed, vel, pairs))
+        umax = max(vmax, _max_relative_speed(r_closed, vel, pairs, cfg.shear_rate))
         if umax > 0:
             t_cap = min(t_cap, cfg.max_displacement / umax)
         closed, r_all = self.last.closed, self.last.r_all
@@ -314,11 +323,11 @@ class Simulation:
         start = (self.x, self.strain, self._disp_since_build, self.pending_key)
         for _ in range(STEP_RETRIES):
             t0 = time.perf_counter()
-            dt, which = _collision_time(r_all, vel, self.nbr, self.nbr_sigma, closed, t_cap)
+            dt, which = _collision_time(r_all, vel, self.nbr, self.nbr_sigma, closed, t_cap, cfg.shear_rate)
             self.time_search += time.perf_counter() - t0
             # move: affine flow from the start-of-step y, plus the non-affine velocity
             disp = vel * dt
-            disp[:, 0] += self.x[:, 1] * dt
+            disp[:, 0] += cfg.shear_rate * self.x[:, 1] * dt
             self.x = wrap(self.x + disp, self.box_at(self.strain + dt))
             self.strain += dt
             self._disp_since_build += vmax * dt
