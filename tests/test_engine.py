@@ -6,7 +6,7 @@ import pytest
 
 from jamflow.cli import main
 from jamflow.engine import EngineConfig, Simulation
-from jamflow.geometry import Box, max_overlap
+from jamflow.geometry import Box, max_overlap, separations, wrap
 from jamflow.network import build_network
 from jamflow.packing import PackingError, isotropic_packing
 from jamflow.protocols import sample_flow, shear_to_jam
@@ -125,3 +125,48 @@ def test_bad_arguments_give_one_clear_line(tmp_path, capsys, args, msg):
 def test_dimension_other_than_2_or_3_is_refused():
     with pytest.raises(PackingError):
         isotropic_packing(4, 16, 0.5, 1)
+
+
+# -- sparse active sets (> DENSE_LIMIT contacts): the factor cache, CG and the mirror flow --------
+
+@pytest.fixture(scope="module")
+def start256():
+    return isotropic_packing(2, 256, 0.80, 1)[:3]
+
+
+def _shear_to(x, radii, box, strain, between_steps=None, **config):
+    sim = Simulation(x, radii, box, EngineConfig(**config))
+    while sim.strain < strain:
+        sim.step(strain)
+        if between_steps:
+            between_steps(sim)
+    return sim
+
+
+def _max_distance(xa, xb, box):
+    n = len(xa)
+    pairs = np.c_[np.arange(n), np.arange(n) + n]
+    return float(np.linalg.norm(separations(np.vstack([xa, xb]), pairs, box), axis=1).max())
+
+
+def test_factor_cache_runs_cg_and_matches_fresh_factorisations(start256):
+    reuse = _shear_to(*start256, 0.02)
+    fresh = _shear_to(*start256, 0.02, reuse_factor=False)
+    assert reuse.cache.n_pcg > 100  # the CG path ran (dense sets, <= DENSE_LIMIT contacts, never use it)
+    assert reuse.events == fresh.events > 20
+    assert _max_distance(reuse.x, fresh.x, reuse.box) < 1e-9
+
+
+def test_sampling_the_forces_does_not_change_the_trajectory(start256):
+    plain = _shear_to(*start256, 0.01)
+    sampled = _shear_to(*start256, 0.01, between_steps=lambda sim: sim.forces())
+    assert np.array_equal(plain.x, sampled.x)
+
+
+def test_mirror_flow_of_a_sparse_system(start256):
+    # x -> -x with gammadot -> -gammadot, through the CG path
+    x, radii, box = start256
+    ref = _shear_to(x, radii, box, 0.02)
+    mirror = _shear_to(wrap(x * np.array([-1.0, 1.0]), box), radii, box, 0.02, shear_rate=-1.0)
+    assert mirror.events == ref.events
+    assert _max_distance(wrap(mirror.x * np.array([-1.0, 1.0]), ref.box), ref.x, ref.box) < 1e-9

@@ -102,8 +102,24 @@ def test_projection_lcp_that_used_to_cycle_converges():
     # was admitted and dropped until the change limit (LCPError at strain 1.08 of the flow run)
     import scipy.sparse as sp
     from pathlib import Path
+    from jamflow.lcp import CYCLE_TOGGLES
     d = np.load(Path(__file__).parent / "data" / "lcp_cycle_2d_n256.npz")
     N = sp.csc_matrix((d["data"], d["indices"], d["indptr"]), shape=tuple(d["shape"]))
-    res = solve_contact_forces(N, d["g"], d["warm"], LCPTolerances(cg_rtol=1e-4), fixed=d["fixed"], keys=d["keys"])
-    assert res.kkt["iterations"] <= 3 * 3  # the cycling contact is released CYCLE_TOGGLES times at most
-    assert np.all(res.forces[~d["fixed"]] >= 0)
+    for cache in (None, FactorCache()):
+        res = solve_contact_forces(N, d["g"], d["warm"], LCPTolerances(cg_rtol=1e-4), fixed=d["fixed"],
+                                   keys=d["keys"], cache=cache)
+        # released 2 CYCLE_TOGGLES times (re-admitted in between), then left out
+        assert res.kkt["iterations"] <= 4 * CYCLE_TOGGLES + 1
+        assert res.kkt["n_excluded"] == 1 and not res.active[437]
+        assert res.kkt["min_w"] < 0  # the residual of the left-out contact is reported, not hidden
+        assert np.all(res.forces[~d["fixed"]] >= 0)
+
+
+def test_force_solve_never_excludes():
+    # without equalities the anti-cycling rule only switches to exact, least-index choices
+    pairs, normals = random_operator(n_contacts=150, n=60)
+    N = contact_operator(pairs, normals, 60)
+    g = np.random.default_rng(3).normal(size=len(pairs))
+    res = solve_contact_forces(N, g, warm=np.ones(len(pairs), dtype=bool))
+    assert res.kkt["n_excluded"] == 0
+    assert res.jammed or res.kkt["min_w"] >= -1e-10

@@ -7,8 +7,8 @@ One step (physics.md §8):
 2. contact forces f on C from the LCP (``jamflow.lcp``), warm-started from the
    previous active set; V = T f;
 3. dt = min(next collision among open pairs, ``max_strain_step``,
-   ``max_displacement`` / max|V|); every particle moves by (y_i e_x + V_i) dt and
-   the strain grows by dt;
+   ``max_displacement`` / max|V|); every particle moves by
+   (shear_rate y_i e_x + V_i) dt and the strain (elapsed time) grows by dt;
 4. gap projection on the active contacts plus the colliding pair:
    dX = -T N^-1 h (minimum-norm displacement zeroing the gaps to first order).
 Shear jamming is detected by the LCP: a non-negative self-stress resisting the
@@ -34,11 +34,13 @@ STEP_RETRIES = 12
 strain increment, at most this many times before the run fails."""
 PROJECTION_SETTLED = 0.1
 """The projection stops once every held gap and every overlap is below this
-fraction of gap_tol; one Newton pass usually reaches it (its residual is the
-square of a drift of <~5e-6 d)."""
+fraction of gap_tol. With an exact solve one pass reaches it (the nonlinear
+residual of a drift of <~5e-6 d is ~1e-10 d, measured at 2D N = 32); a CG
+solve leaves its residual on top, so sparse sets often take a second pass."""
 PROJECTION_CG_RTOL = 1e-4
-"""Relative CG residual of a projection solve: the gaps it zeroes are <~1e-5 d,
-so the residual gap is <~1e-9 d before the next (Newton) pass squares it."""
+"""Relative 2-norm CG residual of a projection solve: the gaps it zeroes are
+<~5e-6 d each, so the gaps it leaves are ~1e-10-1e-9 d, removed by the next
+pass (measured: fewer solves per event than 1e-5 or 1e-6, 3D N = 1000)."""
 PROJECTION_AMPLIFICATION = 1e3
 """A projection moving particles by more than this many times the largest gap it
 corrects is ill-conditioned (nearly redundant held contacts) and is not applied."""
@@ -146,7 +148,8 @@ class ForceSolve:
 
     pairs (Nc, 2), r (Nc, D), dist (Nc,): the closed contacts; result: the LCP
     solution on them; closed (P,) bool: which neighbour pairs are closed;
-    r_all (P, D): separations of all neighbour pairs; velocities (N, D) = T f.
+    r_all (P, D): separations of all neighbour pairs; velocities (N, D) = T f;
+    at: (positions, strain, neighbour list) it was solved for (identities).
     """
 
     pairs: np.ndarray
@@ -156,6 +159,7 @@ class ForceSolve:
     closed: np.ndarray
     r_all: np.ndarray
     velocities: np.ndarray
+    at: tuple
 
 
 def _max_relative_speed(r: np.ndarray, vel: np.ndarray, pairs: np.ndarray, rate: float) -> float:
@@ -229,11 +233,13 @@ class Simulation:
     # -- geometry -------------------------------------------------------------------------
     @property
     def box(self) -> Box:
-        """The box at the current strain."""
+        """The box now (see box_at)."""
         return self.box_at(self.strain)
 
     def box_at(self, strain: float) -> Box:
-        """The box at a given strain (rebuilt only when the strain changed)."""
+        """The box at elapsed strain ``strain``: its own strain (the Lees-Edwards
+        offset) is the same for shear_rate = +1 and mirrored about the start for
+        -1 (rebuilt only when it changed)."""
         box_strain = strain if self.config.shear_rate > 0 else 2.0 * self._strain0 - strain
         if self._box.strain != box_strain:
             self._box = Box(self.lengths, box_strain)
@@ -268,7 +274,12 @@ class Simulation:
     def forces(self):
         """Solve the LCP on the closed set at the current positions.
 
-        Returns (closed pairs (Nc, 2), r (Nc, D), LCPResult)."""
+        Returns (closed pairs (Nc, 2), r (Nc, D), LCPResult). A second call at the
+        same state returns the first solve, so that sampling a run (which asks for
+        the forces) does not change its trajectory through the factor cache."""
+        last = self.last
+        if last is not None and last.at[0] is self.x and last.at[1] == self.strain and last.at[2] is self.nbr:
+            return last.pairs, last.r, last.result
         r_all, dist_all = self._neighbour_separations()
         h = dist_all - self.nbr_sigma
         hmin = float(h.min()) if h.size else 0.0
@@ -297,7 +308,7 @@ class Simulation:
                                    keys=keys, cache=self.cache, guess=guess)
         vel = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
         self.time_solve += time.perf_counter() - t0
-        self.last = ForceSolve(pairs, r, dist_all[closed], res, closed, r_all, vel)
+        self.last = ForceSolve(pairs, r, dist_all[closed], res, closed, r_all, vel, (self.x, self.strain, self.nbr))
         return pairs, r, res
 
     def step(self, strain_limit: float = np.inf) -> StepInfo:
@@ -313,7 +324,7 @@ class Simulation:
             self.max_kkt[key] = min(self.max_kkt[key], res.kkt[key])
         self.max_kkt["max_fw"] = max(self.max_kkt["max_fw"], res.kkt["max_fw"])
         vel = self.last.velocities
-        vmax = float(np.abs(vel).max()) if vel.size else 0.0
+        vmax = float(np.sqrt(np.einsum("ij,ij->i", vel, vel)).max()) if vel.size else 0.0  # fastest particle
         t_cap = min(cfg.max_strain_step, strain_limit - self.strain)
         umax = max(vmax, _max_relative_speed(r_closed, vel, pairs, cfg.shear_rate))
         if umax > 0:
@@ -401,6 +412,7 @@ class Simulation:
             if res.jammed:
                 # the held contacts carry a self-stress: release them and only remove overlaps
                 res = solve_contact_forces(N, h[near], h[near] < 0, self._projection_tol, keys=keys, cache=self.cache)
+                fixed = np.zeros_like(fixed)
                 self.projection_fallbacks += 1
             dx = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
             if fixed.any() and np.abs(dx).max() > PROJECTION_AMPLIFICATION * np.abs(h[near]).max():
@@ -410,7 +422,7 @@ class Simulation:
                 self.projection_fallbacks += 1
                 continue
             self.x = wrap(self.x + dx, self.box)
-            self._disp_since_build += float(np.abs(dx).max())
+            self._disp_since_build += float(np.sqrt(np.einsum("ij,ij->i", dx, dx)).max())
             self.projection_passes += 1
         self.time_solve += time.perf_counter() - t0
         return converged

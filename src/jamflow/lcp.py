@@ -68,7 +68,8 @@ class LCPResult:
     V = T f follow with ``jamflow.network.apply_T``).
     jammed: a feasible self-stress resisting shear was found; then null_vector
     (Nc,) is it, unit norm and non-negative (forces are then undefined: zeros).
-    kkt: min_f, min_w (relative), max_fw (relative), iterations, n_redundant.
+    kkt: min_f, min_w (relative), max_fw (relative), iterations, n_redundant,
+    n_excluded (contacts left out by the anti-cycling rule, CYCLE_TOGGLES).
     """
 
     forces: np.ndarray
@@ -184,9 +185,10 @@ class FactorCache:
 
     @property
     def refresh_after(self) -> int:
-        """CG iterations beyond which refactorising is cheaper than iterating:
-        the cost of one factorisation in units of one CG iteration (at least
-        ``min_refresh``)."""
+        """CG iterations of one solve beyond which the factor is marked stale:
+        half the cost of a factorisation in units of one CG iteration (so that a
+        solve or two at that count pays for the refactor), between
+        ``min_refresh`` and 60."""
         ratio = self.factor.factor_cost / (2.0 * self.iteration_cost) if self.factor is not None else 0.0
         return int(max(self.min_refresh, min(ratio, 60)))
 
@@ -359,24 +361,37 @@ def _principal_csc(indptr, indices, data, idx, n):
 
 
 CYCLE_TOGGLES = 3
-"""A contact dropped this many times in one solve (re-admitted in between) makes
-the active set cycle: with CG solutions their sign decisions are only as good as
-cg_rtol, and a contact whose admission creates a self-stress that only its own
-release removes (a projection whose held contacts cannot all stay closed)
-would be admitted and dropped forever. It then stays out for the rest of the
-solve, whose remaining solves are exact factorisations; its residual w < 0 is
-kept in the KKT summary."""
+"""Anti-cycling. Once a contact has been released this many times in one solve
+(re-admitted in between) the active set is cycling: with CG solutions the sign
+decisions are only as good as cg_rtol, and in a degenerate (singular) set the
+most-violated rule itself can cycle. The rest of the solve then uses exact
+factorisations and least-index choices (Bland's rule). In a problem with
+equalities (a gap projection) a contact released twice as often is left out of
+the rest of the solve: admitting it creates a self-stress with the held contacts
+that only its own release removes. Its w < 0 stays in the result (kkt min_w,
+n_excluded); the force solve never excludes and raises LCPError instead."""
 
 
-def _drop(a: int, active: np.ndarray, excluded: np.ndarray, toggles: np.ndarray, cache):
-    """Release contact a from the active set; returns the cache to use from now on
-    (None once a has cycled CYCLE_TOGGLES times, and then a is excluded)."""
-    active[a] = False
-    toggles[a] += 1
-    if toggles[a] >= CYCLE_TOGGLES:
-        excluded[a] = True
-        return None
-    return cache
+class _ActiveSetChoices:
+    """Which contact enters or leaves the active set, with the anti-cycling rule."""
+
+    def __init__(self, nc: int, may_exclude: bool):
+        self.releases = np.zeros(nc, dtype=np.int64)
+        self.may_exclude = may_exclude
+        self.cycling = False
+        self.n_excluded = 0
+
+    def pick(self, candidates: np.ndarray, score: np.ndarray) -> int:
+        """Among sorted contact indices, the one of lowest score (lowest index once cycling)."""
+        return int(candidates[0] if self.cycling else candidates[np.argmin(score)])
+
+    def release(self, a: int, active: np.ndarray, excluded: np.ndarray) -> None:
+        active[a] = False
+        self.releases[a] += 1
+        self.cycling |= bool(self.releases[a] >= CYCLE_TOGGLES)
+        if self.may_exclude and self.releases[a] >= 2 * CYCLE_TOGGLES:
+            excluded[a] = True
+            self.n_excluded += 1
 
 
 def _dense_columns(matrix, cols: np.ndarray) -> np.ndarray:
@@ -390,7 +405,8 @@ def _dense_columns(matrix, cols: np.ndarray) -> np.ndarray:
 
 
 def restrict(matrix, idx: np.ndarray):
-    """Principal submatrix matrix[idx][:, idx] for sorted idx (dense below DENSE_LIMIT)."""
+    """Principal submatrix matrix[idx][:, idx] for unique idx (sorted idx keep the
+    rows of a sparse result sorted); dense below DENSE_LIMIT."""
     if isinstance(matrix, np.ndarray):
         return matrix.take(idx, axis=0).take(idx, axis=1)
     csc = matrix if sp.isspmatrix_csc(matrix) else sp.csc_matrix(matrix)
@@ -426,11 +442,13 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
     f = np.zeros(nc)
     start = np.zeros(nc) if guess is None else np.asarray(guess, dtype=np.float64)
     n_redundant = 0
-    toggles = np.zeros(nc, dtype=np.int64)  # releases of each contact (see CYCLE_TOGGLES)
+    choices = _ActiveSetChoices(nc, may_exclude=bool(fixed.any()))
     limit = tol.max_iter + 2 * nc
     for iteration in range(limit):
         idx = np.flatnonzero(active)
         f[:] = 0.0
+        if choices.cycling:
+            cache = None  # exact solves from now on
         if idx.size:
             sub = restrict(N, idx)
             x = cache.solve(sub, -g[idx], keys[idx], tol.cg_rtol, start[idx]) if cache is not None else None
@@ -463,25 +481,28 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
                         f0[idx] = np.clip(s, 0.0, None)
                         norm = np.linalg.norm(f0)
                         f0 = f0 / norm if norm > 0 else f0  # zero only for an inconsistent set of equalities
-                        return _result(N, g, np.zeros(nc), active, True, f0, iteration, n_redundant, fixed)
-                    cache = _drop(idx[np.argmin(np.where(free, s, np.inf))], active, excluded, toggles, cache)
+                        return _result(N, g, np.zeros(nc), active, True, f0, iteration, n_redundant, fixed,
+                                       choices.n_excluded)
+                    loose = free & (s < 0)
+                    choices.release(choices.pick(idx[loose], s[loose]), active, excluded)
                     continue
             if x is None:
                 f[idx] = fac.solve(-g[idx])
             start = f.copy()
-            free_f = np.where(fixed[idx], np.inf, f[idx])
-            if free_f.min() < -tol.force * max(np.abs(f[idx]).max(), 0.0):
-                cache = _drop(idx[np.argmin(free_f)], active, excluded, toggles, cache)
+            pulling = ~fixed[idx] & (f[idx] < -tol.force * np.abs(f[idx]).max())
+            if pulling.any():
+                choices.release(choices.pick(idx[pulling], f[idx][pulling]), active, excluded)
                 continue
         w = N @ f + g
         cand = np.flatnonzero(~active & ~excluded & (w < -tol.rate * gscale))
         if cand.size == 0:
-            return _result(N, g, f, active, False, None, iteration, n_redundant, fixed)
-        active[cand[np.argmin(w[cand])]] = True
+            return _result(N, g, f, active, False, None, iteration, n_redundant, fixed, choices.n_excluded)
+        active[choices.pick(cand, w[cand])] = True
     raise LCPError(f"contact-force active set did not converge in {limit} changes (Nc = {nc})")
 
 
-def _result(N, g, f, active, jammed, f0, iterations, n_redundant, fixed) -> LCPResult:
+def _result(N, g, f, active, jammed, f0, iterations, n_redundant, fixed, n_excluded) -> LCPResult:
+    min_f_raw = float(f[~fixed].min()) if (~fixed).any() else 0.0  # before the tolerated negatives are zeroed
     f = np.where((f > 0) | fixed, f, 0.0)
     w = N @ f + g
     gmax = float(np.abs(g).max()) if g.size else 0.0
@@ -491,11 +512,12 @@ def _result(N, g, f, active, jammed, f0, iterations, n_redundant, fixed) -> LCPR
     free = ~fixed
     f_free = f[free]
     kkt = {
-        "min_f": float(f_free.min()) / fscale if f_free.size else 0.0,
+        "min_f": min_f_raw / fscale,
         "min_w": float(w.min()) / gscale if w.size else 0.0,
         "max_fw": float(np.abs(f_free * w[free]).max()) / (fscale * gscale) if f_free.size else 0.0,
         "iterations": iterations,
         "n_redundant": n_redundant,
+        "n_excluded": n_excluded,
     }
     return LCPResult(forces=f, active=active & ((f > 0) | fixed) if not jammed else active,
                      rates=w, jammed=jammed, null_vector=f0, kkt=kkt)

@@ -176,8 +176,8 @@ def _dense_from_csc(indptr, indices, data):
 
 def contact_operator(pairs: np.ndarray, normals: np.ndarray, n_particles: int, dense: bool = False):
     """N = T^t T (Nc, Nc) assembled directly from pairs (Nc, 2) and unit normals
-    (Nc, D): N_ab = sum over shared particles of (+-n_a).(+-n_b). Sparse CSC, or a
-    dense ndarray when ``dense``."""
+    (Nc, D): N_ab = sum over shared particles of (+-n_a).(+-n_b), so N_aa = 2 (the
+    normals must be unit vectors). Sparse CSC, or a dense ndarray when ``dense``."""
     nc = pairs.shape[0]
     indptr, indices, data = _operator_csc(np.ascontiguousarray(pairs, dtype=np.int64),
                                           np.ascontiguousarray(normals, dtype=np.float64), n_particles)
