@@ -149,7 +149,8 @@ class ForceSolve:
     pairs (Nc, 2), r (Nc, D), dist (Nc,): the closed contacts; result: the LCP
     solution on them; closed (P,) bool: which neighbour pairs are closed;
     r_all (P, D): separations of all neighbour pairs; velocities (N, D) = T f;
-    at: (positions, strain, neighbour list) it was solved for (identities).
+    keys (Nc,): the contacts' keys; at: (positions, strain, neighbour list) it
+    was solved for (identities).
     """
 
     pairs: np.ndarray
@@ -159,6 +160,7 @@ class ForceSolve:
     closed: np.ndarray
     r_all: np.ndarray
     velocities: np.ndarray
+    keys: np.ndarray
     at: tuple
 
 
@@ -188,6 +190,11 @@ def _lookup(keys: np.ndarray, ref_keys: np.ndarray, ref_values: np.ndarray) -> n
     ref = ref_keys[order]
     pos = np.searchsorted(ref, keys).clip(0, ref.size - 1)
     return np.where(ref[pos] == keys, ref_values[order][pos], 0.0)
+
+
+def _row_norms(a: np.ndarray) -> np.ndarray:
+    """Euclidean norm of each row of a (M, D), shape (M,)."""
+    return np.sqrt(np.einsum("ij,ij->i", a, a))
 
 
 def _keys(pairs: np.ndarray, n: int) -> np.ndarray:
@@ -267,7 +274,7 @@ class Simulation:
         memo = self._separation_memo
         if memo is None or memo[0] is not self.x or memo[1] != self.strain or memo[2] is not self.nbr:
             r = separations(self.x, self.nbr, self.box)
-            memo = self._separation_memo = (self.x, self.strain, self.nbr, r, np.sqrt(np.einsum("ij,ij->i", r, r)))
+            memo = self._separation_memo = (self.x, self.strain, self.nbr, r, _row_norms(r))
         return memo[3], memo[4]
 
     # -- one step --------------------------------------------------------------------------
@@ -296,11 +303,11 @@ class Simulation:
         self.max_gap_closed = max(self.max_gap_closed, float(np.abs(h[closed]).max()) if closed.any() else 0.0)
         n_vec = r / dist_all[closed, None]
         gamma = self.config.shear_rate * r[:, 0] * r[:, 1] / dist_all[closed]  # affine gap opening rate
-        keys = _keys(pairs, self.n)
+        keys = self.nbr_keys[closed]
         warm = _member(keys, self.active_keys)
         guess = None
         if self.last is not None and not self.last.result.jammed:
-            guess = _lookup(keys, _keys(self.last.pairs, self.n), self.last.result.forces)
+            guess = _lookup(keys, self.last.keys, self.last.result.forces)
         t0 = time.perf_counter()
         N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
         res = solve_contact_forces(N, gamma, warm, self.config.lcp,
@@ -308,7 +315,7 @@ class Simulation:
                                    keys=keys, cache=self.cache, guess=guess)
         vel = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
         self.time_solve += time.perf_counter() - t0
-        self.last = ForceSolve(pairs, r, dist_all[closed], res, closed, r_all, vel, (self.x, self.strain, self.nbr))
+        self.last = ForceSolve(pairs, r, dist_all[closed], res, closed, r_all, vel, keys, (self.x, self.strain, self.nbr))
         return pairs, r, res
 
     def step(self, strain_limit: float = np.inf) -> StepInfo:
@@ -324,13 +331,13 @@ class Simulation:
             self.max_kkt[key] = min(self.max_kkt[key], res.kkt[key])
         self.max_kkt["max_fw"] = max(self.max_kkt["max_fw"], res.kkt["max_fw"])
         vel = self.last.velocities
-        vmax = float(np.sqrt(np.einsum("ij,ij->i", vel, vel)).max()) if vel.size else 0.0  # fastest particle
+        vmax = float(_row_norms(vel).max()) if vel.size else 0.0  # fastest particle
         t_cap = min(cfg.max_strain_step, strain_limit - self.strain)
         umax = max(vmax, _max_relative_speed(r_closed, vel, pairs, cfg.shear_rate))
         if umax > 0:
             t_cap = min(t_cap, cfg.max_displacement / umax)
         closed, r_all = self.last.closed, self.last.r_all
-        held_keys = _keys(pairs[res.active], self.n)
+        held_keys = self.last.keys[res.active]
         start = (self.x, self.strain, self._disp_since_build, self.pending_key)
         for _ in range(STEP_RETRIES):
             t0 = time.perf_counter()
@@ -422,7 +429,7 @@ class Simulation:
                 self.projection_fallbacks += 1
                 continue
             self.x = wrap(self.x + dx, self.box)
-            self._disp_since_build += float(np.sqrt(np.einsum("ij,ij->i", dx, dx)).max())
+            self._disp_since_build += float(_row_norms(dx).max())
             self.projection_passes += 1
         self.time_solve += time.perf_counter() - t0
         return converged
