@@ -123,3 +123,53 @@ def test_force_solve_never_excludes():
     res = solve_contact_forces(N, g, warm=np.ones(len(pairs), dtype=bool))
     assert res.kkt["n_excluded"] == 0
     assert res.jammed or res.kkt["min_w"] >= -1e-10
+
+
+def test_numerically_singular_force_set_releases_along_its_self_stress():
+    # a force solve of a 2D N = 256 flow at phi = 0.831 (seed 2, strain 0.786; 483 closed contacts):
+    # admitting contact 101 (w = -2.9e-6) made N_AA singular to rounding (pivot ratio 3e-15, lowest
+    # eigenvalue 1.7e-17) with |T s| = 1e-8, above tol.null. The old solve then used the LU solution,
+    # whose sign is rounding, released 101 and re-admitted it until LCPError. A numerically singular
+    # set is now left along s by a ratio test from the feasible iterate.
+    from pathlib import Path
+    from jamflow.network import apply_T
+    d = np.load(Path(__file__).parent / "data" / "lcp_singular_force_2d_n256.npz")
+    pairs, normals, n = d["pairs"], d["n_vec"], int(d["n"])
+    N = contact_operator(pairs, normals, n, dense=False)
+    for cache, guess in ((None, None), (FactorCache(), d["guess"])):
+        res = solve_contact_forces(N, d["g"], d["warm"], LCPTolerances(), apply_T=lambda f: apply_T(pairs, normals, f, n),
+                                   keys=d["keys"], cache=cache, guess=guess)
+        assert not res.jammed and res.kkt["n_excluded"] == 0
+        assert res.kkt["min_f"] >= -1e-10 and res.kkt["min_w"] >= -1e-10 and res.kkt["max_fw"] <= 1e-10
+        assert res.kkt["iterations"] < 100
+
+
+def test_energy_never_increases_along_the_active_set_iteration():
+    # the iterate stays feasible and 1/2 |T f|^2 + g.f is monotone (ratio test): record it at every
+    # set change of a solve warm-started from a random half of the contacts
+    import sys
+    import jamflow.lcp as lcp
+    pairs, normals = random_operator(n_contacts=110, n=60)
+    N = contact_operator(pairs, normals, 60)
+    rng = np.random.default_rng(5)
+    g = rng.normal(size=len(pairs))
+    warm = rng.random(len(pairs)) < 0.5
+    guess = rng.uniform(0.0, 1.0, size=len(pairs))
+    energies = []
+    original = lcp.restrict
+
+    def spy(matrix, idx):  # called once per set change, from inside the solve
+        caller = sys._getframe(1).f_locals
+        f, active = caller["f"], caller["active"]
+        assert np.all(f[~active] == 0.0) and f.min() >= 0.0
+        energies.append(0.5 * f @ (N @ f) + g @ f)
+        return original(matrix, idx)
+
+    lcp.restrict = spy
+    try:
+        res = solve_contact_forces(N, g, warm, guess=guess)
+    finally:
+        lcp.restrict = original
+    assert len(energies) > 5 and energies[-1] < energies[0]  # the iterate moves (not reset to zero)
+    assert np.all(np.diff(energies) <= 1e-12 * np.abs(energies).max())
+    assert res.jammed or res.kkt["min_w"] >= -1e-10

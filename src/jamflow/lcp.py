@@ -430,8 +430,13 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
     directly (sqrt(s.N s) loses half the digits). keys (Nc,) and cache: reuse
     a factorisation from earlier solves (see FactorCache); a fresh one, with
     the exact singularity analysis, is made whenever the cached one fails.
-    guess: (Nc,) starting forces of the cached (CG) solves, e.g. the last
-    step's forces; later iterations start from the previous iterate.
+    guess: (Nc,) forces of the last step: the first feasible iterate (clipped
+    to f >= 0 on the warm set) and the start of the first CG solve.
+
+    The iterate f stays feasible (f >= 0 on the free contacts, zero off the
+    active set) and the energy 1/2 |T f|^2 + g.f never increases: a contact
+    leaves the active set only where the step towards the solution on the set
+    (or along a self-stress) first drives its force to zero (ratio test).
     """
     nc = N.shape[0]
     fixed = np.zeros(nc, dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool).copy()
@@ -440,65 +445,113 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
     excluded = np.zeros(nc, dtype=bool)
     gscale = float(np.abs(g).max()) if nc and np.abs(g).max() > 0 else 1.0
     f = np.zeros(nc)
-    start = np.zeros(nc) if guess is None else np.asarray(guess, dtype=np.float64)
+    if guess is not None:
+        guess = np.asarray(guess, dtype=np.float64)
+        f[active] = np.where(fixed, guess, np.clip(guess, 0.0, None))[active]
+    start = f.copy()  # CG start: the last solution on a nearby set
     n_redundant = 0
     choices = _ActiveSetChoices(nc, may_exclude=bool(fixed.any()))
     limit = tol.max_iter + 2 * nc
     for iteration in range(limit):
         idx = np.flatnonzero(active)
-        f[:] = 0.0
         if choices.cycling:
             cache = None  # exact solves from now on
         if idx.size:
             sub = restrict(N, idx)
-            x = cache.solve(sub, -g[idx], keys[idx], tol.cg_rtol, start[idx]) if cache is not None else None
-            if x is not None:
-                f[idx] = x
-            else:
+            z = cache.solve(sub, -g[idx], keys[idx], tol.cg_rtol, start[idx]) if cache is not None else None
+            if z is None:
                 fac = SPDFactor(sub)
                 if cache is not None and fac.pivot_ratio >= tol.pivot:
                     cache.store(keys[idx], fac)
-            if x is None and fac.pivot_ratio < tol.pivot:
+            if z is None and fac.pivot_ratio < tol.pivot:
                 s, resid = fac.null_vector()
                 if apply_T is not None:
                     full = np.zeros(nc)
                     full[idx] = s
                     resid = float(np.linalg.norm(apply_T(full)))
-                if resid < tol.null or fac.pivot_ratio == 0.0:  # a broken-down Cholesky is singular
-                    work = float(s @ g[idx])
-                    if work > 0:
-                        s, work = -s, -work
-                    if abs(work) <= tol.redundant * np.linalg.norm(g[idx]):
-                        weight = np.abs(s) * np.where(fixed[idx], 1e-3, 1.0)  # prefer free contacts
-                        drop = idx[np.argmax(weight)]
-                        active[drop] = fixed[drop] = False
-                        excluded[drop] = True
-                        n_redundant += 1
-                        continue
-                    free = ~fixed[idx]
-                    if s.min() >= -tol.force * np.abs(s).max() or not (free & (s < 0)).any():
-                        f0 = np.zeros(nc)
-                        f0[idx] = np.clip(s, 0.0, None)
-                        norm = np.linalg.norm(f0)
-                        f0 = f0 / norm if norm > 0 else f0  # zero only for an inconsistent set of equalities
-                        return _result(N, g, np.zeros(nc), active, True, f0, iteration, n_redundant, fixed,
-                                       choices.n_excluded)
-                    loose = free & (s < 0)
-                    choices.release(choices.pick(idx[loose], s[loose]), active, excluded)
+                # a tiny pivot makes the solve meaningless (the sign of the lowest eigenvalue is
+                # rounding), so s decides what leaves; only a jammed verdict needs |T s| < null
+                confirmed = resid < tol.null or fac.pivot_ratio == 0.0  # a broken-down Cholesky is singular
+                work = float(s @ g[idx])
+                if work > 0:
+                    s, work = -s, -work
+                free = ~fixed[idx]
+                if abs(work) <= tol.redundant * np.linalg.norm(g[idx]):
+                    # no work along s: T f and the energy do not change on it, one contact goes
+                    if not (free & (s < 0)).any():
+                        s = -s
+                    _leave_along(f, idx, s, free & (s < 0), fixed, active, excluded, choices, redundant=True)
+                    n_redundant += 1
                     continue
-            if x is None:
-                f[idx] = fac.solve(-g[idx])
-            start = f.copy()
-            pulling = ~fixed[idx] & (f[idx] < -tol.force * np.abs(f[idx]).max())
+                loose = free & (s < -tol.force * np.abs(s).max())
+                if loose.any():
+                    # the energy falls without bound along s until a free force reaches zero
+                    _leave_along(f, idx, s, loose, fixed, active, excluded, choices, redundant=False)
+                    continue
+                if confirmed:
+                    f0 = np.zeros(nc)
+                    f0[idx] = np.clip(s, 0.0, None)
+                    norm = np.linalg.norm(f0)
+                    f0 = f0 / norm if norm > 0 else f0  # zero only for an inconsistent set of equalities
+                    return _result(N, g, np.zeros(nc), active, True, f0, iteration, n_redundant, fixed,
+                                   choices.n_excluded)
+            if z is None:
+                z = fac.solve(-g[idx])
+            start[idx] = z
+            free = ~fixed[idx]
+            pulling = free & (z < -tol.force * np.abs(z).max())
             if pulling.any():
-                choices.release(choices.pick(idx[pulling], f[idx][pulling]), active, excluded)
+                _step_to_first_release(f, idx, z, pulling, active, excluded, choices)
                 continue
+            f[:] = 0.0
+            f[idx] = z
         w = N @ f + g
         cand = np.flatnonzero(~active & ~excluded & (w < -tol.rate * gscale))
         if cand.size == 0:
             return _result(N, g, f, active, False, None, iteration, n_redundant, fixed, choices.n_excluded)
         active[choices.pick(cand, w[cand])] = True
     raise LCPError(f"contact-force active set did not converge in {limit} changes (Nc = {nc})")
+
+
+def _step_to_first_release(f, idx, z, pulling, active, excluded, choices) -> None:
+    """Ratio test towards the solution z (|idx|,) on the active set: move the
+    feasible iterate f (Nc,) to f + t (z - f) with the largest t in [0, 1) that
+    keeps the free forces non-negative, and release the contact that blocks it
+    (the lowest-index blocking one once cycling). At t = 0 (pulling contacts
+    whose force is already zero, as in a warm start) all of those go at once."""
+    fa = f[idx]
+    ratio = np.full(idx.size, np.inf)
+    ratio[pulling] = fa[pulling] / (fa[pulling] - z[pulling])
+    t = float(ratio.min())
+    f[idx] = fa + t * (z - fa)
+    blocking = np.flatnonzero(ratio <= t)
+    if choices.cycling or t > 0:
+        blocking = blocking[:1] if choices.cycling else [int(np.argmin(ratio))]
+    for k in blocking:
+        f[idx[k]] = 0.0
+        choices.release(idx[k], active, excluded)
+
+
+def _leave_along(f, idx, s, loose, fixed, active, excluded, choices, redundant: bool) -> None:
+    """Move the iterate f (Nc,) along the self-stress s (|idx|,), which changes
+    neither T f nor, when redundant, the energy, until the first loose (free,
+    negative) component reaches zero force, and release that contact. A
+    redundant contact leaves for good (its gap is held by the others); with no
+    loose component, the contact of largest |s| (an equality) is dropped."""
+    if loose.any():
+        ratio = np.where(loose, f[idx] / np.where(loose, -s, 1.0), np.inf)
+        blocking = np.flatnonzero(ratio <= ratio.min())
+        k = int(blocking[0] if choices.cycling else blocking[np.argmin(s[blocking])])
+    else:
+        k = int(np.argmax(np.abs(s)))
+    f[idx] -= (f[idx[k]] / s[k]) * s
+    drop = idx[k]
+    f[drop] = 0.0
+    if redundant:
+        active[drop] = fixed[drop] = False
+        excluded[drop] = True
+    else:
+        choices.release(drop, active, excluded)
 
 
 def _result(N, g, f, active, jammed, f0, iterations, n_redundant, fixed, n_excluded) -> LCPResult:
