@@ -32,6 +32,8 @@ from scipy.linalg.lapack import dpotrf, dpotrs
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .ordering import ContactOrdering
+
 
 class LCPError(RuntimeError):
     """The active-set iteration did not converge or the KKT check failed."""
@@ -104,16 +106,32 @@ and 3D flow states with N = 256 and 1000 on the 2-core development machine
 never from timings, so that a seed gives the same trajectory on every run."""
 
 
+SINGULAR_SHIFT = 1e-10
+"""An exactly singular sparse matrix (a zero pivot stops SuperLU) is factorised
+with this multiple of its largest diagonal entry added to the diagonal; inverse
+iteration with that factor still converges to its null vector."""
+
+
+def _superlu(csc: sp.csc_matrix, own_ordering: bool):
+    """SuperLU in symmetric mode: MMD on A^t + A, or the given (pre-permuted) order."""
+    return spla.splu(csc, permc_spec="MMD_AT_PLUS_A" if own_ordering else "NATURAL",
+                     diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+
+
 class SPDFactor:
     """Factorisation of a symmetric positive (semi-)definite matrix (dense ndarray
     or sparse), with ``pivot_ratio`` = smallest / largest pivot (0 when the
     factorisation broke down): the pivots of an SPD matrix are bounded below by
-    its smallest eigenvalue, so a tiny ratio flags an (exactly) singular matrix.
-    ``factor_cost`` and ``solve_cost`` are the modelled costs in ns (COST_NS)."""
+    its smallest eigenvalue, so a tiny ratio flags an (exactly) singular matrix;
+    ``solve`` is then meaningless, ``null_vector`` is not.
+    ``factor_cost`` and ``solve_cost`` are the modelled costs in ns (COST_NS).
+    order (n,): a fill-reducing elimination order of a sparse matrix (see
+    jamflow.ordering); None lets SuperLU order it (MMD)."""
 
-    def __init__(self, matrix):
+    def __init__(self, matrix, order: np.ndarray | None = None):
         self.matrix = matrix
         self.dense = isinstance(matrix, np.ndarray)
+        self.order = None if self.dense else order
         if self.dense:
             n = matrix.shape[0]
             self.factor_cost = COST_NS["dense_factor"] * n**3 + COST_NS["call"]
@@ -127,10 +145,18 @@ class SPDFactor:
                 self._chol = None
                 self.pivot_ratio = 0.0
         else:
-            self._lu = spla.splu(sp.csc_matrix(matrix), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                                 options={"SymmetricMode": True})
-            piv = np.abs(self._lu.U.diagonal())
-            self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
+            csc = sp.csc_matrix(matrix)
+            if self.order is not None:
+                csc = csc[self.order][:, self.order]
+            try:
+                self._lu = _superlu(csc, self.order is None)
+                piv = np.abs(self._lu.U.diagonal())
+                self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
+            except RuntimeError:  # an exactly zero pivot: keep a factor of M + shift for null_vector
+                shift = SINGULAR_SHIFT * float(np.abs(csc.diagonal()).max())
+                self._lu = _superlu((csc + shift * sp.identity(csc.shape[0], format="csc")).tocsc(),
+                                    self.order is None)
+                self.pivot_ratio = 0.0
             col_counts = np.diff(self._lu.L.indptr).astype(np.float64)
             n = matrix.shape[0]
             self.factor_cost = (COST_NS["sparse_factor_fill"] * float(col_counts @ col_counts)
@@ -141,10 +167,15 @@ class SPDFactor:
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         if self.dense:
             return dpotrs(self._chol, rhs, lower=1)[0]
-        return self._lu.solve(rhs)
+        if self.order is None:
+            return self._lu.solve(rhs)
+        out = np.empty_like(rhs)
+        out[self.order] = self._lu.solve(rhs[self.order])
+        return out
 
     def null_vector(self) -> tuple[np.ndarray, float]:
-        """Lowest eigenvector s of the matrix and sqrt(s^t M s) = |T s| for |s| = 1."""
+        """Lowest eigenvector s of the matrix and sqrt(s^t M s) = |T s| for |s| = 1
+        (dense: eigh; sparse: three steps of inverse iteration with the factor)."""
         if self.dense:
             vals, vecs = np.linalg.eigh(self.matrix)
             s = vecs[:, 0]
@@ -152,7 +183,7 @@ class SPDFactor:
             n = self.matrix.shape[0]
             s = 1.0 + 0.5 * np.cos(np.arange(n) * 1.2345)  # fixed start: runs are reproducible
             for _ in range(3):
-                s = self._lu.solve(s)
+                s = self.solve(s)
                 s /= np.linalg.norm(s)
         return s, float(np.sqrt(max(s @ (self.matrix @ s), 0.0)))
 
@@ -180,6 +211,7 @@ class FactorCache:
         self.factor = None
         self.iteration_cost = 0.0
         self.n_factor = 0
+        self.ordering = ContactOrdering()
         self.n_pcg = 0
         self.pcg_iterations = 0
 
@@ -460,7 +492,8 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
             sub = restrict(N, idx)
             z = cache.solve(sub, -g[idx], keys[idx], tol.cg_rtol, start[idx]) if cache is not None else None
             if z is None:
-                fac = SPDFactor(sub)
+                sparse = not isinstance(sub, np.ndarray)
+                fac = SPDFactor(sub, cache.ordering.order(sub, keys[idx]) if cache is not None and sparse else None)
                 if cache is not None and fac.pivot_ratio >= tol.pivot:
                     cache.store(keys[idx], fac)
             if z is None and fac.pivot_ratio < tol.pivot:

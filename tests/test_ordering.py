@@ -1,0 +1,106 @@
+"""Fill-reducing orderings of N: nested dissection, reuse across sets, exact solves."""
+from functools import lru_cache
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from jamflow.engine import Simulation
+from jamflow.lcp import SPDFactor, restrict
+from jamflow.network import contact_operator
+from jamflow.ordering import ContactOrdering, nested_dissection
+from jamflow.packing import isotropic_packing
+
+
+@lru_cache(maxsize=None)
+def contact_set(dim=3, n=256, phi=0.62, seed=1, strain=0.002):
+    """(N on the active contacts, their keys) of a short flow, and the Simulation."""
+    x, radii, box, _ = isotropic_packing(dim, n, phi, seed)
+    sim = Simulation(x, radii, box)
+    while sim.strain < strain:
+        sim.step()
+    pairs, r, res = sim.forces()
+    idx = np.flatnonzero(res.active)
+    N = contact_operator(pairs, r / np.linalg.norm(r, axis=1)[:, None], sim.n)
+    return restrict(N, idx), sim.last.keys[idx], sim
+
+
+def fill(matrix, order):
+    lu = spla.splu(sp.csc_matrix(matrix)[order][:, order], permc_spec="NATURAL", diag_pivot_thresh=0.0,
+                   options={"SymmetricMode": True})
+    return lu.L.nnz
+
+
+def test_nested_dissection_is_a_fill_reducing_permutation():
+    M, _, _ = contact_set()
+    order = nested_dissection(M)
+    assert np.array_equal(np.sort(order), np.arange(M.shape[0]))
+    # far less fill than the natural (contact-list) order, and no more than SuperLU's MMD (+10 %)
+    mmd = spla.splu(sp.csc_matrix(M), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                    options={"SymmetricMode": True}).L.nnz
+    assert fill(M, order) < 0.5 * fill(M, np.arange(M.shape[0]))
+    assert fill(M, order) <= 1.1 * mmd
+
+
+def test_ordered_factor_solves_exactly_and_flags_singularity():
+    M, _, _ = contact_set()
+    order = nested_dissection(M)
+    b = np.random.default_rng(0).normal(size=M.shape[0])
+    fac = SPDFactor(M, order)
+    assert np.linalg.norm(M @ fac.solve(b) - b) <= 1e-10 * np.linalg.norm(b)
+    assert np.allclose(fac.solve(b), SPDFactor(M).solve(b), rtol=0, atol=1e-8 * np.abs(fac.solve(b)).max())
+    # a duplicated contact makes the matrix singular: the pivot ratio says so in any order
+    dup = sp.bmat([[M, M[:, :1]], [M[:1, :], M[:1, :1]]]).tocsc()
+    order2 = np.append(order, M.shape[0])
+    assert SPDFactor(dup, order2).pivot_ratio < 1e-12
+
+
+def test_reused_ordering_keeps_ranks_and_places_new_contacts_after_their_neighbours():
+    M, keys, _ = contact_set()
+    ordering = ContactOrdering(min_contacts=0, reorder_fraction=0.05)
+    first = ordering.order(M, keys)
+    assert ordering.n_dissections == 1
+    # drop three contacts and give three others new keys: the rest keep their relative order
+    keep = np.ones(keys.size, dtype=bool)
+    keep[[5, 50, 100]] = False
+    new_keys = keys.copy()
+    new_keys[[7, 70, 140]] = keys.max() + np.arange(1, 4)
+    sub = np.flatnonzero(keep)
+    second = ordering.order(M[sub][:, sub], new_keys[sub])
+    assert ordering.n_dissections == 1
+    rank_first = np.empty(keys.size)
+    rank_first[first] = np.arange(keys.size)
+    rank_second = np.empty(sub.size)
+    rank_second[second] = np.arange(sub.size)
+    old = ~np.isin(new_keys[sub], new_keys[[7, 70, 140]])
+    assert np.all(np.diff(rank_first[sub][old][np.argsort(rank_second[old])]) > 0)
+    sub_csc = sp.csc_matrix(M[sub][:, sub])
+    for a in np.flatnonzero(~old):
+        neighbours = sub_csc.indices[sub_csc.indptr[a]:sub_csc.indptr[a + 1]]
+        neighbours = neighbours[old[neighbours]]
+        assert rank_second[a] > rank_second[neighbours].max()
+    # past reorder_fraction of inserted contacts a fresh dissection is made
+    many = keys.copy()
+    many[: int(0.1 * keys.size)] += keys.max() + 10
+    ordering.order(M, many)
+    assert ordering.n_dissections == 2
+
+
+def test_small_sets_are_left_to_superlu():
+    M, keys, _ = contact_set(dim=2, n=64, phi=0.8)
+    assert ContactOrdering().order(M, keys) is None
+
+
+def test_nested_dissection_in_the_engine_does_not_change_the_trajectory():
+    # 2D N = 256 (about 380 contacts): the same window with and without nested dissection
+    x, radii, box, _ = isotropic_packing(2, 256, 0.80, 2)
+    finals = []
+    for min_contacts in (0, 10**9):
+        sim = Simulation(x, radii, box)
+        sim.cache.ordering = ContactOrdering(min_contacts=min_contacts)
+        while sim.strain < 0.05:
+            sim.step()
+        finals.append((sim.x.copy(), sim.events, sim.cache.ordering.n_dissections))
+    assert finals[0][2] >= 1 and finals[1][2] == 0
+    assert finals[0][1] == finals[1][1]
+    assert np.abs(finals[0][0] - finals[1][0]).max() < 1e-9
