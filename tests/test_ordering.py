@@ -1,28 +1,34 @@
 """Fill-reducing orderings of N: nested dissection, reuse across sets, exact solves."""
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from jamflow.engine import Simulation
-from jamflow.lcp import SPDFactor, restrict
+from jamflow.geometry import Box
+from jamflow.lcp import FactorCache, SPDFactor, restrict
 from jamflow.network import contact_operator
 from jamflow.ordering import ContactOrdering, nested_dissection
 from jamflow.packing import isotropic_packing
 
 
+DATA = Path(__file__).parent / "data"
+
+
 @lru_cache(maxsize=None)
-def contact_set(dim=3, n=256, phi=0.62, seed=1, strain=0.002):
-    """(N on the active contacts, their keys) of a short flow, and the Simulation."""
-    x, radii, box, _ = isotropic_packing(dim, n, phi, seed)
-    sim = Simulation(x, radii, box)
-    while sim.strain < strain:
-        sim.step()
+def contact_set(name="flow_3d_n1000"):
+    """(N on the active contacts, their keys) of a saved flow state: 3D N = 1000 at
+    phi = 0.62 (2287 active contacts) or 2D N = 1000 at phi = 0.80 (1418)."""
+    d = np.load(DATA / f"{name}.npz")
+    sim = Simulation(d["x"], d["radii"], Box(d["lengths"], float(d["strain"])))
+    sim.active_keys = d["active"]
+    sim.pending_key = int(d["pending"])
     pairs, r, res = sim.forces()
     idx = np.flatnonzero(res.active)
     N = contact_operator(pairs, r / np.linalg.norm(r, axis=1)[:, None], sim.n)
-    return restrict(N, idx), sim.last.keys[idx], sim
+    return restrict(N, idx), sim.last.keys[idx]
 
 
 def fill(matrix, order):
@@ -32,18 +38,18 @@ def fill(matrix, order):
 
 
 def test_nested_dissection_is_a_fill_reducing_permutation():
-    M, _, _ = contact_set()
+    M, _ = contact_set()
     order = nested_dissection(M)
     assert np.array_equal(np.sort(order), np.arange(M.shape[0]))
-    # far less fill than the natural (contact-list) order, and no more than SuperLU's MMD (+10 %)
+    # far less fill than the natural (contact-list) order, and less than SuperLU's MMD in 3D
     mmd = spla.splu(sp.csc_matrix(M), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                     options={"SymmetricMode": True}).L.nnz
     assert fill(M, order) < 0.5 * fill(M, np.arange(M.shape[0]))
-    assert fill(M, order) <= 1.1 * mmd
+    assert fill(M, order) < 0.9 * mmd
 
 
 def test_ordered_factor_solves_exactly_and_flags_singularity():
-    M, _, _ = contact_set()
+    M, _ = contact_set()
     order = nested_dissection(M)
     b = np.random.default_rng(0).normal(size=M.shape[0])
     fac = SPDFactor(M, order)
@@ -56,7 +62,7 @@ def test_ordered_factor_solves_exactly_and_flags_singularity():
 
 
 def test_reused_ordering_keeps_ranks_and_places_new_contacts_after_their_neighbours():
-    M, keys, _ = contact_set()
+    M, keys = contact_set()
     ordering = ContactOrdering(min_contacts=0, reorder_fraction=0.05)
     first = ordering.order(M, keys)
     assert ordering.n_dissections == 1
@@ -87,8 +93,8 @@ def test_reused_ordering_keeps_ranks_and_places_new_contacts_after_their_neighbo
 
 
 def test_small_sets_are_left_to_superlu():
-    M, keys, _ = contact_set(dim=2, n=64, phi=0.8)
-    assert ContactOrdering().order(M, keys) is None
+    M, keys = contact_set("flow_2d_n1000")
+    assert ContactOrdering(min_contacts=M.shape[0] + 1).order(M, keys) is None
 
 
 def test_nested_dissection_in_the_engine_does_not_change_the_trajectory():
@@ -98,9 +104,23 @@ def test_nested_dissection_in_the_engine_does_not_change_the_trajectory():
     for min_contacts in (0, 10**9):
         sim = Simulation(x, radii, box)
         sim.cache.ordering = ContactOrdering(min_contacts=min_contacts)
-        while sim.strain < 0.05:
+        sim.cache.ordering.pays = True  # used even where it does not pay (2D)
+        while sim.strain < 0.03:
             sim.step()
         finals.append((sim.x.copy(), sim.events, sim.cache.ordering.n_dissections))
     assert finals[0][2] >= 1 and finals[1][2] == 0
     assert finals[0][1] == finals[1][1]
     assert np.abs(finals[0][0] - finals[1][0]).max() < 1e-9
+
+
+def test_nested_dissection_is_kept_only_where_it_pays():
+    # compared once with MMD on the first large set: fewer nonzeros in 3D, not in 2D
+    for name, expected in (("flow_3d_n1000", True), ("flow_2d_n1000", False)):
+        M, keys = contact_set(name)
+        cache = FactorCache()
+        cache.ordering = ContactOrdering(min_contacts=0)
+        fac = cache.factorise(M, keys)
+        mmd = SPDFactor(M)
+        assert cache.ordering.pays is expected, (name, fac.fill, mmd.fill)
+        assert fac.fill <= mmd.fill
+        assert (fac.order is not None) == expected

@@ -32,7 +32,7 @@ from scipy.linalg.lapack import dpotrf, dpotrs
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .ordering import ContactOrdering
+from .ordering import ND_GAIN, ContactOrdering
 
 
 class LCPError(RuntimeError):
@@ -123,7 +123,8 @@ class SPDFactor:
     or sparse), with ``pivot_ratio`` = smallest / largest pivot (0 when the
     factorisation broke down): the pivots of an SPD matrix are bounded below by
     its smallest eigenvalue, so a tiny ratio flags an (exactly) singular matrix;
-    ``solve`` is then meaningless, ``null_vector`` is not.
+    ``solve`` is then meaningless, ``null_vector`` is not. ``fill``: nonzeros of
+    the sparse factor L.
     ``factor_cost`` and ``solve_cost`` are the modelled costs in ns (COST_NS).
     order (n,): a fill-reducing elimination order of a sparse matrix (see
     jamflow.ordering); None lets SuperLU order it (MMD)."""
@@ -157,6 +158,7 @@ class SPDFactor:
                 self._lu = _superlu((csc + shift * sp.identity(csc.shape[0], format="csc")).tocsc(),
                                     self.order is None)
                 self.pivot_ratio = 0.0
+            self.fill = int(self._lu.L.nnz)
             col_counts = np.diff(self._lu.L.indptr).astype(np.float64)
             n = matrix.shape[0]
             self.factor_cost = (COST_NS["sparse_factor_fill"] * float(col_counts @ col_counts)
@@ -235,6 +237,22 @@ class FactorCache:
         self._added = {}  # key -> (its coupling C to R, M0^-1 C), both (|R|,)
         self._last_preconditioner = (None, None)  # (keys, callable) of the last one built
         self.n_factor += 1
+
+    def factorise(self, matrix, keys: np.ndarray) -> SPDFactor:
+        """Factor of ``matrix`` (N on the contacts ``keys``): sparse ones in the
+        nested-dissection order of ``self.ordering`` when that pays. On the first
+        set large enough for it both orders are factorised, and nested dissection
+        is kept for the run only if it leaves less than ND_GAIN of MMD's fill (it
+        does in 3D, not in 2D)."""
+        order = None if isinstance(matrix, np.ndarray) else self.ordering.order(matrix, keys)
+        if order is None:
+            return SPDFactor(matrix)
+        fac = SPDFactor(matrix, order)
+        if self.ordering.pays is None:
+            mmd = SPDFactor(matrix)
+            self.ordering.pays = fac.fill < ND_GAIN * mmd.fill
+            return fac if self.ordering.pays else mmd
+        return fac
 
     def _removed_column(self, ref_pos: int, key: int) -> np.ndarray:
         col = self._removed.get(key)
@@ -492,8 +510,7 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
             sub = restrict(N, idx)
             z = cache.solve(sub, -g[idx], keys[idx], tol.cg_rtol, start[idx]) if cache is not None else None
             if z is None:
-                sparse = not isinstance(sub, np.ndarray)
-                fac = SPDFactor(sub, cache.ordering.order(sub, keys[idx]) if cache is not None and sparse else None)
+                fac = cache.factorise(sub, keys[idx]) if cache is not None else SPDFactor(sub)
                 if cache is not None and fac.pivot_ratio >= tol.pivot:
                     cache.store(keys[idx], fac)
             if z is None and fac.pivot_ratio < tol.pivot:

@@ -24,6 +24,12 @@ ND_MIN_CONTACTS = 1500
 """Sets at least this large are ordered by nested dissection: below it (2D up to
 N = 1000, 3D N = 256) MMD fills no more and needs no separate ordering step."""
 
+ND_GAIN = 0.9
+"""Nested dissection is used for a run only if, on its first set of at least
+ND_MIN_CONTACTS, it leaves less than this fraction of MMD's fill (the two are
+compared once, by FactorCache.factorise). 2D N = 1000: 16.5k against 16.2k
+nonzeros of L, so MMD stays; 3D N = 1000: 160k against 211k."""
+
 REORDER_FRACTION = 0.02
 """Fresh dissection once this fraction of the set was placed by insertion (0.01,
 0.02 and 0.05 were measured: 0.02 was fastest, by less than the noise)."""
@@ -49,12 +55,14 @@ class ContactOrdering:
         self._ranks = np.zeros(0)
         self._inserted = 0  # contacts placed by insertion since the last dissection
         self.n_dissections = 0
+        self.pays: bool | None = None  # decided by the first comparison with MMD (ND_GAIN)
 
     def order(self, matrix: sp.spmatrix, keys: np.ndarray) -> np.ndarray | None:
         """Elimination order (n,) for N on the contacts ``keys`` (n,), or None
-        (let SuperLU order it) for sets below ``min_contacts``."""
+        (let SuperLU order it) for sets below ``min_contacts`` or when nested
+        dissection was found not to pay."""
         n = keys.size
-        if n < self.min_contacts:
+        if n < self.min_contacts or self.pays is False:
             return None
         if self._keys.size == 0:
             return self._dissect(matrix, keys)
