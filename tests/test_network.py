@@ -89,3 +89,16 @@ def test_permutation_invariance_of_z_p_mu():
     assert s1.p == pytest.approx(s2.p, rel=1e-13) and s1.mu == pytest.approx(s2.mu, rel=1e-13)
     c1, c2 = coordination(pairs, 40, 3), coordination(p2, 40, 3)
     assert c1 == c2 and c1.n_nonrattlers > 10
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_contact_operator_is_TtT_with_sorted_rows(dim):
+    from jamflow.network import contact_operator
+    net, x, pairs, box = random_network(dim, n_pairs=120)
+    N = contact_operator(pairs, net.n, net.n_particles)
+    T = net.T().toarray()
+    assert np.abs(N.toarray() - T.T @ T).max() < 1e-14
+    for a in range(N.shape[1]):  # SuperLU and the principal-submatrix code rely on sorted rows
+        rows = N.indices[N.indptr[a]:N.indptr[a + 1]]
+        assert np.all(np.diff(rows) > 0)
+    assert np.array_equal(contact_operator(pairs, net.n, net.n_particles, dense=True), N.toarray())

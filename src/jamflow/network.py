@@ -123,7 +123,9 @@ def _incidence(pairs, n_particles):
 def _operator_csc(pairs, normals, n_particles):
     """N = T^t T of the contacts as CSC arrays (indptr, indices, data), rows
     sorted within each column: N_aa = 2 and, for contacts a != b sharing one
-    particle, N_ab = (+-n_a).(+-n_b)."""
+    particle, N_ab = (+-n_a).(+-n_b). Column a merges the contact lists of its
+    two particles, each already in increasing contact order (a pair of
+    particles shares at most one contact, so no row appears twice)."""
     start, contact, sign = _incidence(pairs, n_particles)
     nc = pairs.shape[0]
     dim = normals.shape[1]
@@ -135,32 +137,28 @@ def _operator_csc(pairs, normals, n_particles):
     data = np.empty(indptr[nc])
     for a in range(nc):
         t = indptr[a]
-        indices[t] = a
-        data[t] = 2.0
-        t += 1
-        for side in range(2):
-            i = pairs[a, side]
-            sa = -1.0 if side == 0 else 1.0
-            for q in range(start[i], start[i + 1]):
-                b = contact[q]
-                if b == a:
-                    continue
-                dot = 0.0
-                for k in range(dim):
-                    dot += normals[a, k] * normals[b, k]
-                indices[t] = b
-                data[t] = sa * sign[q] * dot
-                t += 1
-        lo = indptr[a]
-        for u in range(lo + 1, t):  # insertion sort of the short column
-            row, val = indices[u], data[u]
-            v = u - 1
-            while v >= lo and indices[v] > row:
-                indices[v + 1] = indices[v]
-                data[v + 1] = data[v]
-                v -= 1
-            indices[v + 1] = row
-            data[v + 1] = val
+        qi, qi_end = start[pairs[a, 0]], start[pairs[a, 0] + 1]  # side 0: the sign of n_a is -1
+        qj, qj_end = start[pairs[a, 1]], start[pairs[a, 1] + 1]  # side 1: +1
+        while qi < qi_end or qj < qj_end:
+            if qj >= qj_end or (qi < qi_end and contact[qi] < contact[qj]):
+                q, sa = qi, -1.0
+                qi += 1
+            else:
+                q, sa = qj, 1.0
+                qj += 1
+            b = contact[q]
+            if b == a:
+                if sa > 0:  # the diagonal, once (a is in both lists)
+                    indices[t] = a
+                    data[t] = 2.0
+                    t += 1
+                continue
+            dot = 0.0
+            for k in range(dim):
+                dot += normals[a, k] * normals[b, k]
+            indices[t] = b
+            data[t] = sa * sign[q] * dot
+            t += 1
     return indptr, indices, data
 
 
