@@ -54,6 +54,33 @@ def test_sigterm_during_the_write_removes_the_temporary_file(tmp_path, monkeypat
     assert signal.getsignal(signal.SIGTERM) is not cli._exit_on_sigterm  # restored after main
 
 
+def test_sigterm_wrapped_by_numba_exits_quietly(tmp_path, monkeypatch, capsys):
+    """A SIGTERM landing in Python code that numba's dispatcher runs (e.g. unpickling a cached
+    function) comes back as SystemError from SystemExit(143): one line and exit 143, and the
+    atomic writer still removes its temporary file."""
+    from jamflow import cli, io
+
+    def terminated_inside_numba(tmp):
+        with open(tmp, "w") as fh:
+            fh.write("partial")
+        try:
+            cli._exit_on_sigterm(signal.SIGTERM, None)
+        except SystemExit as exit_:
+            raise SystemError("CPUDispatcher returned a result with an exception set") from exit_
+
+    monkeypatch.setattr(io, "write_states", lambda path, *a, **k: io.atomic_write(path, terminated_inside_numba))
+    code = cli.main(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.82", "--seed", "1", "--min-strain", "0",
+                     "--max-strain", "1", "--out", str(tmp_path / "x.h5")])
+    assert code == 128 + signal.SIGTERM
+    assert capsys.readouterr().err.strip() == "jamflow: terminated (SIGTERM)"
+    assert list(tmp_path.iterdir()) == []
+    # any other SystemError is a bug and keeps its traceback
+    monkeypatch.setattr(io, "write_states", lambda *a, **k: (_ for _ in ()).throw(SystemError("other")))
+    with pytest.raises(SystemError):
+        cli.main(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.82", "--seed", "1", "--min-strain", "0",
+                  "--max-strain", "1", "--out", str(tmp_path / "y.h5")])
+
+
 def _tables(out):
     """Numeric content of the smoke scene's tables, without timing columns and provenance."""
     tables = {}

@@ -248,6 +248,19 @@ def _exit_on_sigterm(signum, frame):
     raise SystemExit(128 + signal.SIGTERM)
 
 
+def _sigterm_in(exc: BaseException | None) -> bool:
+    """Whether the exception chain of ``exc`` holds the SystemExit of _exit_on_sigterm:
+    a SIGTERM that lands while numba's dispatcher runs Python code reaches us wrapped
+    in SystemError."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, SystemExit) and exc.code == 128 + signal.SIGTERM:
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -258,6 +271,11 @@ def main(argv=None) -> int:
     except EXPECTED_ERRORS as exc:
         print(f"jamflow: error: {exc}", file=sys.stderr)
         return 2
+    except SystemError as exc:
+        if not _sigterm_in(exc):
+            raise
+        print("jamflow: terminated (SIGTERM)", file=sys.stderr)
+        return 128 + signal.SIGTERM
     finally:
         if main_thread:
             signal.signal(signal.SIGTERM, previous)
