@@ -13,6 +13,12 @@ neighbours, it adds little fill). The fill of a reused ordering grows by about
 contacts placed by insertion exceed ``REORDER_FRACTION`` of the set. Over a
 290-event window of that state, CPU ms per event in factorisations went from
 4.9 to 3.3, in solves from 6.9 to 6.2, plus 0.45 in orderings.
+
+The cost model ``lcp.COST_NS`` that decides CG against refactorising was fitted
+with MMD, whose ordering is part of the factorisation call; with a precomputed
+order it overestimates the factorisation a little, so the cache refactorises
+slightly less often than it would with a refitted model (the decisions stay
+deterministic).
 """
 from __future__ import annotations
 
