@@ -1,11 +1,12 @@
 # paper: the parameters of Lerner, During & Wyart (EPL 2012).
-# Cost estimate, measured on this project's 2-core machine (2026-12-13, second session's engine):
-# 3D N = 1000 flow at phi = 0.62 has 3.8e4 collision events per unit strain at ~10-15 CPU ms per
-# event, i.e. ~8 min per unit strain per run. At phi = 0.644 a shear-jam run from the isotropic start
-# had 4.1e5 events per unit strain over its first 0.026 strain (10786 events, no jam yet): ~1.5 CPU h
-# per unit strain. Jamming strains at N = 1000 are not measured (3D N = 128 at phi = 0.644 jams at
-# strain 0.002-0.06); with a mean of ~5 a shear-jam run costs ~7 CPU h, so 600 seeds ~ 4000 CPU
-# hours. Flow: 4 phi x 20 seeds x 22 strain units x 8 min ~ 240 CPU hours.
+# Cost estimate, measured on this project's 2-core machine (2026-12-13, third session's engine):
+# 3D N = 1000 flow at phi = 0.62 has 3.8e4 collision events per unit strain at ~13 CPU ms per
+# event, i.e. ~8 min per unit strain per run. At phi = 0.644 two shear-jam runs from the isotropic
+# start (seeds 1, 2, both cores busy) reached strain 0.096 and 0.088 in 1950 CPU s each (64151 and
+# 61953 events, ~30 CPU ms per event, no jam yet): ~5.6 CPU h per unit strain. Jamming strains at
+# N = 1000 are not measured (3D N = 128 at phi = 0.644 jams at strain 0.002-0.06); with a mean of ~5
+# a shear-jam run costs ~28 CPU h, so 600 seeds ~ 17000 CPU hours. Flow: 4 phi x 20 seeds x 22
+# strain units x 8 min ~ 240 CPU hours.
 # Pruning: ~0.1 s per m (factorisation + shift-invert Lanczos at Nc ~ 3000), ~5 s per state;
 # full spectra (dense eigvalsh, Nc ~ 3000) ~10 s per configuration. Not runnable on 2 cores.
 # Run it on SLURM: snakemake --profile profiles/slurm --config scene=paper
