@@ -504,6 +504,7 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
     limit = tol.max_iter + 2 * nc
     for iteration in range(limit):
         idx = np.flatnonzero(active)
+        free = ~fixed[idx]
         if choices.cycling:
             cache = None  # exact solves from now on
         if idx.size:
@@ -525,7 +526,6 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
                 work = float(s @ g[idx])
                 if work > 0:
                     s, work = -s, -work
-                free = ~fixed[idx]
                 if abs(work) <= tol.redundant * np.linalg.norm(g[idx]):
                     # no work along s: T f and the energy do not change on it, one contact goes
                     if not (free & (s < 0)).any():
@@ -548,7 +548,6 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
             if z is None:
                 z = fac.solve(-g[idx])
             start[idx] = z
-            free = ~fixed[idx]
             pulling = free & (z < -tol.force * np.abs(z).max())
             if pulling.any():
                 _step_to_first_release(f, idx, z, pulling, active, excluded, choices)
@@ -574,9 +573,9 @@ def _step_to_first_release(f, idx, z, pulling, active, excluded, choices) -> Non
     ratio[pulling] = fa[pulling] / (fa[pulling] - z[pulling])
     t = float(ratio.min())
     f[idx] = fa + t * (z - fa)
-    blocking = np.flatnonzero(ratio <= t)
+    blocking = np.flatnonzero(ratio <= t)  # ascending: the first is the lowest index
     if choices.cycling or t > 0:
-        blocking = blocking[:1] if choices.cycling else [int(np.argmin(ratio))]
+        blocking = blocking[:1]
     for k in blocking:
         f[idx[k]] = 0.0
         choices.release(idx[k], active, excluded)
