@@ -21,21 +21,21 @@ def random_operator(n_contacts=120, n=60, dim=2, seed=0):
     return pairs, normals
 
 
-@pytest.mark.parametrize("dense", [True, False])
-def test_cache_solves_changed_sets_exactly(dense):
-    pairs, normals = random_operator()
-    n = 60
-    N = contact_operator(pairs, normals, n, dense=dense)
+def test_cache_solves_changed_sets_exactly():
+    # sets above DENSE_LIMIT: the cache runs CG on sparse sets only
+    n = 300
+    pairs, normals = random_operator(n_contacts=500, n=n, dim=2)
+    N = contact_operator(pairs, normals, n)
     keys = pairs[:, 0] * n + pairs[:, 1]
     rng = np.random.default_rng(1)
-    ref = np.sort(rng.choice(len(pairs), 80, replace=False))
+    ref = np.sort(rng.choice(len(pairs), 320, replace=False))
     cache = FactorCache(max_changes=40, min_refresh=50)
     cache.store(keys[ref], SPDFactor(restrict(N, ref)))
     cache.iteration_cost = 1.0  # force the CG path regardless of size
     # current set: 10 reference contacts removed, 12 others added
     cur = np.sort(np.concatenate([ref[10:], np.setdiff1d(np.arange(len(pairs)), ref)[:12]]))
     M = restrict(N, cur)
-    dense_M = M if isinstance(M, np.ndarray) else M.toarray()
+    dense_M = M.toarray()
     if np.linalg.eigvalsh(dense_M)[0] < 1e-8:
         pytest.skip("random set happens to be singular")
     b = rng.normal(size=cur.size)
@@ -44,6 +44,9 @@ def test_cache_solves_changed_sets_exactly(dense):
     assert np.linalg.norm(dense_M @ x - b) <= 1e-11 * np.linalg.norm(b)
     # the low-rank corrections make the preconditioner exact for set changes: CG needs ~1 step
     assert cache.pcg_iterations <= 3
+    # a dense set (at most DENSE_LIMIT contacts) is refactorised, never solved by CG
+    small = cur[:150]
+    assert cache.solve(restrict(N, small), b[:150], keys[small], 1e-12) is None
 
 
 def test_pair_lcp_and_kkt():

@@ -32,6 +32,7 @@ from scipy.linalg.lapack import dpotrf, dpotrs
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .ldl import LDLFactor, LowRank, ldl_solve, pcg, supernodes
 from .ordering import ND_GAIN, ContactOrdering
 
 
@@ -118,6 +119,18 @@ def _superlu(csc: sp.csc_matrix, own_ordering: bool):
                      diag_pivot_thresh=0.0, options={"SymmetricMode": True})
 
 
+def _ldl_arrays(lu, order: np.ndarray | None) -> LDLFactor:
+    """The LDL^t form of SuperLU's factor of a symmetric matrix (symmetric mode,
+    diagonal pivots: Pc^t A Pc = L U with U = D L^t), in the indices of the
+    matrix before ``order`` (n,) (None: no pre-permutation) was applied."""
+    if not np.array_equal(lu.perm_r, lu.perm_c):
+        raise LCPError("SuperLU exchanged rows in symmetric mode: the factor is not L D L^t")
+    L = lu.L
+    perm = np.argsort(lu.perm_c)  # position k of the factor holds row perm[k]
+    return LDLFactor(*supernodes(L.indptr, L.indices, L.data), 1.0 / lu.U.diagonal(),
+                     perm if order is None else order[perm])
+
+
 class SPDFactor:
     """Factorisation of a symmetric positive (semi-)definite matrix (dense ndarray
     or sparse), with ``pivot_ratio`` = smallest / largest pivot (0 when the
@@ -150,30 +163,29 @@ class SPDFactor:
             if self.order is not None:
                 csc = csc[self.order][:, self.order]
             try:
-                self._lu = _superlu(csc, self.order is None)
-                piv = np.abs(self._lu.U.diagonal())
-                self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
+                lu = _superlu(csc, self.order is None)
+                self.pivot_ratio = None
             except RuntimeError:  # an exactly zero pivot: keep a factor of M + shift for null_vector
                 shift = SINGULAR_SHIFT * float(np.abs(csc.diagonal()).max())
-                self._lu = _superlu((csc + shift * sp.identity(csc.shape[0], format="csc")).tocsc(),
-                                    self.order is None)
+                lu = _superlu((csc + shift * sp.identity(csc.shape[0], format="csc")).tocsc(), self.order is None)
                 self.pivot_ratio = 0.0
-            self.fill = int(self._lu.L.nnz)
-            col_counts = np.diff(self._lu.L.indptr).astype(np.float64)
+            self.ldl = _ldl_arrays(lu, self.order)
+            piv = np.abs(1.0 / self.ldl.dinv)
+            if self.pivot_ratio is None:
+                self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
+            self.fill = int(lu.L.nnz)
+            col_counts = np.diff(lu.L.indptr).astype(np.float64)
             n = matrix.shape[0]
             self.factor_cost = (COST_NS["sparse_factor_fill"] * float(col_counts @ col_counts)
                                 + COST_NS["sparse_factor_nnz"] * matrix.nnz + COST_NS["call"])
-            self.solve_cost = (COST_NS["sparse_solve_nnz"] * (self._lu.L.nnz + self._lu.U.nnz)
+            # modelled on SuperLU's solve with L and U = D L^t (the same number of entries)
+            self.solve_cost = (COST_NS["sparse_solve_nnz"] * 2 * self.fill
                                + COST_NS["sparse_solve_row"] * n + COST_NS["call"])
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         if self.dense:
             return dpotrs(self._chol, rhs, lower=1)[0]
-        if self.order is None:
-            return self._lu.solve(rhs)
-        out = np.empty_like(rhs)
-        out[self.order] = self._lu.solve(rhs[self.order])
-        return out
+        return ldl_solve(*self.ldl, np.ascontiguousarray(rhs, dtype=np.float64))
 
     def null_vector(self) -> tuple[np.ndarray, float]:
         """Lowest eigenvector s of the matrix and sqrt(s^t M s) = |T s| for |s| = 1
@@ -235,7 +247,7 @@ class FactorCache:
         self.stale = False
         self._removed = {}  # key -> M0^-1 e_key, (|R|,)
         self._added = {}  # key -> (its coupling C to R, M0^-1 C), both (|R|,)
-        self._last_preconditioner = (None, None)  # (keys, callable) of the last one built
+        self._last_low_rank = (None, None)  # (keys, LowRank) of the last corrections built
         self.n_factor += 1
 
     def factorise(self, matrix, keys: np.ndarray) -> SPDFactor:
@@ -270,8 +282,10 @@ class FactorCache:
             entry = self._added[key] = (coupling.copy(), self.factor.solve(coupling))
         return entry
 
-    def _preconditioner(self, matrix, keys: np.ndarray):
-        """Callable r -> P r on the current set, or None when it cannot be built."""
+    def _low_rank(self, matrix, keys: np.ndarray) -> LowRank | None:
+        """The corrections of M0^-1 on the current set (sparse matrix, its
+        contacts' keys), or None when they cannot be built (too many changes,
+        or a correction that is not positive definite)."""
         nref = self.keys.size
         pos = np.searchsorted(self.keys, keys).clip(0, nref - 1)
         known = self.keys[pos] == keys
@@ -287,54 +301,33 @@ class FactorCache:
         G = np.zeros((nref, removed_ref.size))
         for t, q in enumerate(removed_ref):
             G[:, t] = self._removed_column(q, int(sorted_keys_of_ref[q]))
+        C = np.zeros((nref, new.size))
+        Z = np.zeros((nref, new.size))
         try:
-            GQ = sla.cho_factor(G[removed_ref], check_finite=False) if removed_ref.size else None
+            GQ = np.linalg.cholesky(G[removed_ref])
+            S = np.zeros((0, 0))
+            if new.size:
+                rows = _dense_columns(matrix, new).T  # symmetric
+                C[kept_ref] = rows[:, known].T
+                for t, a in enumerate(new):
+                    C[:, t], Z[:, t] = self._added_column(int(keys[a]), C[:, t])
+                C[removed_ref] = 0.0
+                if removed_ref.size:
+                    Z = Z - G @ sla.cho_solve((GQ, True), Z[removed_ref], check_finite=False)
+                schur = rows[:, new] - C.T @ Z
+                S = np.linalg.cholesky(0.5 * (schur + schur.T))
         except np.linalg.LinAlgError:
             return None
-
-        def kept_inverse(b_ref):
-            """M0_KK^-1 applied to b given on R; result on R (zero on the removed set)."""
-            y = self.factor.solve(b_ref)
-            if GQ is not None:
-                y = y - G @ sla.cho_solve(GQ, y[removed_ref], check_finite=False)
-            return y
-
-        if new.size:
-            rows = matrix[new] if isinstance(matrix, np.ndarray) else _dense_columns(matrix, new).T  # symmetric
-            C = np.zeros((nref, new.size))
-            C[kept_ref] = rows[:, known].T
-            Z = np.zeros((nref, new.size))
-            for t, a in enumerate(new):
-                C[:, t], Z[:, t] = self._added_column(int(keys[a]), C[:, t])
-            C[removed_ref] = 0.0
-            if GQ is not None:
-                Z = Z - G @ sla.cho_solve(GQ, Z[removed_ref], check_finite=False)
-            schur = rows[:, new] - C.T @ Z
-            try:
-                S = sla.cho_factor(0.5 * (schur + schur.T), check_finite=False)
-            except np.linalg.LinAlgError:
-                return None
-
-        def apply(r):
-            b = np.zeros(nref)
-            b[kept_ref] = r[known]
-            u = kept_inverse(b)
-            out = np.empty_like(r)
-            if new.size:
-                xw = sla.cho_solve(S, r[new] - C.T @ u, check_finite=False)
-                u = u - Z @ xw
-                out[new] = xw
-            out[known] = u[kept_ref]
-            return out
-
-        return apply
+        return LowRank(np.flatnonzero(known), kept_ref, removed_ref, G, GQ, new,
+                       np.ascontiguousarray(C), np.ascontiguousarray(Z), np.ascontiguousarray(S))
 
     def solve(self, matrix, rhs: np.ndarray, keys: np.ndarray, rtol: float,
               x0: np.ndarray | None = None) -> np.ndarray | None:
         """PCG solution of matrix x = rhs to relative residual rtol, started
         from x0 (default 0), or None when the cache does not fit (the caller
-        then factorises)."""
-        if self.factor is None or self.stale:
+        then factorises). Only sparse sets are solved by CG: a dense one (at
+        most DENSE_LIMIT contacts) is always cheaper to refactorise."""
+        if self.factor is None or self.stale or self.factor.dense or isinstance(matrix, np.ndarray):
             return None
         if self.factor.factor_cost < 4.0 * self.iteration_cost:
             return None  # refactorising is cheaper than the few CG iterations a solve needs
@@ -349,36 +342,21 @@ class FactorCache:
             x, res = scale * x0, rhs - scale * m0
         if np.linalg.norm(res) <= target:
             return x
-        last_keys, precondition = self._last_preconditioner
+        last_keys, low_rank = self._last_low_rank
         if last_keys is None or not np.array_equal(last_keys, keys):
-            # the preconditioner depends on the matrix only through the new contacts' rows, which
+            # the corrections depend on the matrix only through the new contacts' rows, which
             # move little between solves on the same set (a projection, then the next force solve)
-            precondition = self._preconditioner(matrix, keys)
-            self._last_preconditioner = (keys.copy(), precondition)
-        if precondition is None:
+            low_rank = self._low_rank(matrix, keys)
+            self._last_low_rank = (keys.copy(), low_rank)
+        if low_rank is None:
             return None
-        z = precondition(res)
-        p = z.copy()
-        rz = res @ z
-        max_iter = 2 * self.refresh_after + 10
-        for it in range(1, max_iter + 1):
-            q = matrix @ p
-            pq = p @ q
-            if pq <= 0 or rz <= 0:
-                return None
-            alpha = rz / pq
-            x += alpha * p
-            res -= alpha * q
-            if np.linalg.norm(res) <= target:
-                self.n_pcg += 1
-                self.pcg_iterations += it
-                self.stale = it > self.refresh_after
-                return x
-            z = precondition(res)
-            rz_new = res @ z
-            p = z + (rz_new / rz) * p
-            rz = rz_new
-        return None
+        iterations = pcg(matrix, x, res, target, 2 * self.refresh_after + 10, self.factor.ldl, low_rank)
+        if iterations < 0:
+            return None
+        self.n_pcg += 1
+        self.pcg_iterations += iterations
+        self.stale = iterations > self.refresh_after
+        return x
 
 
 @nb.njit(cache=True)

@@ -1,0 +1,295 @@
+"""Compiled kernels of the sparse contact-force solves: LDL^t triangular solves
+and the preconditioned conjugate gradient of ``jamflow.lcp.FactorCache``.
+
+An SPD matrix A (n, n) factorised as P A P^t = L D L^t is held as
+``LDLFactor`` arrays: the strictly lower part of the unit triangle L in CSC
+(indptr (n+1,), indices, data), 1/D (n,), and perm (n,) with position k of the
+factor holding row perm[k] of A. SuperLU's factor of a symmetric matrix in
+symmetric mode with diagonal pivots (no row exchanges) is of this form, U = D L^t.
+
+The preconditioner of the PCG is the exact inverse of a reference matrix M0
+(factored, |R| rows) with some of its contacts removed (Q) and new ones added
+(W), see FactorCache: ``LowRank`` holds the dense corrections.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+
+class LDLFactor(NamedTuple):
+    """P A P^t = L D L^t with L unit lower triangular in supernodes: the columns
+    first[s]..first[s+1]-1 of supernode s share their rows below the diagonal
+    block, rows[row_ptr[s]:row_ptr[s+1]] (ascending), and its entries are one
+    dense row-major block vals[val_ptr[s]:val_ptr[s+1]] of shape
+    (width + below, width): the diagonal block (strictly lower part used), then
+    one row per shared row. dinv (n,) = 1/D; perm (n,): position k of the
+    factor holds row perm[k] of A."""
+
+    first: np.ndarray
+    row_ptr: np.ndarray
+    rows: np.ndarray
+    val_ptr: np.ndarray
+    vals: np.ndarray
+    dinv: np.ndarray
+    perm: np.ndarray
+
+
+class LowRank(NamedTuple):
+    """The corrections that turn M0^-1 into the preconditioner of the current set.
+
+    known (k,): positions in the current set of the contacts kept from R;
+    kept_ref (k,): their rows in M0. removed (q,): rows of M0 of the contacts
+    gone; G (|R|, q) = M0^-1 E_Q, GQ (q, q) the lower Cholesky factor of G[Q].
+    new (w,): positions of the new contacts; C (|R|, w) their coupling to R,
+    Z (|R|, w) = M0_KK^-1 C, S (w, w) the lower Cholesky factor of the Schur
+    complement M_WW - C^t Z. Empty corrections have q = 0 or w = 0.
+    """
+
+    known: np.ndarray
+    kept_ref: np.ndarray
+    removed: np.ndarray
+    G: np.ndarray
+    GQ: np.ndarray
+    new: np.ndarray
+    C: np.ndarray
+    Z: np.ndarray
+    S: np.ndarray
+
+
+@nb.njit(cache=True)
+def supernodes(indptr, indices, data):
+    """Supernodal blocks (LDLFactor fields first, row_ptr, rows, val_ptr, vals)
+    of a unit lower-triangular CSC matrix (rows in any order within a column,
+    the diagonal stored or not). Columns j and j+1 share a supernode when the
+    rows of j below its diagonal are j+1 and the rows of j+1 below its own."""
+    n = indptr.size - 1
+    count = np.zeros(n, dtype=np.int64)  # rows below the diagonal
+    for j in range(n):
+        for t in range(indptr[j], indptr[j + 1]):
+            count[j] += indices[t] > j
+    stamp = np.full(n, -1, dtype=np.int64)
+    starts = np.zeros(n + 1, dtype=np.int64)
+    ns = 0
+    for j in range(n):
+        joins = False
+        if j > 0 and count[j - 1] == count[j] + 1:
+            for t in range(indptr[j], indptr[j + 1]):
+                stamp[indices[t]] = j
+            stamp[j] = j
+            joins = True
+            for t in range(indptr[j - 1], indptr[j]):
+                i = indices[t]
+                if i > j - 1 and stamp[i] != j:
+                    joins = False
+                    break
+        if not joins:
+            starts[ns] = j
+            ns += 1
+    starts[ns] = n
+    first = starts[:ns + 1].copy()
+    row_ptr = np.zeros(ns + 1, dtype=np.int64)
+    val_ptr = np.zeros(ns + 1, dtype=np.int64)
+    for s in range(ns):
+        width = first[s + 1] - first[s]
+        row_ptr[s + 1] = row_ptr[s] + count[first[s + 1] - 1]
+        val_ptr[s + 1] = val_ptr[s] + (width + count[first[s + 1] - 1]) * width
+    rows = np.empty(row_ptr[ns], dtype=np.int64)
+    vals = np.zeros(val_ptr[ns])
+    slot = np.empty(n, dtype=np.int64)  # block row of each matrix row, within the current supernode
+    for s in range(ns):
+        c0, c1 = first[s], first[s + 1]
+        width = c1 - c0
+        last = c1 - 1
+        u = row_ptr[s]
+        for t in range(indptr[last], indptr[last + 1]):
+            if indices[t] > last:
+                rows[u] = indices[t]
+                u += 1
+        rows[row_ptr[s]:u] = np.sort(rows[row_ptr[s]:u])
+        for i in range(width):
+            slot[c0 + i] = i
+        for r in range(row_ptr[s], u):
+            slot[rows[r]] = width + r - row_ptr[s]
+        for j in range(c0, c1):
+            for t in range(indptr[j], indptr[j + 1]):
+                i = indices[t]
+                if i > j:
+                    vals[val_ptr[s] + slot[i] * width + (j - c0)] = data[t]
+    return first, row_ptr, rows, val_ptr, vals
+
+
+FAST = {"reassoc", "contract"}
+"""Floating-point freedoms of the solve kernels: reordered sums (SIMD dot
+products) and fused multiply-adds; no assumptions about NaN or infinity."""
+
+
+@nb.njit(cache=True, fastmath=FAST)
+def _ldl_solve_into(first, row_ptr, rows, val_ptr, vals, dinv, perm, b, out):
+    """out (n,) = A^-1 b (n,) for P A P^t = L D L^t (LDLFactor arrays); b is not modified."""
+    n = b.size
+    y = np.empty(n)
+    for k in range(n):
+        y[k] = b[perm[k]]
+    ns = first.size - 1
+    for s in range(ns):  # L y' = y
+        c0, width, v0 = first[s], first[s + 1] - first[s], val_ptr[s]
+        for i in range(1, width):
+            acc = y[c0 + i]
+            for j in range(i):
+                acc -= vals[v0 + i * width + j] * y[c0 + j]
+            y[c0 + i] = acc
+        for r in range(row_ptr[s + 1] - row_ptr[s]):
+            acc = 0.0
+            base = v0 + (width + r) * width
+            for j in range(width):
+                acc += vals[base + j] * y[c0 + j]
+            y[rows[row_ptr[s] + r]] -= acc
+    for j in range(n):
+        y[j] *= dinv[j]
+    tmp = np.empty(n)
+    for s in range(ns - 1, -1, -1):  # L^t x = y
+        c0, width, v0 = first[s], first[s + 1] - first[s], val_ptr[s]
+        for j in range(width):
+            tmp[j] = y[c0 + j]
+        for r in range(row_ptr[s + 1] - row_ptr[s]):
+            xr = y[rows[row_ptr[s] + r]]
+            base = v0 + (width + r) * width
+            for j in range(width):
+                tmp[j] -= vals[base + j] * xr
+        for i in range(width - 1, -1, -1):
+            xi = tmp[i]
+            y[c0 + i] = xi
+            base = v0 + i * width
+            for j in range(i):
+                tmp[j] -= vals[base + j] * xi
+    for k in range(n):
+        out[perm[k]] = y[k]
+
+
+@nb.njit(cache=True)
+def ldl_solve(first, row_ptr, rows, val_ptr, vals, dinv, perm, b):
+    """A^-1 b for the arrays of an LDLFactor; b (n,) float64."""
+    out = np.empty(b.size)
+    _ldl_solve_into(first, row_ptr, rows, val_ptr, vals, dinv, perm, b, out)
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _cholesky_solve(Lc, b):
+    """(Lc Lc^t)^-1 b for a small dense lower Cholesky factor Lc (m, m)."""
+    m = b.size
+    y = b.copy()
+    for i in range(m):
+        s = y[i]
+        for k in range(i):
+            s -= Lc[i, k] * y[k]
+        y[i] = s / Lc[i, i]
+    for i in range(m - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, m):
+            s -= Lc[k, i] * y[k]
+        y[i] = s / Lc[i, i]
+    return y
+
+
+@nb.njit(cache=True)
+def _precondition(first, row_ptr, rows, val_ptr, vals, dinv, perm, known, kept_ref, removed, G, GQ, new, C, Z, S, r, out):
+    """out (n,) = P r (n,): the exact inverse of [[M0_KK, C], [C^t, M_WW]] (see LowRank)."""
+    nref = dinv.size
+    b = np.zeros(nref)
+    for t in range(known.size):
+        b[kept_ref[t]] = r[known[t]]
+    y = np.empty(nref)
+    _ldl_solve_into(first, row_ptr, rows, val_ptr, vals, dinv, perm, b, y)
+    q = removed.size
+    if q:  # M0_KK^-1 = (M0^-1)_KK - G GQ^-1 G^t
+        yq = np.empty(q)
+        for t in range(q):
+            yq[t] = y[removed[t]]
+        c = _cholesky_solve(GQ, yq)
+        for i in range(nref):
+            s = 0.0
+            for t in range(q):
+                s += G[i, t] * c[t]
+            y[i] -= s
+    w = new.size
+    if w:  # Schur complement of the new contacts
+        v = np.empty(w)
+        for t in range(w):
+            s = r[new[t]]
+            for i in range(nref):
+                s -= C[i, t] * y[i]
+            v[t] = s
+        xw = _cholesky_solve(S, v)
+        for i in range(nref):
+            s = 0.0
+            for t in range(w):
+                s += Z[i, t] * xw[t]
+            y[i] -= s
+        for t in range(w):
+            out[new[t]] = xw[t]
+    for t in range(known.size):
+        out[known[t]] = y[kept_ref[t]]
+
+
+@nb.njit(cache=True)
+def _csc_matvec(indptr, indices, data, p, out):
+    """out = A p for a CSC matrix A (columns of a symmetric matrix = its rows)."""
+    out[:] = 0.0
+    for j in range(p.size):
+        pj = p[j]
+        if pj != 0.0:
+            for t in range(indptr[j], indptr[j + 1]):
+                out[indices[t]] += data[t] * pj
+
+
+@nb.njit(cache=True)
+def _pcg(a_ptr, a_idx, a_val, x, res, target, max_iter,
+         first, row_ptr, rows, val_ptr, vals, dinv, perm, known, kept_ref, removed, G, GQ, new, C, Z, S):
+    n = x.size
+    z = np.empty(n)
+    q = np.empty(n)
+    _precondition(first, row_ptr, rows, val_ptr, vals, dinv, perm, known, kept_ref, removed, G, GQ, new, C, Z, S, res, z)
+    p = z.copy()
+    rz = res @ z
+    for it in range(1, max_iter + 1):
+        _csc_matvec(a_ptr, a_idx, a_val, p, q)
+        pq = p @ q
+        if pq <= 0.0 or rz <= 0.0:
+            return -1
+        alpha = rz / pq
+        rr = 0.0
+        for i in range(n):
+            x[i] += alpha * p[i]
+            res[i] -= alpha * q[i]
+            rr += res[i] * res[i]
+        if np.sqrt(rr) <= target:
+            return it
+        _precondition(first, row_ptr, rows, val_ptr, vals, dinv, perm, known, kept_ref, removed, G, GQ, new, C, Z, S, res, z)
+        rz_new = res @ z
+        beta = rz_new / rz
+        for i in range(n):
+            p[i] = z[i] + beta * p[i]
+        rz = rz_new
+    return -1
+
+
+def pcg(matrix, x: np.ndarray, res: np.ndarray, target: float, max_iter: int,
+        factor: LDLFactor, low_rank: LowRank) -> int:
+    """Preconditioned CG on the sparse SPD ``matrix`` (n, n) (CSC, symmetric),
+    continuing from the iterate x (n,) with residual res = rhs - matrix x (both
+    updated in place), until |res| <= target. Returns the iterations taken, or
+    -1 on a breakdown (a non-positive curvature: the preconditioner or the
+    matrix is not SPD) or after max_iter iterations."""
+    return int(_pcg(matrix.indptr, matrix.indices, matrix.data, x, res, float(target), int(max_iter),
+                    *factor, *low_rank))
+
+
+def precondition(factor: LDLFactor, low_rank: LowRank, r: np.ndarray) -> np.ndarray:
+    """P r (n,) of the preconditioner (see LowRank); r (n,) on the current set."""
+    out = np.empty(r.size)
+    _precondition(*factor, *low_rank, np.ascontiguousarray(r, dtype=np.float64), out)
+    return out
