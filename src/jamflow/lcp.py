@@ -8,8 +8,8 @@ f = argmin_{f >= 0} 1/2 |T f|^2 + g.f; the velocities V = T f are unique even wh
 N is singular (redundant contacts), the forces need not be.
 
 Method: primal active set, warm-started. On the active set A (contacts held
-closed with f > 0) solve N_AA f_A = -g_A with a sparse LU in symmetric mode (the
-pivots of an SPD matrix are bounded below by its smallest eigenvalue, so a tiny
+closed with f > 0) solve N_AA f_A = -g_A with a sparse LU in symmetric mode,
+used as L D L^t (the pivots of an SPD matrix are bounded below by its smallest eigenvalue, so a tiny
 pivot flags an exactly singular N_AA). Then drop the most negative force, or
 admit the most violated gap rate, until the KKT conditions hold.
 
@@ -85,8 +85,9 @@ class LCPResult:
 
 DENSE_LIMIT = 200
 """Active sets up to this size are factorised densely (LAPACK Cholesky); larger
-ones with a sparse LU (SuperLU, symmetric mode). At 2D N = 256 (377 active
-contacts) the sparse path costs 5.4 CPU ms per event against 14.3 dense."""
+ones with a sparse LU (SuperLU, symmetric mode), solved as L D L^t in supernodes
+(jamflow.ldl). At 2D N = 256 (377 active contacts) the sparse path cost 5.4 CPU
+ms per event against 14.3 dense."""
 
 
 COST_NS = {
@@ -104,7 +105,9 @@ COST_NS = {
 (MMD ordering, symmetric mode) and LAPACK timings of N on the active sets of 2D
 and 3D flow states with N = 256 and 1000 on the 2-core development machine
 (single-threaded BLAS). CG versus refactorising is decided from this model,
-never from timings, so that a seed gives the same trajectory on every run."""
+never from timings, so that a seed gives the same trajectory on every run. The
+solves now run as supernodal L D L^t (jamflow.ldl): 0.30 ms for 160k entries of
+L at 3D N = 1000, where the model (fitted to SuperLU's solve) gives 0.29 ms."""
 
 
 SINGULAR_SHIFT = 1e-10
@@ -298,28 +301,27 @@ class FactorCache:
             return None
         sorted_keys_of_ref = np.empty(nref, dtype=np.int64)
         sorted_keys_of_ref[self._order] = self.keys
-        G = np.zeros((nref, removed_ref.size))
+        Gt = np.empty((removed_ref.size, nref))
         for t, q in enumerate(removed_ref):
-            G[:, t] = self._removed_column(q, int(sorted_keys_of_ref[q]))
-        C = np.zeros((nref, new.size))
-        Z = np.zeros((nref, new.size))
+            Gt[t] = self._removed_column(q, int(sorted_keys_of_ref[q]))
+        Ct = np.zeros((new.size, nref))
+        Zt = np.empty((new.size, nref))
         try:
-            GQ = np.linalg.cholesky(G[removed_ref])
+            GQ = np.linalg.cholesky(Gt[:, removed_ref].T)
             S = np.zeros((0, 0))
             if new.size:
-                rows = _dense_columns(matrix, new).T  # symmetric
-                C[kept_ref] = rows[:, known].T
+                rows = _dense_columns(matrix, new).T  # (w, |A|): the new contacts' rows (symmetric)
+                Ct[:, kept_ref] = rows[:, known]
                 for t, a in enumerate(new):
-                    C[:, t], Z[:, t] = self._added_column(int(keys[a]), C[:, t])
-                C[removed_ref] = 0.0
+                    Ct[t], Zt[t] = self._added_column(int(keys[a]), Ct[t])
+                Ct[:, removed_ref] = 0.0
                 if removed_ref.size:
-                    Z = Z - G @ sla.cho_solve((GQ, True), Z[removed_ref], check_finite=False)
-                schur = rows[:, new] - C.T @ Z
+                    Zt -= sla.cho_solve((GQ, True), Zt[:, removed_ref].T, check_finite=False).T @ Gt
+                schur = rows[:, new] - Ct @ Zt.T
                 S = np.linalg.cholesky(0.5 * (schur + schur.T))
         except np.linalg.LinAlgError:
             return None
-        return LowRank(np.flatnonzero(known), kept_ref, removed_ref, G, GQ, new,
-                       np.ascontiguousarray(C), np.ascontiguousarray(Z), np.ascontiguousarray(S))
+        return LowRank(np.flatnonzero(known), kept_ref, removed_ref, Gt, GQ, new, Ct, Zt, S)
 
     def solve(self, matrix, rhs: np.ndarray, keys: np.ndarray, rtol: float,
               x0: np.ndarray | None = None) -> np.ndarray | None:

@@ -19,6 +19,11 @@ import numba as nb
 import numpy as np
 
 
+FAST = {"reassoc", "contract"}
+"""Floating-point freedoms of the solve kernels: reordered sums (SIMD dot
+products) and fused multiply-adds; no assumptions about NaN or infinity."""
+
+
 class LDLFactor(NamedTuple):
     """P A P^t = L D L^t with L unit lower triangular in supernodes: the columns
     first[s]..first[s+1]-1 of supernode s share their rows below the diagonal
@@ -42,20 +47,21 @@ class LowRank(NamedTuple):
 
     known (k,): positions in the current set of the contacts kept from R;
     kept_ref (k,): their rows in M0. removed (q,): rows of M0 of the contacts
-    gone; G (|R|, q) = M0^-1 E_Q, GQ (q, q) the lower Cholesky factor of G[Q].
-    new (w,): positions of the new contacts; C (|R|, w) their coupling to R,
-    Z (|R|, w) = M0_KK^-1 C, S (w, w) the lower Cholesky factor of the Schur
-    complement M_WW - C^t Z. Empty corrections have q = 0 or w = 0.
+    gone; Gt (q, |R|) = (M0^-1 E_Q)^t, GQ (q, q) the lower Cholesky factor of
+    its columns Q. new (w,): positions of the new contacts; Ct (w, |R|) their
+    coupling to R, Zt (w, |R|) = (M0_KK^-1 C)^t, S (w, w) the lower Cholesky
+    factor of the Schur complement M_WW - C^t Z. Empty corrections have q = 0
+    or w = 0. (Stored transposed: every correction is a contiguous row.)
     """
 
     known: np.ndarray
     kept_ref: np.ndarray
     removed: np.ndarray
-    G: np.ndarray
+    Gt: np.ndarray
     GQ: np.ndarray
     new: np.ndarray
-    C: np.ndarray
-    Z: np.ndarray
+    Ct: np.ndarray
+    Zt: np.ndarray
     S: np.ndarray
 
 
@@ -119,11 +125,6 @@ def supernodes(indptr, indices, data):
                 if i > j:
                     vals[val_ptr[s] + slot[i] * width + (j - c0)] = data[t]
     return first, row_ptr, rows, val_ptr, vals
-
-
-FAST = {"reassoc", "contract"}
-"""Floating-point freedoms of the solve kernels: reordered sums (SIMD dot
-products) and fused multiply-adds; no assumptions about NaN or infinity."""
 
 
 @nb.njit(cache=True, fastmath=FAST)
@@ -195,8 +196,9 @@ def _cholesky_solve(Lc, b):
     return y
 
 
-@nb.njit(cache=True)
-def _precondition(first, row_ptr, rows, val_ptr, vals, dinv, perm, known, kept_ref, removed, G, GQ, new, C, Z, S, r, out):
+@nb.njit(cache=True, fastmath=FAST)
+def _precondition(first, row_ptr, rows, val_ptr, vals, dinv, perm, known, kept_ref, removed, Gt, GQ, new, Ct, Zt, S,
+                  r, out):
     """out (n,) = P r (n,): the exact inverse of [[M0_KK, C], [C^t, M_WW]] (see LowRank)."""
     nref = dinv.size
     b = np.zeros(nref)
@@ -210,27 +212,24 @@ def _precondition(first, row_ptr, rows, val_ptr, vals, dinv, perm, known, kept_r
         for t in range(q):
             yq[t] = y[removed[t]]
         c = _cholesky_solve(GQ, yq)
-        for i in range(nref):
-            s = 0.0
-            for t in range(q):
-                s += G[i, t] * c[t]
-            y[i] -= s
+        for t in range(q):
+            ct = c[t]
+            for i in range(nref):
+                y[i] -= Gt[t, i] * ct
     w = new.size
     if w:  # Schur complement of the new contacts
         v = np.empty(w)
         for t in range(w):
-            s = r[new[t]]
+            acc = 0.0
             for i in range(nref):
-                s -= C[i, t] * y[i]
-            v[t] = s
+                acc += Ct[t, i] * y[i]
+            v[t] = r[new[t]] - acc
         xw = _cholesky_solve(S, v)
-        for i in range(nref):
-            s = 0.0
-            for t in range(w):
-                s += Z[i, t] * xw[t]
-            y[i] -= s
         for t in range(w):
-            out[new[t]] = xw[t]
+            xt = xw[t]
+            for i in range(nref):
+                y[i] -= Zt[t, i] * xt
+            out[new[t]] = xt
     for t in range(known.size):
         out[known[t]] = y[kept_ref[t]]
 
@@ -248,11 +247,11 @@ def _csc_matvec(indptr, indices, data, p, out):
 
 @nb.njit(cache=True)
 def _pcg(a_ptr, a_idx, a_val, x, res, target, max_iter,
-         first, row_ptr, rows, val_ptr, vals, dinv, perm, known, kept_ref, removed, G, GQ, new, C, Z, S):
+         first, row_ptr, rows, val_ptr, vals, dinv, perm, known, kept_ref, removed, Gt, GQ, new, Ct, Zt, S):
     n = x.size
     z = np.empty(n)
     q = np.empty(n)
-    _precondition(first, row_ptr, rows, val_ptr, vals, dinv, perm, known, kept_ref, removed, G, GQ, new, C, Z, S, res, z)
+    _precondition(first, row_ptr, rows, val_ptr, vals, dinv, perm, known, kept_ref, removed, Gt, GQ, new, Ct, Zt, S, res, z)
     p = z.copy()
     rz = res @ z
     for it in range(1, max_iter + 1):
@@ -268,7 +267,7 @@ def _pcg(a_ptr, a_idx, a_val, x, res, target, max_iter,
             rr += res[i] * res[i]
         if np.sqrt(rr) <= target:
             return it
-        _precondition(first, row_ptr, rows, val_ptr, vals, dinv, perm, known, kept_ref, removed, G, GQ, new, C, Z, S, res, z)
+        _precondition(first, row_ptr, rows, val_ptr, vals, dinv, perm, known, kept_ref, removed, Gt, GQ, new, Ct, Zt, S, res, z)
         rz_new = res @ z
         beta = rz_new / rz
         for i in range(n):
@@ -286,10 +285,3 @@ def pcg(matrix, x: np.ndarray, res: np.ndarray, target: float, max_iter: int,
     matrix is not SPD) or after max_iter iterations."""
     return int(_pcg(matrix.indptr, matrix.indices, matrix.data, x, res, float(target), int(max_iter),
                     *factor, *low_rank))
-
-
-def precondition(factor: LDLFactor, low_rank: LowRank, r: np.ndarray) -> np.ndarray:
-    """P r (n,) of the preconditioner (see LowRank); r (n,) on the current set."""
-    out = np.empty(r.size)
-    _precondition(*factor, *low_rank, np.ascontiguousarray(r, dtype=np.float64), out)
-    return out
