@@ -153,3 +153,28 @@ def test_smoke_scene_end_to_end(tmp_path):
     counts = _dry(repo, "results/smoke/fig3.pdf")
     assert set(counts) == {"fits", "fig3"}, counts
 
+
+
+def test_stage_sources_cover_what_each_stage_imports():
+    """Editing any module a stage imports (directly or not) must rerun that stage."""
+    import re
+    from pathlib import Path
+
+    from jamflow.workflow_config import STAGE_SOURCES
+
+    src = Path(__file__).resolve().parents[1] / "src" / "jamflow"
+
+    def imported(name, seen):
+        if name in seen:
+            return seen
+        seen.add(name)
+        for dep in re.findall(r"^from \.(\w+) import", (src / name).read_text(), flags=re.M):
+            imported(dep + ".py", seen)
+        return seen
+
+    for stage, files in STAGE_SOURCES.items():
+        needed = set()
+        for name in files:
+            if name != "__init__.py":
+                needed |= imported(name, set())
+        assert needed <= set(files), f"stage {stage} misses {sorted(needed - set(files))}"

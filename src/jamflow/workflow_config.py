@@ -25,15 +25,16 @@ SCENES = Path("config") / "scenes"
 # Densest packings (hexagonal / FCC): a phi above these is impossible for hard particles.
 PHI_MAX = {2: math.pi / (2 * math.sqrt(3)), 3: math.pi / (3 * math.sqrt(2))}
 
-# Source modules each stage depends on (listed as rule inputs: editing one reruns its stage only).
+# Source modules each stage imports, directly or not (listed as rule inputs: editing one reruns its
+# stage only; tests/test_workflow.py checks the lists against the imports).
 _CORE = ["__init__.py", "geometry.py", "network.py", "io.py"]
 STAGE_SOURCES = {
-    "runs": _CORE + ["engine.py", "lcp.py", "packing.py", "protocols.py"],
-    "prune": _CORE + ["prune.py", "aggregate.py"],
-    "spectra": _CORE + ["prune.py", "spectra.py", "aggregate.py"],
-    "flow_analysis": _CORE + ["spectra.py", "prune.py", "aggregate.py"],
-    "aggregate": _CORE + ["aggregate.py", "fits.py", "spectra.py"],
-    "figures": ["figures.py", "aggregate.py"],
+    "runs": _CORE + ["engine.py", "lcp.py", "ldl.py", "ordering.py", "packing.py", "protocols.py"],
+    "prune": _CORE + ["prune.py", "aggregate.py", "analysis_io.py"],
+    "spectra": _CORE + ["prune.py", "spectra.py", "aggregate.py", "analysis_io.py", "fits.py"],
+    "flow_analysis": _CORE + ["spectra.py", "prune.py", "aggregate.py", "analysis_io.py", "fits.py"],
+    "aggregate": _CORE + ["aggregate.py", "fits.py", "spectra.py", "analysis_io.py", "prune.py"],
+    "figures": _CORE + ["figures.py", "aggregate.py", "analysis_io.py", "prune.py"],
 }
 
 
