@@ -104,3 +104,24 @@ def test_pcg_without_corrections_is_exact_with_its_own_factor():
     # a matrix that is not positive definite breaks CG down: reported, not returned as a solution
     x, res = np.zeros(n), b.copy()
     assert pcg((-A).tocsc(), x, res, 1e-12 * np.linalg.norm(b), 10, fac.ldl, low_rank) == -1
+
+
+def test_superlu_row_exchange_keeps_its_own_lu():
+    """A redundant active set (2D N = 256 flow, phi = 0.825, seed 1: N_AA exactly singular) on which
+    SuperLU met an exactly zero diagonal pivot and exchanged rows: the factor is not L D L^t. It must
+    be flagged singular and still give the self-stress, and the cache must not run CG with it."""
+    from pathlib import Path
+
+    from jamflow.lcp import FactorCache
+
+    A = sp.load_npz(Path(__file__).parent / "data" / "superlu_row_exchange_2d_n256.npz").tocsc()
+    fac = SPDFactor(A)
+    assert fac.ldl is None  # SuperLU's own LU is kept
+    assert fac.pivot_ratio < 1e-12
+    s, resid = fac.null_vector()
+    assert np.linalg.norm(A @ s) <= 1e-9 and resid <= 1e-7
+    cache = FactorCache()
+    keys = np.arange(A.shape[0])
+    cache.store(keys, fac)
+    cache.iteration_cost = 1.0
+    assert cache.solve(A, np.ones(A.shape[0]), keys, 1e-11) is None

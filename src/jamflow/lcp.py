@@ -124,10 +124,8 @@ def _superlu(csc: sp.csc_matrix, own_ordering: bool):
 
 def _ldl_arrays(lu, order: np.ndarray | None) -> LDLFactor:
     """The LDL^t form of SuperLU's factor of a symmetric matrix (symmetric mode,
-    diagonal pivots: Pc^t A Pc = L U with U = D L^t), in the indices of the
-    matrix before ``order`` (n,) (None: no pre-permutation) was applied."""
-    if not np.array_equal(lu.perm_r, lu.perm_c):
-        raise LCPError("SuperLU exchanged rows in symmetric mode: the factor is not L D L^t")
+    diagonal pivots, perm_r = perm_c: Pc^t A Pc = L U with U = D L^t), in the
+    indices of the matrix before ``order`` (n,) (None: no pre-permutation) was applied."""
     L = lu.L
     perm = np.argsort(lu.perm_c)  # position k of the factor holds row perm[k]
     return LDLFactor(*supernodes(L.indptr, L.indices, L.data), 1.0 / lu.U.diagonal(),
@@ -172,8 +170,11 @@ class SPDFactor:
                 shift = SINGULAR_SHIFT * float(np.abs(csc.diagonal()).max())
                 lu = _superlu((csc + shift * sp.identity(csc.shape[0], format="csc")).tocsc(), self.order is None)
                 self.pivot_ratio = 0.0
-            self.ldl = _ldl_arrays(lu, self.order)
-            piv = np.abs(1.0 / self.ldl.dinv)
+            # SuperLU leaves the diagonal only where it meets an exactly zero pivot (a singular
+            # or numerically singular set): that factor is a general LU, solved by SuperLU itself
+            self._lu = None if np.array_equal(lu.perm_r, lu.perm_c) else lu
+            self.ldl = _ldl_arrays(lu, self.order) if self._lu is None else None
+            piv = np.abs(lu.U.diagonal() if self.ldl is None else 1.0 / self.ldl.dinv)
             if self.pivot_ratio is None:
                 self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
             self.fill = int(lu.L.nnz)
@@ -188,7 +189,13 @@ class SPDFactor:
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         if self.dense:
             return dpotrs(self._chol, rhs, lower=1)[0]
-        return ldl_solve(*self.ldl, np.ascontiguousarray(rhs, dtype=np.float64))
+        if self.ldl is not None:
+            return ldl_solve(*self.ldl, np.ascontiguousarray(rhs, dtype=np.float64))
+        if self.order is None:
+            return self._lu.solve(rhs)
+        out = np.empty_like(rhs)
+        out[self.order] = self._lu.solve(rhs[self.order])
+        return out
 
     def null_vector(self) -> tuple[np.ndarray, float]:
         """Lowest eigenvector s of the matrix and sqrt(s^t M s) = |T s| for |s| = 1
@@ -329,7 +336,8 @@ class FactorCache:
         from x0 (default 0), or None when the cache does not fit (the caller
         then factorises). Only sparse sets are solved by CG: a dense one (at
         most DENSE_LIMIT contacts) is always cheaper to refactorise."""
-        if self.factor is None or self.stale or self.factor.dense or isinstance(matrix, np.ndarray):
+        if (self.factor is None or self.stale or self.factor.dense or self.factor.ldl is None
+                or isinstance(matrix, np.ndarray)):
             return None
         if self.factor.factor_cost < 4.0 * self.iteration_cost:
             return None  # refactorising is cheaper than the few CG iterations a solve needs
