@@ -9,9 +9,9 @@ N is singular (redundant contacts), the forces need not be.
 
 Method: primal active set, warm-started. On the active set A (contacts held
 closed with f > 0) solve N_AA f_A = -g_A with a sparse LU in symmetric mode,
-used as L D L^t (the pivots of an SPD matrix are bounded below by its smallest eigenvalue, so a tiny
-pivot flags an exactly singular N_AA). Then drop the most negative force, or
-admit the most violated gap rate, until the KKT conditions hold.
+used as L D L^t (the pivots of an SPD matrix are bounded below by its smallest
+eigenvalue, so a tiny pivot flags an exactly singular N_AA). Then drop the most
+negative force, or admit the most violated gap rate, until the KKT conditions hold.
 
 A singular N_AA has a self-stress s (T_A s = 0):
 * <s|g> = 0 (a redundant, finite cluster): V does not depend on it, one contact of
@@ -138,7 +138,9 @@ class SPDFactor:
     factorisation broke down): the pivots of an SPD matrix are bounded below by
     its smallest eigenvalue, so a tiny ratio flags an (exactly) singular matrix;
     ``solve`` is then meaningless, ``null_vector`` is not. ``fill``: nonzeros of
-    the sparse factor L.
+    the sparse factor L. ``ldl``: the sparse factor as an LDLFactor (None when
+    dense, or when SuperLU exchanged rows at an exactly zero pivot: then its own
+    LU solves).
     ``factor_cost`` and ``solve_cost`` are the modelled costs in ns (COST_NS).
     order (n,): a fill-reducing elimination order of a sparse matrix (see
     jamflow.ordering); None lets SuperLU order it (MMD)."""
