@@ -176,7 +176,7 @@ class SPDFactor:
             # or numerically singular set): that factor is a general LU, solved by SuperLU itself
             self._lu = None if np.array_equal(lu.perm_r, lu.perm_c) else lu
             self.ldl = _ldl_arrays(lu, self.order) if self._lu is None else None
-            piv = np.abs(lu.U.diagonal() if self.ldl is None else 1.0 / self.ldl.dinv)
+            piv = np.abs(lu.U.diagonal())
             if self.pivot_ratio is None:
                 self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
             self.fill = int(lu.L.nnz)
