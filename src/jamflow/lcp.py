@@ -122,13 +122,14 @@ def _superlu(csc: sp.csc_matrix, own_ordering: bool):
                      diag_pivot_thresh=0.0, options={"SymmetricMode": True})
 
 
-def _ldl_arrays(lu, order: np.ndarray | None) -> LDLFactor:
+def _ldl_arrays(lu, order: np.ndarray | None, pivots: np.ndarray) -> LDLFactor:
     """The LDL^t form of SuperLU's factor of a symmetric matrix (symmetric mode,
     diagonal pivots, perm_r = perm_c: Pc^t A Pc = L U with U = D L^t), in the
-    indices of the matrix before ``order`` (n,) (None: no pre-permutation) was applied."""
+    indices of the matrix before ``order`` (n,) (None: no pre-permutation) was applied;
+    pivots (n,): the diagonal of U (= D)."""
     L = lu.L
     perm = np.argsort(lu.perm_c)  # position k of the factor holds row perm[k]
-    return LDLFactor(*supernodes(L.indptr, L.indices, L.data), 1.0 / lu.U.diagonal(),
+    return LDLFactor(*supernodes(L.indptr, L.indices, L.data), 1.0 / pivots,
                      perm if order is None else order[perm])
 
 
@@ -149,6 +150,7 @@ class SPDFactor:
         self.matrix = matrix
         self.dense = isinstance(matrix, np.ndarray)
         self.order = None if self.dense else order
+        self.ldl = None
         if self.dense:
             n = matrix.shape[0]
             self.factor_cost = COST_NS["dense_factor"] * n**3 + COST_NS["call"]
@@ -175,8 +177,9 @@ class SPDFactor:
             # SuperLU leaves the diagonal only where it meets an exactly zero pivot (a singular
             # or numerically singular set): that factor is a general LU, solved by SuperLU itself
             self._lu = None if np.array_equal(lu.perm_r, lu.perm_c) else lu
-            self.ldl = _ldl_arrays(lu, self.order) if self._lu is None else None
-            piv = np.abs(lu.U.diagonal())
+            pivots = lu.U.diagonal()
+            self.ldl = _ldl_arrays(lu, self.order, pivots) if self._lu is None else None
+            piv = np.abs(pivots)
             if self.pivot_ratio is None:
                 self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
             self.fill = int(lu.L.nnz)
@@ -338,8 +341,7 @@ class FactorCache:
         from x0 (default 0), or None when the cache does not fit (the caller
         then factorises). Only sparse sets are solved by CG: a dense one (at
         most DENSE_LIMIT contacts) is always cheaper to refactorise."""
-        if (self.factor is None or self.stale or self.factor.dense or self.factor.ldl is None
-                or isinstance(matrix, np.ndarray)):
+        if self.factor is None or self.stale or self.factor.ldl is None or isinstance(matrix, np.ndarray):
             return None
         if self.factor.factor_cost < 4.0 * self.iteration_cost:
             return None  # refactorising is cheaper than the few CG iterations a solve needs
