@@ -49,6 +49,31 @@ def test_cache_solves_changed_sets_exactly():
     assert cache.solve(restrict(N, small), b[:150], keys[small], 1e-12) is None
 
 
+
+def test_cache_solve_stops_at_the_absolute_residual():
+    n = 300
+    pairs, normals = random_operator(n_contacts=500, n=n, dim=2, seed=2)
+    keys = pairs[:, 0] * n + pairs[:, 1]
+    ref = np.arange(0, 500, 2)
+    cache = FactorCache()
+    cache.store(keys[ref], SPDFactor(restrict(contact_operator(pairs, normals, n), ref)))
+    cache.iteration_cost = 1.0
+    # the same set with its normals turned a little: the stale factor is no longer exact
+    rng = np.random.default_rng(3)
+    moved = normals + 0.02 * rng.normal(size=normals.shape)
+    moved /= np.linalg.norm(moved, axis=1)[:, None]
+    M = restrict(contact_operator(pairs, moved, n), ref)
+    b = rng.normal(size=ref.size)
+    tight = cache.solve(M, b, keys[ref], 1e-12)
+    tight_iterations = cache.pcg_iterations
+    atol = 1e-3 * np.linalg.norm(b)
+    loose = cache.solve(M, b, keys[ref], 1e-12, atol=atol)
+    assert np.linalg.norm(M @ tight - b) <= 1e-12 * np.linalg.norm(b)
+    assert np.linalg.norm(M @ loose - b) <= atol
+    assert 0 < cache.pcg_iterations - tight_iterations < tight_iterations
+    # a right-hand side already below atol needs no solve: the answer is 0
+    assert not cache.solve(M, 1e-3 * atol * b / np.linalg.norm(b), keys[ref], 1e-12, atol=atol).any()
+
 def test_pair_lcp_and_kkt():
     # one contact: N = 2, f = -gamma/2 when gamma < 0, f = 0 when gamma > 0
     N = np.array([[2.0]])

@@ -41,6 +41,10 @@ PROJECTION_CG_RTOL = 1e-4
 """Relative 2-norm CG residual of a projection solve: the gaps it zeroes are
 <~5e-6 d each, so the gaps it leaves are ~1e-10-1e-9 d, removed by the next
 pass (measured: fewer solves per event than 1e-5 or 1e-6, 3D N = 1000)."""
+PROJECTION_CG_ATOL = 0.5
+"""A projection solve also stops once its 2-norm residual is below this
+fraction of the settled threshold (PROJECTION_SETTLED gap_tol): to first order
+the residual is the gap it leaves, so no pass is spent on drifts smaller than that."""
 PROJECTION_AMPLIFICATION = 1e3
 """A projection moving particles by more than this many times the largest gap it
 corrects is ill-conditioned (nearly redundant held contacts) and is not applied."""
@@ -228,7 +232,8 @@ class Simulation:
         # one cache shared by the force LCP and the gap projection: their contact sets differ by
         # a few contacts, which the cache absorbs as low-rank corrections
         self.cache = FactorCache() if config.reuse_factor else None
-        self._projection_tol = replace(config.lcp, cg_rtol=PROJECTION_CG_RTOL)
+        self._projection_tol = replace(config.lcp, cg_rtol=PROJECTION_CG_RTOL,
+                                       cg_atol=PROJECTION_CG_ATOL * PROJECTION_SETTLED * config.gap_tol)
         self.projection_passes = 0
         self.time_solve = 0.0
         self.time_search = 0.0

@@ -52,6 +52,8 @@ class LCPTolerances:
     max_iter: active-set changes allowed in one solve beyond 2 Nc (a warm start
     may have to shed or admit every contact once).
     cg_rtol: relative residual of a CG solve with a reused factor.
+    cg_atol: absolute 2-norm residual (units of g) at which a CG solve also
+    stops; 0 for none (a gap projection sets it: its residual is the gap left).
     """
 
     force: float = 1e-10
@@ -61,6 +63,7 @@ class LCPTolerances:
     redundant: float = 1e-8
     max_iter: int = 500
     cg_rtol: float = 1e-11
+    cg_atol: float = 0.0
 
 
 @dataclass
@@ -336,17 +339,17 @@ class FactorCache:
         return LowRank(np.flatnonzero(known), kept_ref, removed_ref, Gt, GQ, new, Ct, Zt, S)
 
     def solve(self, matrix, rhs: np.ndarray, keys: np.ndarray, rtol: float,
-              x0: np.ndarray | None = None) -> np.ndarray | None:
-        """PCG solution of matrix x = rhs to relative residual rtol, started
-        from x0 (default 0), or None when the cache does not fit (the caller
+              x0: np.ndarray | None = None, atol: float = 0.0) -> np.ndarray | None:
+        """PCG solution of matrix x = rhs to relative residual rtol (or absolute
+        2-norm residual atol, whichever is larger), started from x0 (default 0), or None when the cache does not fit (the caller
         then factorises). Only sparse sets are solved by CG: a dense one (at
         most DENSE_LIMIT contacts) is always cheaper to refactorise."""
         if self.factor is None or self.stale or self.factor.ldl is None or isinstance(matrix, np.ndarray):
             return None
         if self.factor.factor_cost < 4.0 * self.iteration_cost:
             return None  # refactorising is cheaper than the few CG iterations a solve needs
-        target = rtol * np.linalg.norm(rhs)
-        if target == 0.0:
+        target = max(rtol * np.linalg.norm(rhs), atol)
+        if not rhs.any():
             return np.zeros_like(rhs)
         x, res = np.zeros_like(rhs), rhs.copy()
         if x0 is not None and x0.any():
@@ -501,7 +504,7 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
             cache = None  # exact solves from now on
         if idx.size:
             sub = restrict(N, idx)
-            z = cache.solve(sub, -g[idx], keys[idx], tol.cg_rtol, start[idx]) if cache is not None else None
+            z = cache.solve(sub, -g[idx], keys[idx], tol.cg_rtol, start[idx], tol.cg_atol) if cache is not None else None
             if z is None:
                 fac = cache.factorise(sub, keys[idx]) if cache is not None else SPDFactor(sub)
                 if cache is not None and fac.pivot_ratio >= tol.pivot:
