@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from jamflow.cli import main
-from jamflow.engine import EngineConfig, Simulation
+from jamflow.engine import EngineConfig, Simulation, warm_sparse_solves
 from jamflow.geometry import Box, max_overlap, separations, wrap
 from jamflow.network import build_network
 from jamflow.packing import PackingError, isotropic_packing
@@ -170,3 +170,8 @@ def test_mirror_flow_of_a_sparse_system(start256):
     mirror = _shear_to(wrap(x * np.array([-1.0, 1.0]), box), radii, box, 0.02, shear_rate=-1.0)
     assert mirror.events == ref.events
     assert _max_distance(wrap(mirror.x * np.array([-1.0, 1.0]), ref.box), ref.x, ref.box) < 1e-9
+
+
+def test_warm_up_reaches_the_sparse_cg_path():
+    # `workflow warm` relies on it to compile the CG and supernodal kernels before parallel jobs start
+    assert warm_sparse_solves() >= 1

@@ -31,7 +31,7 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from .engine import EngineConfig, Simulation
+from .engine import EngineConfig, Simulation, warm_sparse_solves
 from .fits import PowerLawFit
 from .geometry import separations
 from .packing import isotropic_packing
@@ -48,6 +48,7 @@ def warm_engine() -> None:
     sample_flow(Simulation(x, radii, box), strain=0.01, transient=0.0, sample_every=0.01)
     x, radii, box, _ = isotropic_packing(3, 64, 0.5, 1)
     sample_flow(Simulation(x, radii, box), strain=0.01, transient=0.0, sample_every=0.01)
+    warm_sparse_solves()
 
 
 def start(dim: int, n: int, phi: float, seed: int, engine: dict | None = None) -> Simulation:

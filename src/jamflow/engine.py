@@ -453,3 +453,29 @@ class Simulation:
         pairs, res = self.last.pairs, self.last.result
         keep = res.forces > 0
         return pairs[keep], res.forces[keep]
+
+
+
+
+def warm_sparse_solves(n_particles: int = 300, seed: int = 0) -> int:
+    """Compile (or load from numba's cache) the kernels of the sparse force
+    solves, which small runs never reach. Two factor-cache LCP solves on a 2D
+    chain network: contacts (i, i+1), and (i, i+2) for even i (~1.5 N of them,
+    above DENSE_LIMIT) with random unit normals (N is then well conditioned:
+    eigenvalues 5e-3 to 5 at N = 300), forces set to be positive so that each
+    solve is one linear solve; the second has 4 contacts removed and the
+    normals turned by ~1e-3, which the cache solves by CG. Returns the number
+    of CG solves run (> 0 unless the cost model stops choosing CG there)."""
+    rng = np.random.default_rng(seed)
+    i = np.arange(n_particles)
+    pairs = np.concatenate([np.stack([i[:-1], i[1:]], 1), np.stack([i[:-2:2], i[2::2]], 1)])
+    pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    angles = rng.uniform(0.0, 2.0 * np.pi, pairs.shape[0])
+    keys = _keys(pairs, n_particles)
+    cache = FactorCache()
+    for turn, keep in ((0.0, np.arange(pairs.shape[0])), (1e-3, np.arange(4, pairs.shape[0]))):
+        a = angles[keep] + turn * rng.standard_normal(keep.size)
+        N = contact_operator(pairs[keep], np.stack([np.cos(a), np.sin(a)], 1), n_particles)
+        g = -(N @ rng.uniform(1.0, 2.0, keep.size))  # solved by positive forces: one linear solve
+        solve_contact_forces(N, g, np.ones(keep.size, dtype=bool), keys=keys[keep], cache=cache)
+    return cache.n_pcg

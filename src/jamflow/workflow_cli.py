@@ -27,7 +27,7 @@ def _run_inner(command: list[str]) -> str | None:
 
 
 def cmd_warm(args, rest) -> int:
-    """Compile every numba kernel into the cache with a tiny shear-jam run."""
+    """Compile every numba kernel into the cache: a tiny shear-jam run (dense solves), then the sparse solves."""
     import os
     import tempfile
 
@@ -35,6 +35,10 @@ def cmd_warm(args, rest) -> int:
         out = os.path.join(tmp, "warm.h5")
         err = _run_inner(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.7", "--seed", "1", "--min-strain", "0",
                           "--max-strain", "0.02", "--out", out])
+        if err is None:
+            from .engine import warm_sparse_solves
+
+            warm_sparse_solves()  # the CG and supernodal kernels of large contact sets
         from .prune import default_m_grid  # noqa: F401  (imports analysis modules once)
     print(f"numba cache warm ({'ok' if err is None else err})")
     return 0
