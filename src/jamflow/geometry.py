@@ -84,47 +84,61 @@ def wrap(positions: np.ndarray, box: Box) -> np.ndarray:
     return x
 
 
-@nb.njit(cache=True, inline="always")
-def min_image_inplace(dr, lengths, offset):
-    """Replace the separation dr (D,) by its exact minimum image under the
-    Lees–Edwards shift (in place: no allocation in the hot loops).
+@nb.njit(cache=True)
+def _image_xy(d0, d1, lx, ly, offset):
+    """Minimum image (dx, dy) of the in-plane separation (d0, d1) under the
+    Lees–Edwards shift ``offset`` (scalars only: array arguments would cost a
+    reference count per call in the hot loops).
 
     Tries the nearest y image and its two neighbours; exact for boxes with
     aspect ratio L_x / L_y < 2.8 (all boxes this package builds are cubic).
+    The neighbours are skipped when the nearest y image is already closer than
+    their y offset alone (every pair closer than L_y / 2): the same result.
     """
-    dim = dr.shape[0]
-    lx, ly = lengths[0], lengths[1]
-    for k in range(2, dim):
-        dr[k] -= np.round(dr[k] / lengths[k]) * lengths[k]
-    n0 = np.round(dr[1] / ly)
+    n0 = np.round(d1 / ly)
+    dy = d1 - n0 * ly
+    dx = d0 - n0 * offset
+    dx -= np.round(dx / lx) * lx
+    margin = ly - abs(dy)
+    if dx * dx + dy * dy < margin * margin:  # the other two y images are farther in y alone
+        return dx, dy
     best_r2 = np.inf
     bx = 0.0
     by = 0.0
     for s in range(-1, 2):
         ny = n0 + s
-        dy = dr[1] - ny * ly
-        dx = dr[0] - ny * offset
+        dy = d1 - ny * ly
+        dx = d0 - ny * offset
         dx -= np.round(dx / lx) * lx
         r2 = dx * dx + dy * dy
         if r2 < best_r2:
             best_r2 = r2
             bx = dx
             by = dy
-    dr[0] = bx
-    dr[1] = by
+    return bx, by
+
+
+@nb.njit(cache=True, inline="always")
+def min_image_inplace(dr, lengths, offset):
+    """Replace the separation dr (D,) by its exact minimum image under the
+    Lees–Edwards shift (in place), see _image_xy."""
+    for k in range(2, dr.shape[0]):
+        dr[k] -= np.round(dr[k] / lengths[k]) * lengths[k]
+    dr[0], dr[1] = _image_xy(dr[0], dr[1], lengths[0], lengths[1], offset)
 
 
 @nb.njit(cache=True)
 def _pair_separations(x, pairs, lengths, offset):
     m = pairs.shape[0]
     dim = x.shape[1]
+    lx, ly = lengths[0], lengths[1]
     out = np.empty((m, dim))
     for a in range(m):
         i, j = pairs[a, 0], pairs[a, 1]
-        row = out[a]
-        for k in range(dim):
-            row[k] = x[j, k] - x[i, k]
-        min_image_inplace(row, lengths, offset)
+        for k in range(2, dim):
+            d = x[j, k] - x[i, k]
+            out[a, k] = d - np.round(d / lengths[k]) * lengths[k]
+        out[a, 0], out[a, 1] = _image_xy(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], lx, ly, offset)
     return out
 
 
