@@ -26,6 +26,7 @@ import numpy as np
 from .geometry import Box, neighbour_pairs, separations, wrap
 from .lcp import DENSE_LIMIT, FactorCache, LCPResult, LCPTolerances, solve_contact_forces
 from .network import apply_T, contact_operator
+from .pair_sets import lookup, member, select_pairs
 
 
 PROJECTION_PASSES = 5
@@ -177,47 +178,6 @@ def _max_relative_speed(r: np.ndarray, vel: np.ndarray, pairs: np.ndarray, rate:
     return float(np.sqrt((u * u).sum(axis=1)).max())
 
 
-@nb.njit(cache=True)
-def _positions_in(keys, ref):
-    """Index in the ascending array ref (R,) of each of keys (P,), -1 where absent:
-    a merge walk when keys are ascending too (neighbour keys are), else binary search."""
-    out = np.full(keys.size, -1, dtype=np.int64)
-    if ref.size == 0:
-        return out
-    ascending = True
-    for t in range(1, keys.size):
-        if keys[t] < keys[t - 1]:
-            ascending = False
-            break
-    if ascending:
-        u = 0
-        for t in range(keys.size):
-            while u < ref.size and ref[u] < keys[t]:
-                u += 1
-            if u < ref.size and ref[u] == keys[t]:
-                out[t] = u
-    else:
-        pos = np.searchsorted(ref, keys)
-        for t in range(keys.size):
-            if pos[t] < ref.size and ref[pos[t]] == keys[t]:
-                out[t] = pos[t]
-    return out
-
-
-def _member(keys: np.ndarray, subset: np.ndarray) -> np.ndarray:
-    """keys (P,) in subset (S,), as a bool mask (subset need not be sorted)."""
-    return _positions_in(keys, np.sort(subset)) >= 0
-
-
-def _lookup(keys: np.ndarray, ref_keys: np.ndarray, ref_values: np.ndarray) -> np.ndarray:
-    """values (P,) of keys (P,) in the table ref_keys (R,) -> ref_values (R,); 0 where absent."""
-    if ref_keys.size == 0:
-        return np.zeros(keys.shape)
-    order = np.argsort(ref_keys, kind="stable")
-    pos = _positions_in(keys, ref_keys[order])
-    return np.where(pos >= 0, ref_values[order][pos], 0.0)
-
-
 def _row_norms(a: np.ndarray) -> np.ndarray:
     """Euclidean norm of each row of a (M, D), shape (M,)."""
     return np.sqrt(np.einsum("ij,ij->i", a, a))
@@ -315,26 +275,23 @@ class Simulation:
         if last is not None and last.at[0] is self.x and last.at[1] == self.strain and last.at[2] is self.nbr:
             return last.pairs, last.r, last.result
         r_all, dist_all = self._neighbour_separations()
-        h = dist_all - self.nbr_sigma
-        hmin = float(h.min()) if h.size else 0.0
-        self.max_overlap = max(self.max_overlap, -hmin)
-        if -hmin > self.config.overlap_tol:
-            raise EngineError(f"overlap {-hmin:.3e} d exceeds overlap_tol at strain {self.strain:.6f}")
         # contacts that carried force in the last step, and the pair that just collided, stay
         # closed while their gap is below hold_tol (hysteresis: a projection that could not
         # zero their drift does not open them)
-        held = (_member(self.nbr_keys, self.active_keys) | (self.nbr_keys == self.pending_key)) & (h < self.config.hold_tol)
-        closed = (h < self.config.gap_tol) | held
-        pairs = self.nbr[closed]
-        r = r_all[closed]
-        self.max_gap_closed = max(self.max_gap_closed, float(np.abs(h[closed]).max()) if closed.any() else 0.0)
-        n_vec = r / dist_all[closed, None]
-        gamma = self.config.shear_rate * r[:, 0] * r[:, 1] / dist_all[closed]  # affine gap opening rate
-        keys = self.nbr_keys[closed]
-        warm = _member(keys, self.active_keys)
+        active = member(self.nbr_keys, self.active_keys)
+        sel = select_pairs(r_all, dist_all, self.nbr_sigma, self.nbr, self.nbr_keys,
+                           active | (self.nbr_keys == self.pending_key), self.config.hold_tol, self.config.gap_tol,
+                           self.config.shear_rate)
+        hmin = sel.h_min if self.nbr.size else 0.0
+        self.max_overlap = max(self.max_overlap, -hmin)
+        if -hmin > self.config.overlap_tol:
+            raise EngineError(f"overlap {-hmin:.3e} d exceeds overlap_tol at strain {self.strain:.6f}")
+        pairs, r, n_vec, gamma, keys = sel.pairs, sel.r, sel.normals, sel.gamma, sel.keys  # gamma: affine gap rate
+        self.max_gap_closed = max(self.max_gap_closed, float(np.abs(sel.h).max()) if sel.h.size else 0.0)
+        warm = active[sel.idx]
         guess = None
         if self.last is not None and not self.last.result.jammed:
-            guess = _lookup(keys, self.last.keys, self.last.result.forces)
+            guess = lookup(keys, self.last.keys, self.last.result.forces)
         t0 = time.perf_counter()
         N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
         res = solve_contact_forces(N, gamma, warm, self.config.lcp,
@@ -342,7 +299,7 @@ class Simulation:
                                    keys=keys, cache=self.cache, guess=guess)
         vel = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
         self.time_solve += time.perf_counter() - t0
-        self.last = ForceSolve(pairs, r, dist_all[closed], res, closed, r_all, vel, keys, (self.x, self.strain, self.nbr))
+        self.last = ForceSolve(pairs, r, sel.dist, res, sel.mask, r_all, vel, keys, (self.x, self.strain, self.nbr))
         return pairs, r, res
 
     def step(self, strain_limit: float = np.inf) -> StepInfo:
@@ -408,48 +365,48 @@ class Simulation:
         set) the unprojected positions are kept when they have none. Returns
         whether the result is acceptable."""
         t0 = time.perf_counter()
-        held = _member(self.nbr_keys, held_keys) | (self.nbr_keys == self.pending_key)
+        held = member(self.nbr_keys, held_keys) | (self.nbr_keys == self.pending_key)
         settled = PROJECTION_SETTLED * self.config.gap_tol
         converged = False
         for attempt in range(PROJECTION_PASSES + 1):
             r_all, dist_all = self._neighbour_separations()
-            h = dist_all - self.nbr_sigma
-            if np.abs(h[held]).max(initial=0.0) < settled and h.min(initial=0.0) > -settled:
+            # every pair within gap_tol, the held ones and the colliding pair
+            near = select_pairs(r_all, dist_all, self.nbr_sigma, self.nbr, self.nbr_keys, held, np.inf,
+                                self.config.gap_tol, self.config.shear_rate, always_key=self.pending_key)
+            if near.held_gap_max < settled and near.h_min > -settled:
                 converged = True
                 break
             if attempt == 0:
-                x_before, h_before = self.x, h
+                x_before, hmin_before = self.x, near.h_min
             if attempt == PROJECTION_PASSES:
                 # accepted if no overlap is left beyond a tenth of overlap_tol (held gaps below hold_tol);
                 # otherwise the unprojected positions are kept if they have no such overlap
-                converged = h.min(initial=0.0) > -0.1 * self.config.overlap_tol
-                if not converged and h_before.min(initial=0.0) > -0.1 * self.config.overlap_tol:
+                converged = near.h_min > -0.1 * self.config.overlap_tol
+                if not converged and hmin_before > -0.1 * self.config.overlap_tol:
                     self.x = x_before
                     converged = True
                     self.projection_fallbacks += 1
                 break
-            if attempt >= 2:
+            if attempt >= 2 and held.any():
                 held[:] = False
-            near = (h < self.config.gap_tol) | held | (self.nbr_keys == self.pending_key)
-            pairs = self.nbr[near]
-            n_vec = r_all[near] / dist_all[near, None]
+                near = select_pairs(r_all, dist_all, self.nbr_sigma, self.nbr, self.nbr_keys, held, np.inf,
+                                    self.config.gap_tol, self.config.shear_rate, always_key=self.pending_key)
+            pairs, n_vec, fixed, keys, h = near.pairs, near.normals, near.held, near.keys, near.h
             N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
-            fixed = held[near]
-            keys = self.nbr_keys[near]
             # the drift pattern changes little from step to step: the last multipliers (rescaled
             # by the solver) start the CG
-            guess = _lookup(keys, *self._last_projection) if attempt == 0 else None
-            res = solve_contact_forces(N, h[near], fixed | (h[near] < 0), self._projection_tol, fixed=fixed,
+            guess = lookup(keys, *self._last_projection) if attempt == 0 else None
+            res = solve_contact_forces(N, h, fixed | (h < 0), self._projection_tol, fixed=fixed,
                                        keys=keys, cache=self.cache, guess=guess)
             if attempt == 0:
                 self._last_projection = (keys, res.forces)
             if res.jammed:
                 # the held contacts carry a self-stress: release them and only remove overlaps
-                res = solve_contact_forces(N, h[near], h[near] < 0, self._projection_tol, keys=keys, cache=self.cache)
+                res = solve_contact_forces(N, h, h < 0, self._projection_tol, keys=keys, cache=self.cache)
                 fixed = np.zeros_like(fixed)
                 self.projection_fallbacks += 1
             dx = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
-            if fixed.any() and np.abs(dx).max() > PROJECTION_AMPLIFICATION * np.abs(h[near]).max():
+            if fixed.any() and np.abs(dx).max() > PROJECTION_AMPLIFICATION * np.abs(h).max():
                 # nearly redundant held contacts: zeroing their gaps would need a displacement far
                 # larger than the gaps themselves; release them and only remove overlaps
                 held[:] = False

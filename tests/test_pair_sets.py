@@ -1,0 +1,39 @@
+"""Key membership and the compiled selection of neighbour pairs, against plain NumPy."""
+import numpy as np
+
+from jamflow.pair_sets import lookup, member, select_pairs
+
+
+def test_member_and_lookup_match_numpy():
+    rng = np.random.default_rng(0)
+    for trial in range(300):
+        ref = rng.choice(1000, rng.integers(0, 50), replace=False)
+        keys = rng.choice(1000, rng.integers(0, 80))
+        if trial % 2:
+            keys = np.sort(keys)  # the merge-walk branch
+        values = rng.random(ref.size)
+        assert np.array_equal(member(keys, ref), np.isin(keys, ref))
+        want = np.array([values[ref == k][0] if k in ref else 0.0 for k in keys])
+        assert np.array_equal(lookup(keys, ref, values), want)
+
+
+def test_selection_matches_its_definition():
+    rng = np.random.default_rng(1)
+    n_pairs, dim = 400, 3
+    r_all = rng.normal(size=(n_pairs, dim))
+    dist = np.linalg.norm(r_all, axis=1)
+    sigma = dist - rng.choice([-1e-8, 0.0, 5e-10, 2e-9, 5e-7, 1e-3], n_pairs)  # gaps around the tolerances
+    nbr = np.sort(rng.choice(500, (n_pairs, 2), replace=True), axis=1)
+    keys = np.arange(n_pairs) * 7 + 3
+    held = rng.random(n_pairs) < 0.3
+    for held_tol, always in ((1e-6, -1), (np.inf, int(keys[17]))):
+        sel = select_pairs(r_all, dist, sigma, nbr, keys, held, held_tol, 1e-9, -1.0, always_key=always)
+        h = dist - sigma
+        mask = (h < 1e-9) | (held & (h < held_tol)) | (keys == always)
+        assert np.array_equal(sel.mask, mask) and np.array_equal(sel.idx, np.flatnonzero(mask))
+        assert np.array_equal(sel.pairs, nbr[mask]) and np.array_equal(sel.keys, keys[mask])
+        assert np.array_equal(sel.r, r_all[mask]) and np.array_equal(sel.dist, dist[mask])
+        assert np.array_equal(sel.normals, r_all[mask] / dist[mask, None])
+        assert np.array_equal(sel.gamma, -1.0 * r_all[mask, 0] * r_all[mask, 1] / dist[mask])
+        assert np.array_equal(sel.h, h[mask]) and np.array_equal(sel.held, held[mask])
+        assert sel.h_min == h.min() and sel.held_gap_max == np.abs(h[held]).max()
