@@ -125,3 +125,14 @@ def test_superlu_row_exchange_keeps_its_own_lu():
     cache.store(keys, fac)
     cache.iteration_cost = 1.0
     assert cache.solve(A, np.ones(A.shape[0]), keys, 1e-11) is None
+
+
+def test_small_cholesky_flags_an_indefinite_matrix():
+    from jamflow.ldl import _small_cholesky
+
+    rng = np.random.default_rng(4)
+    b = rng.normal(size=(5, 5))
+    spd = b @ b.T + 0.1 * np.eye(5)
+    low, ok = _small_cholesky(spd)
+    assert ok and np.allclose(low @ low.T, spd, atol=1e-12)
+    assert not _small_cholesky(spd - 2.0 * np.linalg.eigvalsh(spd)[0] * np.eye(5))[1]

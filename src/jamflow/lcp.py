@@ -27,12 +27,11 @@ from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
-import scipy.linalg as sla
 from scipy.linalg.lapack import dpotrf, dpotrs
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .ldl import LDLFactor, LowRank, ldl_solve, pcg, supernodes
+from .ldl import LDLFactor, LowRank, corrections, ldl_solve, new_contact_rows, pcg, supernodes
 from .ordering import ND_GAIN, ContactOrdering
 
 
@@ -319,22 +318,14 @@ class FactorCache:
         Gt = np.empty((removed_ref.size, nref))
         for t, q in enumerate(removed_ref):
             Gt[t] = self._removed_column(q, int(sorted_keys_of_ref[q]))
-        Ct = np.zeros((new.size, nref))
-        Zt = np.empty((new.size, nref))
-        try:
-            GQ = np.linalg.cholesky(Gt[:, removed_ref].T)
-            S = np.zeros((0, 0))
-            if new.size:
-                rows = _dense_columns(matrix, new).T  # (w, |A|): the new contacts' rows (symmetric)
-                Ct[:, kept_ref] = rows[:, known]
-                for t, a in enumerate(new):
-                    Ct[t], Zt[t] = self._added_column(int(keys[a]), Ct[t])
-                Ct[:, removed_ref] = 0.0
-                if removed_ref.size:
-                    Zt -= sla.cho_solve((GQ, True), Zt[:, removed_ref].T, check_finite=False).T @ Gt
-                schur = rows[:, new] - Ct @ Zt.T
-                S = np.linalg.cholesky(0.5 * (schur + schur.T))
-        except np.linalg.LinAlgError:
+        ref_of = np.full(keys.size, -1, dtype=np.int64)
+        ref_of[known] = kept_ref
+        coupling, block = new_contact_rows(matrix.indptr, matrix.indices, matrix.data, new, ref_of, nref)
+        Ct, Zt = np.empty_like(coupling), np.empty_like(coupling)
+        for t, a in enumerate(new):
+            Ct[t], Zt[t] = self._added_column(int(keys[a]), coupling[t])
+        GQ, S, ok = corrections(Gt, removed_ref, Ct, Zt, block)
+        if not ok:
             return None
         return LowRank(np.flatnonzero(known), kept_ref, removed_ref, Gt, GQ, new, Ct, Zt, S)
 
@@ -437,16 +428,6 @@ class _ActiveSetChoices:
         if self.may_exclude and self.releases[a] >= 2 * CYCLE_TOGGLES:
             excluded[a] = True
             self.n_excluded += 1
-
-
-def _dense_columns(matrix, cols: np.ndarray) -> np.ndarray:
-    """Columns cols (k,) of a sparse matrix as a dense (n, k) array."""
-    csc = matrix if sp.isspmatrix_csc(matrix) else sp.csc_matrix(matrix)
-    out = np.zeros((csc.shape[0], cols.size))
-    for t, c in enumerate(cols):
-        lo, hi = csc.indptr[c], csc.indptr[c + 1]
-        out[csc.indices[lo:hi], t] = csc.data[lo:hi]
-    return out
 
 
 def restrict(matrix, idx: np.ndarray):

@@ -198,6 +198,84 @@ def _cholesky_solve(Lc, b):
     return y
 
 
+@nb.njit(cache=True)
+def _small_cholesky(a):
+    """Lower Cholesky factor of a small SPD matrix a (m, m) and whether it exists."""
+    m = a.shape[0]
+    low = np.zeros((m, m))
+    for j in range(m):
+        d = a[j, j]
+        for k in range(j):
+            d -= low[j, k] * low[j, k]
+        if not d > 0.0:
+            return low, False
+        low[j, j] = np.sqrt(d)
+        for i in range(j + 1, m):
+            v = a[i, j]
+            for k in range(j):
+                v -= low[i, k] * low[j, k]
+            low[i, j] = v / low[j, j]
+    return low, True
+
+
+@nb.njit(cache=True)
+def new_contact_rows(indptr, indices, data, new, ref_of, nref):
+    """Rows of the new contacts in a symmetric CSC matrix (n, n): their coupling
+    C (w, nref) to the reference contacts (ref_of (n,): the reference row of each
+    position, -1 for a new one) and their own block M_WW (w, w); new (w,) positions."""
+    w = new.size
+    where = np.full(indptr.size - 1, -1, dtype=np.int64)
+    for t in range(w):
+        where[new[t]] = t
+    coupling = np.zeros((w, nref))
+    block = np.zeros((w, w))
+    for t in range(w):
+        a = new[t]
+        for u in range(indptr[a], indptr[a + 1]):
+            i = indices[u]
+            if ref_of[i] >= 0:
+                coupling[t, ref_of[i]] = data[u]
+            else:
+                block[t, where[i]] = data[u]
+    return coupling, block
+
+
+@nb.njit(cache=True)
+def corrections(Gt, removed, Ct, Zt, block):
+    """The dense factors of LowRank from the solved columns: Gt (q, |R|) and
+    removed (q,) rows of M0; Ct, Zt (w, |R|) the frozen couplings of the new
+    contacts and M0^-1 C, block (w, w) = M_WW. Zeroes the couplings to removed
+    contacts and eliminates those from Zt (both in place). Returns (GQ, S, ok):
+    ok is False when GQ or the Schur complement is not positive definite."""
+    q, w = removed.size, Ct.shape[0]
+    gq_block = np.empty((q, q))
+    for s in range(q):
+        for t in range(q):
+            gq_block[s, t] = Gt[t, removed[s]]
+    GQ, ok = _small_cholesky(gq_block)
+    if not ok:
+        return GQ, np.zeros((0, 0)), False
+    for t in range(w):
+        for s in range(q):
+            Ct[t, removed[s]] = 0.0
+        if q:
+            zq = np.empty(q)
+            for s in range(q):
+                zq[s] = Zt[t, removed[s]]
+            c = _cholesky_solve(GQ, zq)
+            for s in range(q):
+                Zt[t] -= c[s] * Gt[s]
+    schur = np.empty((w, w))
+    for t in range(w):
+        for u in range(w):
+            schur[t, u] = block[t, u] - Ct[t] @ Zt[u]
+    for t in range(w):
+        for u in range(t):
+            schur[t, u] = schur[u, t] = 0.5 * (schur[t, u] + schur[u, t])
+    S, ok = _small_cholesky(schur)
+    return GQ, S, ok
+
+
 @nb.njit(cache=True, fastmath=FAST)
 def _precondition(first, row_ptr, rows, val_ptr, vals, dinv, perm, known, kept_ref, removed, Gt, GQ, new, Ct, Zt, S,
                   r, out):
