@@ -23,7 +23,7 @@ reproduce: $(STAMP)
 	$(BIN)/snakemake --cores 1 --config scene=$(SCENE) --report results/$(SCENE)/report.html
 
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/python -m pytest
 
 lock:
 	uv pip compile --python-version 3.11 --generate-hashes requirements.in -o environment.lock
