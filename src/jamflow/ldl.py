@@ -29,7 +29,7 @@ products) and fused multiply-adds; no assumptions about NaN or infinity."""
 class LDLFactor(NamedTuple):
     """P A P^t = L D L^t with L unit lower triangular in supernodes: the columns
     first[s]..first[s+1]-1 of supernode s share their rows below the diagonal
-    block, rows[row_ptr[s]:row_ptr[s+1]] (ascending), and its entries are one
+    block, rows[row_ptr[s]:row_ptr[s+1]] (in any order), and its entries are one
     dense row-major block vals[val_ptr[s]:val_ptr[s+1]] of shape
     (width + below, width): the diagonal block (strictly lower part used), then
     one row per shared row. dinv (n,) = 1/D; perm (n,): position k of the
@@ -116,7 +116,6 @@ def supernodes(indptr, indices, data):
             if indices[t] > last:
                 rows[u] = indices[t]
                 u += 1
-        rows[row_ptr[s]:u] = np.sort(rows[row_ptr[s]:u])
         for i in range(width):
             slot[c0 + i] = i
         for r in range(row_ptr[s], u):
