@@ -3,7 +3,10 @@
 # 3D N = 1000 flow at phi = 0.62 has 3.8e4 collision events per unit strain at ~13 CPU ms per
 # event, i.e. ~8 min per unit strain per run. At phi = 0.644 two shear-jam runs from the isotropic
 # start (seeds 1, 2, both cores busy) reached strain 0.096 and 0.088 in 1950 CPU s each (64151 and
-# 61953 events, ~30 CPU ms per event, no jam yet): ~5.6 CPU h per unit strain. Jamming strains at
+# 61953 events, ~30 CPU ms per event, no jam yet): ~5.6 CPU h per unit strain. Fifth session's
+# engine, the same seeds sharing one core: strain 0.077 and 0.067 in 1334 and 1344 CPU s (42556
+# and 40807 events, 31-33 CPU ms per event, p ~ 2000, no jam); seed 1 alone on a core: 25-30 CPU
+# ms per event up to strain 0.021, 4.2e5 events per unit strain there. Jamming strains at
 # N = 1000 are not measured (3D N = 128 at phi = 0.644 jams at strain 0.002-0.06); with a mean of ~5
 # a shear-jam run costs ~28 CPU h, so 600 seeds ~ 17000 CPU hours. Flow: 4 phi x 20 seeds x 22
 # strain units x 8 min ~ 240 CPU hours.
