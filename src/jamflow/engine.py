@@ -434,8 +434,6 @@ class Simulation:
         return pairs[keep], res.forces[keep]
 
 
-
-
 def warm_sparse_solves(n_particles: int = 300, seed: int = 0) -> int:
     """Compile (or load from numba's cache) the kernels of the sparse force
     solves, which small runs never reach. Two factor-cache LCP solves on a 2D

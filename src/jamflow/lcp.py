@@ -332,9 +332,10 @@ class FactorCache:
     def solve(self, matrix, rhs: np.ndarray, keys: np.ndarray, rtol: float,
               x0: np.ndarray | None = None, atol: float = 0.0) -> np.ndarray | None:
         """PCG solution of matrix x = rhs to relative residual rtol (or absolute
-        2-norm residual atol, whichever is larger), started from x0 (default 0), or None when the cache does not fit (the caller
-        then factorises). Only sparse sets are solved by CG: a dense one (at
-        most DENSE_LIMIT contacts) is always cheaper to refactorise."""
+        2-norm residual atol, whichever is larger), started from x0 (default
+        0), or None when the cache does not fit (the caller then factorises).
+        Only sparse sets are solved by CG: a dense one (at most DENSE_LIMIT
+        contacts) is always cheaper to refactorise."""
         if self.factor is None or self.stale or self.factor.ldl is None or isinstance(matrix, np.ndarray):
             return None
         if self.factor.factor_cost < 4.0 * self.iteration_cost:
@@ -485,7 +486,8 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
             cache = None  # exact solves from now on
         if idx.size:
             sub = restrict(N, idx)
-            z = cache.solve(sub, -g[idx], keys[idx], tol.cg_rtol, start[idx], tol.cg_atol) if cache is not None else None
+            z = (cache.solve(sub, -g[idx], keys[idx], tol.cg_rtol, start[idx], tol.cg_atol)
+                 if cache is not None else None)
             if z is None:
                 fac = cache.factorise(sub, keys[idx]) if cache is not None else SPDFactor(sub)
                 if cache is not None and fac.pivot_ratio >= tol.pivot:
