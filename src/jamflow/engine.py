@@ -367,12 +367,15 @@ class Simulation:
         t0 = time.perf_counter()
         held = member(self.nbr_keys, held_keys) | (self.nbr_keys == self.pending_key)
         settled = PROJECTION_SETTLED * self.config.gap_tol
+
+        def select_near():  # every pair within gap_tol, the held ones and the colliding pair
+            r_all, dist_all = self._neighbour_separations()
+            return select_pairs(r_all, dist_all, self.nbr_sigma, self.nbr, self.nbr_keys, held, np.inf,
+                                self.config.gap_tol, self.config.shear_rate, always_key=self.pending_key)
+
         converged = False
         for attempt in range(PROJECTION_PASSES + 1):
-            r_all, dist_all = self._neighbour_separations()
-            # every pair within gap_tol, the held ones and the colliding pair
-            near = select_pairs(r_all, dist_all, self.nbr_sigma, self.nbr, self.nbr_keys, held, np.inf,
-                                self.config.gap_tol, self.config.shear_rate, always_key=self.pending_key)
+            near = select_near()
             if near.held_gap_max < settled and near.h_min > -settled:
                 converged = True
                 break
@@ -389,8 +392,7 @@ class Simulation:
                 break
             if attempt >= 2 and held.any():
                 held[:] = False
-                near = select_pairs(r_all, dist_all, self.nbr_sigma, self.nbr, self.nbr_keys, held, np.inf,
-                                    self.config.gap_tol, self.config.shear_rate, always_key=self.pending_key)
+                near = select_near()
             pairs, n_vec, fixed, keys, h = near.pairs, near.normals, near.held, near.keys, near.h
             N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
             # the drift pattern changes little from step to step: the last multipliers (rescaled

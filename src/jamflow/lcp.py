@@ -33,6 +33,7 @@ import scipy.sparse.linalg as spla
 
 from .ldl import LDLFactor, LowRank, corrections, ldl_solve, new_contact_rows, pcg, supernodes
 from .ordering import ND_GAIN, ContactOrdering
+from .pair_sets import positions_in
 
 
 class LCPError(RuntimeError):
@@ -304,8 +305,8 @@ class FactorCache:
         contacts' keys), or None when they cannot be built (too many changes,
         or a correction that is not positive definite)."""
         nref = self.keys.size
-        pos = np.searchsorted(self.keys, keys).clip(0, nref - 1)
-        known = self.keys[pos] == keys
+        pos = positions_in(keys, self.keys)
+        known = pos >= 0
         kept_ref = self._order[pos[known]]  # factor index of each kept contact
         present = np.zeros(nref, dtype=bool)
         present[kept_ref] = True

@@ -26,6 +26,8 @@ import numpy as np
 import pymetis
 import scipy.sparse as sp
 
+from .pair_sets import positions_in
+
 ND_MIN_CONTACTS = 1500
 """Sets at least this large are ordered by nested dissection: below it (2D up to
 N = 1000, 3D N = 256) MMD fills no more and needs no separate ordering step."""
@@ -72,8 +74,8 @@ class ContactOrdering:
             return None
         if self._keys.size == 0:
             return self._dissect(matrix, keys)
-        pos = np.searchsorted(self._keys, keys).clip(0, self._keys.size - 1)
-        known = self._keys[pos] == keys
+        pos = positions_in(keys, self._keys)
+        known = pos >= 0
         new = np.flatnonzero(~known)
         if self._inserted + new.size > self.reorder_fraction * n:
             return self._dissect(matrix, keys)

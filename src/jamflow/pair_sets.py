@@ -13,7 +13,7 @@ import numpy as np
 
 
 @nb.njit(cache=True)
-def _positions_in(keys, ref):
+def positions_in(keys, ref):
     """Index in the ascending array ref (R,) of each of keys (P,), -1 where absent:
     a merge walk when keys are ascending too (neighbour keys are), else binary search."""
     out = np.full(keys.size, -1, dtype=np.int64)
@@ -41,7 +41,7 @@ def _positions_in(keys, ref):
 
 def member(keys: np.ndarray, subset: np.ndarray) -> np.ndarray:
     """keys (P,) in subset (S,), as a bool mask (subset need not be sorted)."""
-    return _positions_in(keys, np.sort(subset)) >= 0
+    return positions_in(keys, np.sort(subset)) >= 0
 
 
 def lookup(keys: np.ndarray, ref_keys: np.ndarray, ref_values: np.ndarray) -> np.ndarray:
@@ -49,7 +49,7 @@ def lookup(keys: np.ndarray, ref_keys: np.ndarray, ref_values: np.ndarray) -> np
     if ref_keys.size == 0:
         return np.zeros(keys.shape)
     order = np.argsort(ref_keys, kind="stable")
-    pos = _positions_in(keys, ref_keys[order])
+    pos = positions_in(keys, ref_keys[order])
     return np.where(pos >= 0, ref_values[order][pos], 0.0)
 
 
