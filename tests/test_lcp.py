@@ -1,10 +1,11 @@
 """Contact-force LCP and the factorisation cache, on operators from real contact networks."""
 import numpy as np
 import pytest
+from scipy.sparse.linalg import spsolve
 
 from jamflow.engine import EngineConfig, Simulation
 from jamflow.geometry import Box
-from jamflow.lcp import FactorCache, LCPTolerances, SPDFactor, restrict, solve_contact_forces
+from jamflow.lcp import FactorCache, LCPError, LCPTolerances, SPDFactor, backward_residual, restrict, solve_contact_forces
 from jamflow.network import contact_operator
 from jamflow.packing import isotropic_packing
 
@@ -83,6 +84,45 @@ def test_pair_lcp_and_kkt():
     assert res.forces[0] == 0.0 and res.rates[0] == pytest.approx(0.3)
 
 
+def test_backward_residual_by_hand_and_independent_of_conditioning():
+    # N = diag(2, eps): f exact except a relative error 1e-6 on the first contact
+    N = np.diag([2.0, 1e-12])
+    g = np.array([-1.0, -1e-12])
+    f = np.array([0.5 * (1 + 1e-6), 1.0])
+    w = N @ f + g
+    on = np.ones(2, dtype=bool)
+    # |w_0| / (|N||f| + |g|)_0 = 1e-6 / (1 + 1e-6 + 1)
+    assert backward_residual(N, g, f, w, on) == pytest.approx(1e-6 / (2 + 1e-6), rel=1e-9)
+    assert backward_residual(N, g, f, w, np.array([False, True])) == 0.0
+    # the same by the sparse kernel
+    import scipy.sparse as sp
+    assert backward_residual(sp.csc_matrix(N), g, f, w, on) == pytest.approx(1e-6 / (2 + 1e-6), rel=1e-9)
+    # an ill-conditioned SPD matrix (cond ~1e12) solved by Cholesky: max_fw grows with the
+    # conditioning, the backward error stays at rounding
+    rng = np.random.default_rng(3)
+    q, _ = np.linalg.qr(rng.normal(size=(80, 80)))
+    M = (q * np.logspace(0, -12, 80)) @ q.T
+    M = 0.5 * (M + M.T)
+    gg = -rng.uniform(0.5, 1.0, 80)
+    ff = np.linalg.solve(M, -gg)
+    assert backward_residual(M, gg, ff, M @ ff + gg, np.ones(80, dtype=bool)) < 1e-13
+
+
+def test_a_force_solve_beyond_the_backward_tolerance_raises(monkeypatch):
+    # a CG answer off by a relative 1e-6 (a broken reused factor) must not pass as forces
+    n = 300
+    pairs, normals = random_operator(n_contacts=400, n=n, dim=2, seed=5)
+    N = contact_operator(pairs, normals, n)
+    keys = pairs[:, 0] * n + pairs[:, 1]
+    g = -(N @ np.random.default_rng(6).uniform(1.0, 2.0, 400))  # solved by positive forces
+    cache = FactorCache()
+    good = solve_contact_forces(N, g, np.ones(400, dtype=bool), keys=keys, cache=cache)
+    assert good.kkt["backward"] < 1e-12
+    monkeypatch.setattr(FactorCache, "solve", lambda self, matrix, rhs, *a, **k: 1.000001 * spsolve(matrix, rhs))
+    with pytest.raises(LCPError, match="backward error"):
+        solve_contact_forces(N, g, np.ones(400, dtype=bool), keys=keys, cache=cache)
+
+
 def test_redundant_contacts_keep_unique_velocities():
     # two identical columns (the same contact twice): N singular, consistent g -> one is dropped
     N = np.array([[2.0, 2.0], [2.0, 2.0]])
@@ -134,7 +174,7 @@ def test_projection_lcp_that_used_to_cycle_converges():
     d = np.load(Path(__file__).parent / "data" / "lcp_cycle_2d_n256.npz")
     N = sp.csc_matrix((d["data"], d["indices"], d["indptr"]), shape=tuple(d["shape"]))
     for cache in (None, FactorCache()):
-        res = solve_contact_forces(N, d["g"], d["warm"], LCPTolerances(cg_rtol=1e-4), fixed=d["fixed"],
+        res = solve_contact_forces(N, d["g"], d["warm"], LCPTolerances(cg_rtol=1e-4, backward=np.inf), fixed=d["fixed"],
                                    keys=d["keys"], cache=cache)
         # released 2 CYCLE_TOGGLES times (re-admitted in between), then left out
         assert res.kkt["iterations"] <= 4 * CYCLE_TOGGLES + 1

@@ -154,8 +154,8 @@ class ForceSolve:
     pairs (Nc, 2), r (Nc, D), dist (Nc,): the closed contacts; result: the LCP
     solution on them; closed (P,) bool: which neighbour pairs are closed;
     r_all (P, D): separations of all neighbour pairs; velocities (N, D) = T f;
-    keys (Nc,): the contacts' keys; at: (positions, strain, neighbour list) it
-    was solved for (identities).
+    keys (Nc,): the contacts' keys; idx (Nc,): their neighbour-pair indices;
+    at: (positions, strain, neighbour list) it was solved for (identities).
     """
 
     pairs: np.ndarray
@@ -166,6 +166,7 @@ class ForceSolve:
     r_all: np.ndarray
     velocities: np.ndarray
     keys: np.ndarray
+    idx: np.ndarray
     at: tuple
 
 
@@ -206,7 +207,7 @@ class Simulation:
         self.pending_key = -1  # the pair that collided at the end of the last step
         self.events = 0
         self.steps = 0
-        self.max_kkt = {"min_f": 0.0, "min_w": 0.0, "max_fw": 0.0}
+        self.max_kkt = {"min_f": 0.0, "min_w": 0.0, "max_fw": 0.0, "backward": 0.0}
         self.max_gap_closed = 0.0
         self.max_overlap = 0.0
         self.projection_fallbacks = 0
@@ -214,7 +215,7 @@ class Simulation:
         # one cache shared by the force LCP and the gap projection: their contact sets differ by
         # a few contacts, which the cache absorbs as low-rank corrections
         self.cache = FactorCache() if config.reuse_factor else None
-        self._projection_tol = replace(config.lcp, cg_rtol=PROJECTION_CG_RTOL,
+        self._projection_tol = replace(config.lcp, cg_rtol=PROJECTION_CG_RTOL, backward=np.inf,
                                        cg_atol=PROJECTION_CG_ATOL * PROJECTION_SETTLED * config.gap_tol)
         self.projection_passes = 0
         self.time_solve = 0.0
@@ -299,7 +300,8 @@ class Simulation:
                                    keys=keys, cache=self.cache, guess=guess)
         vel = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
         self.time_solve += time.perf_counter() - t0
-        self.last = ForceSolve(pairs, r, sel.dist, res, sel.mask, r_all, vel, keys, (self.x, self.strain, self.nbr))
+        self.last = ForceSolve(pairs, r, sel.dist, res, sel.mask, r_all, vel, keys, sel.idx,
+                               (self.x, self.strain, self.nbr))
         return pairs, r, res
 
     def step(self, strain_limit: float = np.inf) -> StepInfo:
@@ -313,7 +315,8 @@ class Simulation:
             return info
         for key in ("min_f", "min_w"):
             self.max_kkt[key] = min(self.max_kkt[key], res.kkt[key])
-        self.max_kkt["max_fw"] = max(self.max_kkt["max_fw"], res.kkt["max_fw"])
+        for key in ("max_fw", "backward"):
+            self.max_kkt[key] = max(self.max_kkt[key], res.kkt[key])
         vel = self.last.velocities
         vmax = float(_row_norms(vel).max()) if vel.size else 0.0  # fastest particle
         t_cap = min(cfg.max_strain_step, strain_limit - self.strain)
@@ -322,6 +325,8 @@ class Simulation:
             t_cap = min(t_cap, cfg.max_displacement / umax)
         closed, r_all = self.last.closed, self.last.r_all
         held_keys = self.last.keys[res.active]
+        held = np.zeros(self.nbr_keys.size, dtype=bool)  # the neighbour list is rebuilt only after the step
+        held[self.last.idx[res.active]] = True
         start = (self.x, self.strain, self._disp_since_build, self.pending_key)
         for _ in range(STEP_RETRIES):
             t0 = time.perf_counter()
@@ -334,7 +339,7 @@ class Simulation:
             self.strain += dt
             self._disp_since_build += vmax * dt
             self.pending_key = int(self.nbr_keys[which]) if which >= 0 else -1
-            if self._project(held_keys):
+            if self._project(held.copy()):
                 break
             # the gap projection did not converge (ill-conditioned near jamming): retry shorter
             self.x, self.strain, self._disp_since_build, self.pending_key = start
@@ -350,7 +355,7 @@ class Simulation:
         info.collision = which >= 0
         return info
 
-    def _project(self, held_keys: np.ndarray):
+    def _project(self, held: np.ndarray):
         """Remove the gap drift of constant-velocity moves.
 
         Minimum-norm displacement dX = T lambda with h + T^t dX = 0 on the held
@@ -363,9 +368,10 @@ class Simulation:
         inequalities: they may then keep a small positive gap. If the passes end
         with an overlap beyond overlap_tol / 10 (a nearly jammed, overconstrained
         set) the unprojected positions are kept when they have none. Returns
-        whether the result is acceptable."""
+        whether the result is acceptable. held (P,) bool: the neighbour pairs
+        active in the force solve (modified)."""
         t0 = time.perf_counter()
-        held = member(self.nbr_keys, held_keys) | (self.nbr_keys == self.pending_key)
+        held |= self.nbr_keys == self.pending_key
         settled = PROJECTION_SETTLED * self.config.gap_tol
 
         def select_near():  # every pair within gap_tol, the held ones and the colliding pair

@@ -54,6 +54,9 @@ class LCPTolerances:
     cg_rtol: relative residual of a CG solve with a reused factor.
     cg_atol: absolute 2-norm residual (units of g) at which a CG solve also
     stops; 0 for none (a gap projection sets it: its residual is the gap left).
+    backward: largest componentwise backward error |w_a| / (|N| |f| + |g|)_a
+    accepted on the contacts carrying force (see backward_residual); a solution
+    beyond it raises LCPError (inf: unchecked; a gap projection checks its gaps).
     """
 
     force: float = 1e-10
@@ -64,6 +67,7 @@ class LCPTolerances:
     max_iter: int = 500
     cg_rtol: float = 1e-11
     cg_atol: float = 0.0
+    backward: float = 1e-8
 
 
 @dataclass
@@ -536,7 +540,11 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
         w = N @ f + g
         cand = np.flatnonzero(~active & ~excluded & (w < -tol.rate * gscale))
         if cand.size == 0:
-            return _result(N, g, f, active, False, None, iteration, n_redundant, fixed, choices.n_excluded)
+            res = _result(N, g, f, active, False, None, iteration, n_redundant, fixed, choices.n_excluded)
+            if not res.kkt["backward"] <= tol.backward:
+                raise LCPError(f"contact forces leave a backward error {res.kkt['backward']:.2e} above the "
+                               f"tolerance {tol.backward:.0e} (Nc = {nc}, {int(active.sum())} active)")
+            return res
         active[choices.pick(cand, w[cand])] = True
     raise LCPError(f"contact-force active set did not converge in {limit} changes (Nc = {nc})")
 
@@ -582,6 +590,38 @@ def _leave_along(f, idx, s, loose, fixed, active, excluded, choices, redundant: 
         choices.release(drop, active, excluded)
 
 
+@nb.njit(cache=True)
+def _abs_product_csc(indptr, indices, data, x):
+    """|M| |x| (n,) for a symmetric matrix M in CSC arrays (a column's sum is its row's)."""
+    n = indptr.size - 1
+    out = np.zeros(n)
+    for c in range(n):
+        acc = 0.0
+        for t in range(indptr[c], indptr[c + 1]):
+            acc += abs(data[t]) * abs(x[indices[t]])
+        out[c] = acc
+    return out
+
+
+def backward_residual(N, g: np.ndarray, f: np.ndarray, w: np.ndarray, on: np.ndarray) -> float:
+    """Largest componentwise backward error max_a |w_a| / (|N| |f| + |g|)_a over
+    the contacts ``on`` (bool (Nc,)), w = N f + g. Independent of the
+    conditioning of N: a backward-stable solve in double precision leaves
+    ~1e-16-1e-15 however close to jamming, where |w| relative to max|g| grows
+    with the condition number (the representation floor of f)."""
+    if not on.any():
+        return 0.0
+    if isinstance(N, np.ndarray):
+        scale = np.abs(N) @ np.abs(f)
+    else:
+        csc = N if N.format in ("csc", "csr") else sp.csc_matrix(N)  # symmetric: CSR arrays are CSC ones
+        scale = _abs_product_csc(csc.indptr, csc.indices, csc.data, f)
+    scale = scale[on] + np.abs(g[on])
+    resid = np.abs(w[on])
+    ratio = np.divide(resid, scale, out=np.where(resid > 0, np.inf, 0.0), where=scale > 0)
+    return float(ratio.max())
+
+
 def _result(N, g, f, active, jammed, f0, iterations, n_redundant, fixed, n_excluded) -> LCPResult:
     min_f_raw = float(f[~fixed].min()) if (~fixed).any() else 0.0  # before the tolerated negatives are zeroed
     f = np.where((f > 0) | fixed, f, 0.0)
@@ -596,6 +636,7 @@ def _result(N, g, f, active, jammed, f0, iterations, n_redundant, fixed, n_exclu
         "min_f": min_f_raw / fscale,
         "min_w": float(w.min()) / gscale if w.size else 0.0,
         "max_fw": float(np.abs(f_free * w[free]).max()) / (fscale * gscale) if f_free.size else 0.0,
+        "backward": backward_residual(N, g, f, w, (f > 0) | fixed) if not jammed else 0.0,
         "iterations": iterations,
         "n_redundant": n_redundant,
         "n_excluded": n_excluded,

@@ -64,6 +64,7 @@ def run_stats(sim: Simulation, wall: float) -> dict:
         "kkt_min_f": sim.max_kkt["min_f"],
         "kkt_min_w": sim.max_kkt["min_w"],
         "kkt_max_fw": sim.max_kkt["max_fw"],
+        "kkt_backward": sim.max_kkt["backward"],
         "max_overlap": sim.max_overlap,
         "max_closed_gap": sim.max_gap_closed,
         "projection_fallbacks": sim.projection_fallbacks,
