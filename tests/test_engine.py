@@ -65,7 +65,8 @@ def test_short_run_has_no_overlap_and_satisfies_kkt(dim, n, phi):
         info = sim.step(0.05)
         assert not info.jammed
         assert info.kkt["min_f"] >= -1e-10 and info.kkt["min_w"] >= -1e-9 and info.kkt["max_fw"] <= 1e-9
-    assert sim.events > 0
+        assert info.kkt["backward"] <= 1e-12  # dense exact solves: rounding only
+    assert sim.events > 0 and sim.max_kkt["backward"] <= 1e-12
     assert sim.max_overlap < 1e-9
     assert max_overlap(sim.x, sim.radii, sim.box) < 1e-9
     # force balance of the drag, xi0 V = T f, with T rebuilt independently from the positions
