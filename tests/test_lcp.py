@@ -85,18 +85,20 @@ def test_pair_lcp_and_kkt():
 
 
 def test_backward_residual_by_hand_and_independent_of_conditioning():
-    # N = diag(2, eps): f exact except a relative error 1e-6 on the first contact
+    import scipy.sparse as sp
+    # N = diag(2, 1e-12), g = (-1, -1e-12): exact f = (0.5, 1); max(|N||f|) + max|g| = 1 + 1
     N = np.diag([2.0, 1e-12])
     g = np.array([-1.0, -1e-12])
-    f = np.array([0.5 * (1 + 1e-6), 1.0])
-    w = N @ f + g
     on = np.ones(2, dtype=bool)
-    # |w_0| / (|N||f| + |g|)_0 = 1e-6 / (1 + 1e-6 + 1)
-    assert backward_residual(N, g, f, w, on) == pytest.approx(1e-6 / (2 + 1e-6), rel=1e-9)
+    f = np.array([0.5 * (1 + 1e-6), 1.0])  # a relative error 1e-6 on the stiff contact
+    w = N @ f + g
+    expected = 1e-6 / (1 + 1e-6 + 1)
+    assert backward_residual(N, g, f, w, on) == pytest.approx(expected, rel=1e-9)
+    assert backward_residual(sp.csc_matrix(N), g, f, w, on) == pytest.approx(expected, rel=1e-9)
     assert backward_residual(N, g, f, w, np.array([False, True])) == 0.0
-    # the same by the sparse kernel
-    import scipy.sparse as sp
-    assert backward_residual(sp.csc_matrix(N), g, f, w, on) == pytest.approx(1e-6 / (2 + 1e-6), rel=1e-9)
+    # the same relative error on the soft contact is a tiny change of the problem
+    f = np.array([0.5, 1.0 + 1e-6])
+    assert backward_residual(N, g, f, N @ f + g, on) == pytest.approx(1e-18 / 2, rel=1e-6)
     # an ill-conditioned SPD matrix (cond ~1e12) solved by Cholesky: max_fw grows with the
     # conditioning, the backward error stays at rounding
     rng = np.random.default_rng(3)

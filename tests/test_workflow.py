@@ -131,6 +131,10 @@ def test_smoke_scene_end_to_end(tmp_path):
     counts = summary["counts"]
     assert counts["total"] == 4 and counts["jammed"] + counts["jammed_early"] + counts["unjammed"] + counts["failed"] == 4
     assert counts["jammed_early"] >= 1  # smoke seed 1 jams before min_strain: recorded, not dropped
+    # the worst numerics of the scene's runs: overlaps within overlap_tol, forces at rounding
+    for kind in ("shear_jam", "flow"):
+        worst = summary["numerics"][kind]
+        assert worst["max_overlap"] < 1e-7 and worst["kkt_backward"] < 1e-8
     prov = summary["provenance"]
     assert prov["jamflow_version"] and prov["git_commit"] and prov["config_hash"] and prov["seeds"]["shear_jam"]
     outcomes = pd.read_csv(out / "tables/outcomes.csv", comment="#")

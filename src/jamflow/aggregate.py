@@ -88,6 +88,19 @@ def write_failed_run(path, error: str, header: dict) -> None:
     atomic_write(path, write)
 
 
+NUMERICS = ("max_overlap", "kkt_max_fw", "kkt_backward")
+"""Run attributes of the numerics whose worst value over a scene is in summary.json."""
+
+
+def worst_numerics(records: pd.DataFrame) -> dict:
+    """Largest value of each NUMERICS attribute over run records (None where no run has it)."""
+    out = {}
+    for key in NUMERICS:
+        values = pd.to_numeric(records[key], errors="coerce") if key in records else pd.Series(dtype=float)
+        out[key] = float(values.max()) if values.notna().any() else None
+    return out
+
+
 def run_record(path, kind: str, error: str | None = None, request: dict | None = None) -> dict:
     """Outcome record of one run file (shear-jam: /state attrs; flow: root attrs)."""
     from .io import read_header, read_state
@@ -100,10 +113,10 @@ def run_record(path, kind: str, error: str | None = None, request: dict | None =
     if kind == "shear-jam":
         _, state = read_state(path)
         for key in ("outcome", "jammed", "jam_strain", "long_enough", "mu_star", "isostatic", "force_balance",
-                    "events", "wall_seconds", "max_overlap"):
+                    "events", "wall_seconds") + NUMERICS:
             rec[key] = state.attrs.get(key)
     else:
-        for key in ("jammed", "n_samples", "events", "wall_seconds", "max_overlap"):
+        for key in ("jammed", "n_samples", "events", "wall_seconds") + NUMERICS:
             rec[key] = header.get(key)
         rec["outcome"] = "jammed" if header.get("jammed") else "flowing"
     return rec
@@ -385,6 +398,7 @@ def summary(outcomes: pd.DataFrame, jammed: dict, fits: dict, flow_forces_stats:
         "spectra": {k: {kk: v.get(kk) for kk in ("delta", "delta_fit", "n_configs", "delta_error")}
                     for k, v in dos.items()},
         "fit_windows": {"theta": cfg["fits"].get("theta_window"), **fits.get("windows", {})},
+        "numerics": {"shear_jam": worst_numerics(outcomes), "flow": worst_numerics(flow_df)},
         "run_times": {
             "shear_jam_seconds_total": float(jam_wall.sum()),
             "shear_jam_seconds_mean": float(jam_wall.mean()) if len(jam_wall) else None,

@@ -54,9 +54,9 @@ class LCPTolerances:
     cg_rtol: relative residual of a CG solve with a reused factor.
     cg_atol: absolute 2-norm residual (units of g) at which a CG solve also
     stops; 0 for none (a gap projection sets it: its residual is the gap left).
-    backward: largest componentwise backward error |w_a| / (|N| |f| + |g|)_a
-    accepted on the contacts carrying force (see backward_residual); a solution
-    beyond it raises LCPError (inf: unchecked; a gap projection checks its gaps).
+    backward: largest normwise backward error of the rates on the contacts
+    carrying force (see backward_residual); a solution beyond it raises
+    LCPError (inf: unchecked; a gap projection checks its gaps instead).
     """
 
     force: float = 1e-10
@@ -604,11 +604,13 @@ def _abs_product_csc(indptr, indices, data, x):
 
 
 def backward_residual(N, g: np.ndarray, f: np.ndarray, w: np.ndarray, on: np.ndarray) -> float:
-    """Largest componentwise backward error max_a |w_a| / (|N| |f| + |g|)_a over
-    the contacts ``on`` (bool (Nc,)), w = N f + g. Independent of the
-    conditioning of N: a backward-stable solve in double precision leaves
-    ~1e-16-1e-15 however close to jamming, where |w| relative to max|g| grows
-    with the condition number (the representation floor of f)."""
+    """Normwise backward error max_a |w_a| / (max_b (|N| |f|)_b + max_b |g_b|) of
+    w = N f + g over the contacts ``on`` (bool (Nc,)): the relative change of N
+    and g that would make the residual exact. Independent of the conditioning of
+    N: a backward-stable solve in double precision leaves ~1e-16 however close
+    to jamming, where max |f_a w_a| / (max f max |g|) grows as eps cond(N) (the
+    representation floor of f); a CG solve to relative 2-norm residual rtol
+    leaves at most rtol sqrt(Nc)."""
     if not on.any():
         return 0.0
     if isinstance(N, np.ndarray):
@@ -616,10 +618,9 @@ def backward_residual(N, g: np.ndarray, f: np.ndarray, w: np.ndarray, on: np.nda
     else:
         csc = N if N.format in ("csc", "csr") else sp.csc_matrix(N)  # symmetric: CSR arrays are CSC ones
         scale = _abs_product_csc(csc.indptr, csc.indices, csc.data, f)
-    scale = scale[on] + np.abs(g[on])
-    resid = np.abs(w[on])
-    ratio = np.divide(resid, scale, out=np.where(resid > 0, np.inf, 0.0), where=scale > 0)
-    return float(ratio.max())
+    resid = float(np.abs(w[on]).max())
+    denom = float(scale.max() + np.abs(g).max())
+    return resid / denom if denom > 0 else (np.inf if resid > 0 else 0.0)
 
 
 def _result(N, g, f, active, jammed, f0, iterations, n_redundant, fixed, n_excluded) -> LCPResult:
