@@ -315,8 +315,9 @@ class Simulation:
             return info
         for key in ("min_f", "min_w"):
             self.max_kkt[key] = min(self.max_kkt[key], res.kkt[key])
-        for key in ("max_fw", "backward"):
-            self.max_kkt[key] = max(self.max_kkt[key], res.kkt[key])
+        self.max_kkt["max_fw"] = max(self.max_kkt["max_fw"], res.kkt["max_fw"])
+        if np.isfinite(res.kkt["backward"]):  # unchecked with LCPTolerances(backward=inf)
+            self.max_kkt["backward"] = max(self.max_kkt["backward"], res.kkt["backward"])
         vel = self.last.velocities
         vmax = float(_row_norms(vel).max()) if vel.size else 0.0  # fastest particle
         t_cap = min(cfg.max_strain_step, strain_limit - self.strain)

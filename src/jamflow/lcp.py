@@ -79,7 +79,8 @@ class LCPResult:
     jammed: a feasible self-stress resisting shear was found; then null_vector
     (Nc,) is it, unit norm and non-negative (forces are then undefined: zeros).
     kkt: min_f, min_w (relative), max_fw (relative), iterations, n_redundant,
-    n_excluded (contacts left out by the anti-cycling rule, CYCLE_TOGGLES).
+    n_excluded (contacts left out by the anti-cycling rule, CYCLE_TOGGLES),
+    backward (backward_residual of the forces; NaN where not checked).
     """
 
     forces: np.ndarray
@@ -541,12 +542,23 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
         cand = np.flatnonzero(~active & ~excluded & (w < -tol.rate * gscale))
         if cand.size == 0:
             res = _result(N, g, f, active, False, None, iteration, n_redundant, fixed, choices.n_excluded)
-            if not res.kkt["backward"] <= tol.backward:
-                raise LCPError(f"contact forces leave a backward error {res.kkt['backward']:.2e} above the "
-                               f"tolerance {tol.backward:.0e} (Nc = {nc}, {int(active.sum())} active)")
+            _check_backward(res, N, g, fixed, tol)
             return res
         active[choices.pick(cand, w[cand])] = True
     raise LCPError(f"contact-force active set did not converge in {limit} changes (Nc = {nc})")
+
+
+def _check_backward(res: LCPResult, N, g: np.ndarray, fixed: np.ndarray, tol: LCPTolerances) -> None:
+    """Store the backward error of the forces in res.kkt (unless tol.backward is
+    infinite) and raise LCPError beyond tol.backward: fail loudly, never return
+    wrong forces."""
+    if not np.isfinite(tol.backward):
+        return
+    on = (res.forces > 0) | fixed
+    res.kkt["backward"] = backward_residual(N, g, res.forces, res.rates, on)
+    if not res.kkt["backward"] <= tol.backward:
+        raise LCPError(f"contact forces leave a backward error {res.kkt['backward']:.2e} above the tolerance "
+                       f"{tol.backward:.0e} ({g.size} closed contacts, {int(on.sum())} carrying force)")
 
 
 def _step_to_first_release(f, idx, z, pulling, active, excluded, choices) -> None:
@@ -591,6 +603,19 @@ def _leave_along(f, idx, s, loose, fixed, active, excluded, choices, redundant: 
 
 
 @nb.njit(cache=True)
+def _abs_product_dense(m, x):
+    """|M| |x| (n,) for a dense matrix M (n, n)."""
+    n = m.shape[0]
+    out = np.zeros(n)
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += abs(m[i, j]) * abs(x[j])
+        out[i] = acc
+    return out
+
+
+@nb.njit(cache=True)
 def _abs_product_csc(indptr, indices, data, x):
     """|M| |x| (n,) for a symmetric matrix M in CSC arrays (a column's sum is its row's)."""
     n = indptr.size - 1
@@ -614,7 +639,7 @@ def backward_residual(N, g: np.ndarray, f: np.ndarray, w: np.ndarray, on: np.nda
     if not on.any():
         return 0.0
     if isinstance(N, np.ndarray):
-        scale = np.abs(N) @ np.abs(f)
+        scale = _abs_product_dense(N, f)
     else:
         csc = N if N.format in ("csc", "csr") else sp.csc_matrix(N)  # symmetric: CSR arrays are CSC ones
         scale = _abs_product_csc(csc.indptr, csc.indices, csc.data, f)
@@ -637,10 +662,10 @@ def _result(N, g, f, active, jammed, f0, iterations, n_redundant, fixed, n_exclu
         "min_f": min_f_raw / fscale,
         "min_w": float(w.min()) / gscale if w.size else 0.0,
         "max_fw": float(np.abs(f_free * w[free]).max()) / (fscale * gscale) if f_free.size else 0.0,
-        "backward": backward_residual(N, g, f, w, (f > 0) | fixed) if not jammed else 0.0,
         "iterations": iterations,
         "n_redundant": n_redundant,
         "n_excluded": n_excluded,
+        "backward": float("nan"),  # set where the solve is checked (LCPTolerances.backward finite)
     }
     return LCPResult(forces=f, active=active & ((f > 0) | fixed) if not jammed else active,
                      rates=w, jammed=jammed, null_vector=f0, kkt=kkt)
