@@ -1,11 +1,13 @@
 """Contact-force LCP and the factorisation cache, on operators from real contact networks."""
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
 from jamflow.engine import EngineConfig, Simulation
 from jamflow.geometry import Box
-from jamflow.lcp import FactorCache, LCPError, LCPTolerances, SPDFactor, backward_residual, restrict, solve_contact_forces
+from jamflow.lcp import (FactorCache, LCPError, LCPTolerances, SPDFactor, backward_residual, restrict,
+                         solve_contact_forces)
 from jamflow.network import contact_operator
 from jamflow.packing import isotropic_packing
 
@@ -85,7 +87,6 @@ def test_pair_lcp_and_kkt():
 
 
 def test_backward_residual_by_hand_and_independent_of_conditioning():
-    import scipy.sparse as sp
     # N = diag(2, 1e-12), g = (-1, -1e-12): exact f = (0.5, 1); max(|N||f|) + max|g| = 1 + 1
     N = np.diag([2.0, 1e-12])
     g = np.array([-1.0, -1e-12])
@@ -107,7 +108,9 @@ def test_backward_residual_by_hand_and_independent_of_conditioning():
     M = 0.5 * (M + M.T)
     gg = -rng.uniform(0.5, 1.0, 80)
     ff = np.linalg.solve(M, -gg)
-    assert backward_residual(M, gg, ff, M @ ff + gg, np.ones(80, dtype=bool)) < 1e-13
+    ww = M @ ff + gg
+    assert np.abs(ff * ww).max() / (np.abs(ff).max() * np.abs(gg).max()) > 1e-8  # max_fw: ~1e-5 here
+    assert backward_residual(M, gg, ff, ww, np.ones(80, dtype=bool)) < 1e-13
 
 
 def test_a_force_solve_beyond_the_backward_tolerance_raises(monkeypatch):
@@ -170,7 +173,6 @@ def test_projection_lcp_that_used_to_cycle_converges():
     # a gap projection of a 2D N = 256 flow at phi = 0.831 (449 held contacts, 2 free): admitting
     # free contact 437 made the set singular with a self-stress only its own release removed, so it
     # was admitted and dropped until the change limit (LCPError at strain 1.08 of the flow run)
-    import scipy.sparse as sp
     from pathlib import Path
     from jamflow.lcp import CYCLE_TOGGLES
     d = np.load(Path(__file__).parent / "data" / "lcp_cycle_2d_n256.npz")
