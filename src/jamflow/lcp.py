@@ -603,19 +603,6 @@ def _leave_along(f, idx, s, loose, fixed, active, excluded, choices, redundant: 
 
 
 @nb.njit(cache=True)
-def _abs_product_dense(m, x):
-    """|M| |x| (n,) for a dense matrix M (n, n)."""
-    n = m.shape[0]
-    out = np.zeros(n)
-    for i in range(n):
-        acc = 0.0
-        for j in range(n):
-            acc += abs(m[i, j]) * abs(x[j])
-        out[i] = acc
-    return out
-
-
-@nb.njit(cache=True)
 def _abs_product_csc(indptr, indices, data, x):
     """|M| |x| (n,) for a symmetric matrix M in CSC arrays (a column's sum is its row's)."""
     n = indptr.size - 1
@@ -639,7 +626,7 @@ def backward_residual(N, g: np.ndarray, f: np.ndarray, w: np.ndarray, on: np.nda
     if not on.any():
         return 0.0
     if isinstance(N, np.ndarray):
-        scale = _abs_product_dense(N, f)
+        scale = np.abs(N) @ np.abs(f)
     else:
         csc = N if N.format in ("csc", "csr") else sp.csc_matrix(N)  # symmetric: CSR arrays are CSC ones
         scale = _abs_product_csc(csc.indptr, csc.indices, csc.data, f)
