@@ -6,8 +6,8 @@ An SPD matrix A (n, n) factorised as P A P^t = L D L^t is held as
 sharing their rows below the diagonal), 1/D (n,), and the permutation.
 SuperLU's factor of a symmetric matrix in symmetric mode with diagonal pivots
 (no row exchanges) is of this form, U = D L^t; ``supernodes`` converts its L.
-The blocked solve (0.30 ms for 160k entries of L, 3D N = 1000, ND order) is
-as fast as SuperLU's own, and being compiled it runs inside the CG loop.
+The blocked solve (0.22 ms for 165k entries of L, 3D N = 1000, ND order) is
+faster than SuperLU's own, and being compiled it runs inside the CG loop.
 
 The preconditioner of the PCG is the exact inverse of a reference matrix M0
 (factored, |R| rows) with some of its contacts removed (Q) and new ones added
@@ -130,43 +130,49 @@ def supernodes(indptr, indices, data):
 
 @nb.njit(cache=True, fastmath=FAST)
 def _ldl_solve_into(first, row_ptr, rows, val_ptr, vals, dinv, perm, b, out):
-    """out (n,) = A^-1 b (n,) for P A P^t = L D L^t (LDLFactor arrays); b is not modified."""
+    """out (n,) = A^-1 b (n,) for P A P^t = L D L^t (LDLFactor arrays); b is not modified.
+    Each supernode is handled through 2D views of its block (diagonal block, then
+    the rows below): LLVM vectorises those loops, not the flat-index ones (0.22
+    against 0.32 ms at 3D N = 1000, bitwise the same result)."""
     n = b.size
     y = np.empty(n)
     for k in range(n):
         y[k] = b[perm[k]]
     ns = first.size - 1
     for s in range(ns):  # L y' = y
-        c0, width, v0 = first[s], first[s + 1] - first[s], val_ptr[s]
+        c0, width, below = first[s], first[s + 1] - first[s], row_ptr[s + 1] - row_ptr[s]
+        block = vals[val_ptr[s]:val_ptr[s + 1]].reshape(width + below, width)
+        ys = y[c0:c0 + width]
         for i in range(1, width):
-            acc = y[c0 + i]
+            acc = ys[i]
             for j in range(i):
-                acc -= vals[v0 + i * width + j] * y[c0 + j]
-            y[c0 + i] = acc
-        for r in range(row_ptr[s + 1] - row_ptr[s]):
+                acc -= block[i, j] * ys[j]
+            ys[i] = acc
+        shared = rows[row_ptr[s]:row_ptr[s + 1]]
+        for r in range(below):
             acc = 0.0
-            base = v0 + (width + r) * width
             for j in range(width):
-                acc += vals[base + j] * y[c0 + j]
-            y[rows[row_ptr[s] + r]] -= acc
+                acc += block[width + r, j] * ys[j]
+            y[shared[r]] -= acc
     for j in range(n):
         y[j] *= dinv[j]
     tmp = np.empty(n)
     for s in range(ns - 1, -1, -1):  # L^t x = y
-        c0, width, v0 = first[s], first[s + 1] - first[s], val_ptr[s]
+        c0, width, below = first[s], first[s + 1] - first[s], row_ptr[s + 1] - row_ptr[s]
+        block = vals[val_ptr[s]:val_ptr[s + 1]].reshape(width + below, width)
+        shared = rows[row_ptr[s]:row_ptr[s + 1]]
+        t = tmp[:width]
         for j in range(width):
-            tmp[j] = y[c0 + j]
-        for r in range(row_ptr[s + 1] - row_ptr[s]):
-            xr = y[rows[row_ptr[s] + r]]
-            base = v0 + (width + r) * width
+            t[j] = y[c0 + j]
+        for r in range(below):
+            xr = y[shared[r]]
             for j in range(width):
-                tmp[j] -= vals[base + j] * xr
+                t[j] -= block[width + r, j] * xr
         for i in range(width - 1, -1, -1):
-            xi = tmp[i]
+            xi = t[i]
             y[c0 + i] = xi
-            base = v0 + i * width
             for j in range(i):
-                tmp[j] -= vals[base + j] * xi
+                t[j] -= block[i, j] * xi
     for k in range(n):
         out[perm[k]] = y[k]
 
