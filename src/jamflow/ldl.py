@@ -6,7 +6,7 @@ An SPD matrix A (n, n) factorised as P A P^t = L D L^t is held as
 sharing their rows below the diagonal), 1/D (n,), and the permutation.
 SuperLU's factor of a symmetric matrix in symmetric mode with diagonal pivots
 (no row exchanges) is of this form, U = D L^t; ``supernodes`` converts its L.
-The blocked solve (0.22 ms for 165k entries of L, 3D N = 1000, ND order) is
+The blocked solve (0.18 ms for 165k entries of L, 3D N = 1000, ND order) is
 faster than SuperLU's own, and being compiled it runs inside the CG loop.
 
 The preconditioner of the PCG is the exact inverse of a reference matrix M0
@@ -128,51 +128,96 @@ def supernodes(indptr, indices, data):
     return first, row_ptr, rows, val_ptr, vals
 
 
+WIDE_SUPERNODE = 4
+"""Supernodes at least this wide are solved through 2D views of their block,
+which LLVM vectorises (the flat-index loops it does not); narrower ones, where
+making the views costs more than it saves, by flat indices. Per solve, against
+flat indices throughout: 3D N = 1000 (91 % of the entries of L in supernodes of
+width >= 4) 0.18 against 0.32 ms; 2D N = 1000 (mean width 1.5) 57 against 63 us;
+thresholds 2-8 are within 5 % of each other. Bitwise the same result either way."""
+
+
+@nb.njit(cache=True, fastmath=FAST, inline="always")
+def _forward_wide(y, block, shared, c0, width, below):
+    """L y' = y on one supernode through its block view (width + below, width)."""
+    ys = y[c0:c0 + width]
+    for i in range(1, width):
+        acc = ys[i]
+        for j in range(i):
+            acc -= block[i, j] * ys[j]
+        ys[i] = acc
+    for r in range(below):
+        acc = 0.0
+        for j in range(width):
+            acc += block[width + r, j] * ys[j]
+        y[shared[r]] -= acc
+
+
+@nb.njit(cache=True, fastmath=FAST, inline="always")
+def _backward_wide(y, t, block, shared, c0, width, below):
+    """L^t x = y on one supernode through its block view; t (width,) scratch."""
+    for j in range(width):
+        t[j] = y[c0 + j]
+    for r in range(below):
+        xr = y[shared[r]]
+        for j in range(width):
+            t[j] -= block[width + r, j] * xr
+    for i in range(width - 1, -1, -1):
+        xi = t[i]
+        y[c0 + i] = xi
+        for j in range(i):
+            t[j] -= block[i, j] * xi
+
+
 @nb.njit(cache=True, fastmath=FAST)
 def _ldl_solve_into(first, row_ptr, rows, val_ptr, vals, dinv, perm, b, out):
-    """out (n,) = A^-1 b (n,) for P A P^t = L D L^t (LDLFactor arrays); b is not modified.
-    Each supernode is handled through 2D views of its block (diagonal block, then
-    the rows below): LLVM vectorises those loops, not the flat-index ones (0.22
-    against 0.32 ms at 3D N = 1000, bitwise the same result)."""
+    """out (n,) = A^-1 b (n,) for P A P^t = L D L^t (LDLFactor arrays); b is not modified."""
     n = b.size
     y = np.empty(n)
     for k in range(n):
         y[k] = b[perm[k]]
     ns = first.size - 1
     for s in range(ns):  # L y' = y
-        c0, width, below = first[s], first[s + 1] - first[s], row_ptr[s + 1] - row_ptr[s]
-        block = vals[val_ptr[s]:val_ptr[s + 1]].reshape(width + below, width)
-        ys = y[c0:c0 + width]
+        c0, width, v0 = first[s], first[s + 1] - first[s], val_ptr[s]
+        below = row_ptr[s + 1] - row_ptr[s]
+        if width >= WIDE_SUPERNODE:
+            _forward_wide(y, vals[v0:val_ptr[s + 1]].reshape(width + below, width),
+                          rows[row_ptr[s]:row_ptr[s + 1]], c0, width, below)
+            continue
         for i in range(1, width):
-            acc = ys[i]
+            acc = y[c0 + i]
             for j in range(i):
-                acc -= block[i, j] * ys[j]
-            ys[i] = acc
-        shared = rows[row_ptr[s]:row_ptr[s + 1]]
+                acc -= vals[v0 + i * width + j] * y[c0 + j]
+            y[c0 + i] = acc
         for r in range(below):
             acc = 0.0
+            base = v0 + (width + r) * width
             for j in range(width):
-                acc += block[width + r, j] * ys[j]
-            y[shared[r]] -= acc
+                acc += vals[base + j] * y[c0 + j]
+            y[rows[row_ptr[s] + r]] -= acc
     for j in range(n):
         y[j] *= dinv[j]
     tmp = np.empty(n)
     for s in range(ns - 1, -1, -1):  # L^t x = y
-        c0, width, below = first[s], first[s + 1] - first[s], row_ptr[s + 1] - row_ptr[s]
-        block = vals[val_ptr[s]:val_ptr[s + 1]].reshape(width + below, width)
-        shared = rows[row_ptr[s]:row_ptr[s + 1]]
-        t = tmp[:width]
+        c0, width, v0 = first[s], first[s + 1] - first[s], val_ptr[s]
+        below = row_ptr[s + 1] - row_ptr[s]
+        if width >= WIDE_SUPERNODE:
+            _backward_wide(y, tmp[:width], vals[v0:val_ptr[s + 1]].reshape(width + below, width),
+                           rows[row_ptr[s]:row_ptr[s + 1]], c0, width, below)
+            continue
         for j in range(width):
-            t[j] = y[c0 + j]
+            tmp[j] = y[c0 + j]
         for r in range(below):
-            xr = y[shared[r]]
+            xr = y[rows[row_ptr[s] + r]]
+            base = v0 + (width + r) * width
             for j in range(width):
-                t[j] -= block[width + r, j] * xr
+                tmp[j] -= vals[base + j] * xr
         for i in range(width - 1, -1, -1):
-            xi = t[i]
+            xi = tmp[i]
             y[c0 + i] = xi
+            base = v0 + i * width
             for j in range(i):
-                t[j] -= block[i, j] * xi
+                tmp[j] -= vals[base + j] * xi
     for k in range(n):
         out[perm[k]] = y[k]
 
