@@ -4,7 +4,7 @@ import pytest
 import scipy.sparse as sp
 
 from jamflow.lcp import SPDFactor
-from jamflow.ldl import LowRank, ldl_solve, pcg, supernodes
+from jamflow.ldl import WIDE_SUPERNODE, LowRank, ldl_solve, pcg, supernodes
 
 
 def _unit_lower(n, pattern_seed, density=0.15):
@@ -73,6 +73,25 @@ def test_ldl_solve_matches_dense_factor():
     A[np.ix_(perm, perm)] = A_perm
     b = np.random.default_rng(5).normal(size=n)
     x = ldl_solve(*supernodes(L.indptr, L.indices, L.data), 1.0 / d, perm, b)
+    assert np.linalg.norm(A @ x - b) <= 1e-12 * np.linalg.norm(A) * np.linalg.norm(x)
+
+
+@pytest.mark.parametrize("m", [6, 12])
+def test_ldl_solve_through_wide_and_narrow_supernodes(m):
+    """The grid factor has supernodes on both sides of WIDE_SUPERNODE (block views
+    and flat indices): the solve matches the dense one either way."""
+    L, Ld = _grid_factor_L(m)
+    n = L.shape[0]
+    blocks = supernodes(L.indptr, L.indices, L.data)
+    widths = np.diff(blocks[0])
+    assert widths.max() >= WIDE_SUPERNODE and widths.min() < WIDE_SUPERNODE
+    d = np.linspace(0.2, 4.0, n)[::-1]
+    perm = np.random.default_rng(m).permutation(n)
+    A = np.empty((n, n))
+    A[np.ix_(perm, perm)] = Ld @ np.diag(d) @ Ld.T
+    b = np.random.default_rng(m + 1).normal(size=n)
+    x = ldl_solve(*blocks, 1.0 / d, perm, b)
+    assert np.allclose(x, np.linalg.solve(A, b), rtol=1e-11, atol=1e-12 * np.abs(x).max())
     assert np.linalg.norm(A @ x - b) <= 1e-12 * np.linalg.norm(A) * np.linalg.norm(x)
 
 
