@@ -31,6 +31,7 @@ from scipy.linalg.lapack import dpotrf, dpotrs
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from . import sparse_ldl
 from .ldl import LDLFactor, LowRank, corrections, ldl_solve, new_contact_rows, pcg, supernodes
 from .ordering import ND_GAIN, ContactOrdering
 from .pair_sets import positions_in
@@ -152,9 +153,11 @@ class SPDFactor:
     LU solves).
     ``factor_cost`` and ``solve_cost`` are the modelled costs in ns (COST_NS).
     order (n,): a fill-reducing elimination order of a sparse matrix (see
-    jamflow.ordering); None lets SuperLU order it (MMD)."""
+    jamflow.ordering); None lets SuperLU order it (MMD). A sparse matrix with an
+    order is factorised by jamflow.sparse_ldl (2-3x faster than SuperLU there),
+    by SuperLU when that meets a pivot that is not positive or when ``superlu``."""
 
-    def __init__(self, matrix, order: np.ndarray | None = None):
+    def __init__(self, matrix, order: np.ndarray | None = None, superlu: bool = False):
         self.matrix = matrix
         self.dense = isinstance(matrix, np.ndarray)
         self.order = None if self.dense else order
@@ -173,31 +176,46 @@ class SPDFactor:
                 self.pivot_ratio = 0.0
         else:
             csc = sp.csc_matrix(matrix)
-            if self.order is not None:
-                csc = csc[self.order][:, self.order]
-            try:
-                lu = _superlu(csc, self.order is None)
-                self.pivot_ratio = None
-            except RuntimeError:  # an exactly zero pivot: keep a factor of M + shift for null_vector
-                shift = SINGULAR_SHIFT * float(np.abs(csc.diagonal()).max())
-                lu = _superlu((csc + shift * sp.identity(csc.shape[0], format="csc")).tocsc(), self.order is None)
-                self.pivot_ratio = 0.0
-            # SuperLU leaves the diagonal only where it meets an exactly zero pivot (a singular
-            # or numerically singular set): that factor is a general LU, solved by SuperLU itself
-            self._lu = None if np.array_equal(lu.perm_r, lu.perm_c) else lu
-            pivots = lu.U.diagonal()
-            self.ldl = _ldl_arrays(lu, self.order, pivots) if self._lu is None else None
-            piv = np.abs(pivots)
-            if self.pivot_ratio is None:
-                self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
-            self.fill = int(lu.L.nnz)
-            col_counts = np.diff(lu.L.indptr).astype(np.float64)
+            own = (sparse_ldl.factorise(csc.indptr, csc.indices, csc.data, self.order)
+                   if self.order is not None and not superlu else None)
+            col_counts = self._own_factor(*own) if own is not None else self._superlu_factor(csc)
             n = matrix.shape[0]
             self.factor_cost = (COST_NS["sparse_factor_fill"] * float(col_counts @ col_counts)
                                 + COST_NS["sparse_factor_nnz"] * matrix.nnz + COST_NS["call"])
             # modelled on SuperLU's solve with L and U = D L^t (the same number of entries)
             self.solve_cost = (COST_NS["sparse_solve_nnz"] * 2 * self.fill
                                + COST_NS["sparse_solve_row"] * n + COST_NS["call"])
+
+    def _own_factor(self, ldl: LDLFactor, col_counts: np.ndarray) -> np.ndarray:
+        """Keep a factor of jamflow.sparse_ldl (positive pivots); returns the column counts of L."""
+        self._lu = None
+        self.ldl = ldl
+        pivots = 1.0 / ldl.dinv
+        self.pivot_ratio = float(pivots.min() / pivots.max()) if pivots.size else 1.0
+        self.fill = int(col_counts.sum())
+        return col_counts.astype(np.float64)
+
+    def _superlu_factor(self, csc: sp.csc_matrix) -> np.ndarray:
+        """Factorise with SuperLU (in self.order, or its own MMD order); returns the column counts of L."""
+        if self.order is not None:
+            csc = csc[self.order][:, self.order]
+        try:
+            lu = _superlu(csc, self.order is None)
+            self.pivot_ratio = None
+        except RuntimeError:  # an exactly zero pivot: keep a factor of M + shift for null_vector
+            shift = SINGULAR_SHIFT * float(np.abs(csc.diagonal()).max())
+            lu = _superlu((csc + shift * sp.identity(csc.shape[0], format="csc")).tocsc(), self.order is None)
+            self.pivot_ratio = 0.0
+        # SuperLU leaves the diagonal only where it meets an exactly zero pivot (a singular
+        # or numerically singular set): that factor is a general LU, solved by SuperLU itself
+        self._lu = None if np.array_equal(lu.perm_r, lu.perm_c) else lu
+        pivots = lu.U.diagonal()
+        self.ldl = _ldl_arrays(lu, self.order, pivots) if self._lu is None else None
+        piv = np.abs(pivots)
+        if self.pivot_ratio is None:
+            self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
+        self.fill = int(lu.L.nnz)
+        return np.diff(lu.L.indptr).astype(np.float64)
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         if self.dense:
