@@ -115,8 +115,12 @@ COST_NS = {
 and 3D flow states with N = 256 and 1000 on the 2-core development machine
 (single-threaded BLAS). CG versus refactorising is decided from this model,
 never from timings, so that a seed gives the same trajectory on every run. The
-solves now run as supernodal L D L^t (jamflow.ldl): 0.30 ms for 160k entries of
-L at 3D N = 1000, where the model (fitted to SuperLU's solve) gives 0.29 ms."""
+model was fitted before the solves ran as compiled supernodal L D L^t
+(jamflow.ldl) and before nested-dissection sets were factorised by
+jamflow.sparse_ldl: at 3D N = 1000 (165k entries of L) a solve now takes 0.18 ms
+and a factorisation ~10 ms, where the model gives 0.29 and 15 ms. It is kept as
+fitted, so the decisions (CG or refactor) are those of the SuperLU-based engine;
+the shorter factorisations are a pure speed-up."""
 
 
 SINGULAR_SHIFT = 1e-10

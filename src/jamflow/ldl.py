@@ -4,8 +4,9 @@ and the preconditioned conjugate gradient of ``jamflow.lcp.FactorCache``.
 An SPD matrix A (n, n) factorised as P A P^t = L D L^t is held as
 ``LDLFactor`` arrays: the unit triangle L in dense supernodal blocks (columns
 sharing their rows below the diagonal), 1/D (n,), and the permutation.
-SuperLU's factor of a symmetric matrix in symmetric mode with diagonal pivots
-(no row exchanges) is of this form, U = D L^t; ``supernodes`` converts its L.
+jamflow.sparse_ldl factorises into this layout directly; SuperLU's factor of a
+symmetric matrix in symmetric mode with diagonal pivots (no row exchanges) is of
+this form too, U = D L^t, and ``supernodes`` converts its L.
 The blocked solve (0.18 ms for 165k entries of L, 3D N = 1000, ND order) is
 faster than SuperLU's own, and being compiled it runs inside the CG loop.
 
