@@ -69,6 +69,24 @@ class LowRank(NamedTuple):
 
 
 @nb.njit(cache=True)
+def block_layout(starts, count):
+    """LDLFactor fields first, row_ptr, val_ptr (ns+1,) of the supernodes that
+    start at the columns starts (ns,), given the rows below the diagonal of each
+    column, count (n,): a supernode shares the rows of its last column."""
+    ns, n = starts.size, count.size
+    first = np.empty(ns + 1, dtype=np.int64)
+    first[:ns] = starts
+    first[ns] = n
+    row_ptr = np.zeros(ns + 1, dtype=np.int64)
+    val_ptr = np.zeros(ns + 1, dtype=np.int64)
+    for s in range(ns):
+        width, below = first[s + 1] - first[s], count[first[s + 1] - 1]
+        row_ptr[s + 1] = row_ptr[s] + below
+        val_ptr[s + 1] = val_ptr[s] + (width + below) * width
+    return first, row_ptr, val_ptr
+
+
+@nb.njit(cache=True)
 def supernodes(indptr, indices, data):
     """Supernodal blocks (LDLFactor fields first, row_ptr, rows, val_ptr, vals)
     of a unit lower-triangular CSC matrix (rows in any order within a column,
@@ -97,15 +115,8 @@ def supernodes(indptr, indices, data):
         if not joins:
             starts[ns] = j
             ns += 1
-    starts[ns] = n
-    first = starts[:ns + 1].copy()
-    row_ptr = np.zeros(ns + 1, dtype=np.int64)
-    val_ptr = np.zeros(ns + 1, dtype=np.int64)
-    for s in range(ns):
-        width = first[s + 1] - first[s]
-        row_ptr[s + 1] = row_ptr[s] + count[first[s + 1] - 1]
-        val_ptr[s + 1] = val_ptr[s] + (width + count[first[s + 1] - 1]) * width
-    rows = np.empty(row_ptr[ns], dtype=np.int64)
+    first, row_ptr, val_ptr = block_layout(starts[:ns], count)
+    rows = np.empty(row_ptr[-1], dtype=np.int64)
     vals = np.zeros(val_ptr[ns])
     slot = np.empty(n, dtype=np.int64)  # block row of each matrix row, within the current supernode
     for s in range(ns):

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .ldl import FAST, LDLFactor
+from .ldl import FAST, LDLFactor, block_layout
 
 
 @nb.njit(cache=True)
@@ -148,23 +148,26 @@ def _structure(lower_ptr, lower_rows, parent):
             grown[:u] = flat[:u]
             flat = grown
         mark[j] = j
-        for t in range(lower_ptr[j], lower_ptr[j + 1]):
-            i = lower_rows[t]
-            if mark[i] != j:
-                mark[i] = j
-                flat[u] = i
-                u += 1
+        u = _gather_new(lower_rows, lower_ptr[j], lower_ptr[j + 1], mark, j, flat, u)
         child = head[j]
         while child != -1:
-            for t in range(ptr[child], ptr[child + 1]):
-                i = flat[t]
-                if mark[i] != j:
-                    mark[i] = j
-                    flat[u] = i
-                    u += 1
+            u = _gather_new(flat, ptr[child], ptr[child + 1], mark, j, flat, u)
             child = nxt[child]
         ptr[j + 1] = u
     return ptr, flat
+
+
+@nb.njit(cache=True, inline="always")
+def _gather_new(src, lo, hi, mark, j, out, u):
+    """Append to out (from position u) the rows src[lo:hi] not yet marked for
+    column j, marking them; returns the new end."""
+    for t in range(lo, hi):
+        i = src[t]
+        if mark[i] != j:
+            mark[i] = j
+            out[u] = i
+            u += 1
+    return u
 
 
 @nb.njit(cache=True)
@@ -181,15 +184,8 @@ def _supernodes(parent, col_ptr, col_rows):
         if not (j > 0 and parent[j - 1] == j and count[j - 1] == count[j] + 1):
             starts[ns] = j
             ns += 1
-    starts[ns] = n
-    first = starts[:ns + 1].copy()
-    row_ptr = np.zeros(ns + 1, dtype=np.int64)
-    val_ptr = np.zeros(ns + 1, dtype=np.int64)
-    for s in range(ns):
-        width, below = first[s + 1] - first[s], count[first[s + 1] - 1]
-        row_ptr[s + 1] = row_ptr[s] + below
-        val_ptr[s + 1] = val_ptr[s] + (width + below) * width
-    rows = np.empty(row_ptr[ns], dtype=np.int64)
+    first, row_ptr, val_ptr = block_layout(starts[:ns], count)
+    rows = np.empty(row_ptr[-1], dtype=np.int64)
     for s in range(ns):
         last = first[s + 1] - 1
         rows[row_ptr[s]:row_ptr[s + 1]] = np.sort(col_rows[col_ptr[last]:col_ptr[last + 1]])
