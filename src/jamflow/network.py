@@ -131,11 +131,11 @@ def _operator_csc(pairs, normals, n_particles):
     start, contact, sign = _incidence(pairs, n_particles)
     nc = pairs.shape[0]
     dim = normals.shape[1]
-    indptr = np.zeros(nc + 1, dtype=np.int64)
+    indptr = np.zeros(nc + 1, dtype=np.int32)  # int32: scipy.sparse keeps them without a copy
     for a in range(nc):
         i, j = pairs[a, 0], pairs[a, 1]
         indptr[a + 1] = indptr[a] + (start[i + 1] - start[i]) + (start[j + 1] - start[j]) - 1
-    indices = np.empty(indptr[nc], dtype=np.int64)
+    indices = np.empty(indptr[nc], dtype=np.int32)
     data = np.empty(indptr[nc])
     fill = indptr[:-1].copy()  # next free slot of each column
     for b in range(nc):

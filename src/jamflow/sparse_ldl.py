@@ -171,25 +171,31 @@ def _gather_new(src, lo, hi, mark, j, out, u):
 
 
 @nb.njit(cache=True)
-def _supernodes(parent, col_ptr, col_rows):
-    """LDLFactor fields first, row_ptr, rows (sorted), val_ptr of the supernodes,
-    and the column counts of L (diagonal included) (n,)."""
+def _supernode_starts(parent, col_ptr):
+    """First columns (ns,) of the supernodes and the rows below the diagonal of
+    each column (n,): column j joins j - 1 when it is its parent and has one row
+    less below the diagonal."""
     n = parent.size
     count = np.empty(n, dtype=np.int64)
     for j in range(n):
         count[j] = col_ptr[j + 1] - col_ptr[j]
-    starts = np.empty(n + 1, dtype=np.int64)
+    starts = np.empty(n, dtype=np.int64)
     ns = 0
     for j in range(n):
         if not (j > 0 and parent[j - 1] == j and count[j - 1] == count[j] + 1):
             starts[ns] = j
             ns += 1
-    first, row_ptr, val_ptr = block_layout(starts[:ns], count)
+    return starts[:ns], count
+
+
+@nb.njit(cache=True)
+def _shared_rows(first, row_ptr, col_ptr, col_rows):
+    """rows (sorted within each supernode): the rows below each supernode, those of its last column."""
     rows = np.empty(row_ptr[-1], dtype=np.int64)
-    for s in range(ns):
+    for s in range(first.size - 1):
         last = first[s + 1] - 1
         rows[row_ptr[s]:row_ptr[s + 1]] = np.sort(col_rows[col_ptr[last]:col_ptr[last + 1]])
-    return first, row_ptr, rows, val_ptr, count + 1
+    return rows
 
 
 @nb.njit(cache=True, fastmath=FAST)
@@ -288,8 +294,12 @@ def factorise(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
     parent = _relabel(parent, post)
     lower_ptr, lower_rows, lower_vals = _permuted_lower(indptr, indices, data, perm)
     col_ptr, col_rows = _structure(lower_ptr, lower_rows, parent)
-    first, row_ptr, rows, val_ptr, counts = _supernodes(parent, col_ptr, col_rows)
+    starts, count = _supernode_starts(parent, col_ptr)
+    # called from Python, not from a compiled function: numba's cache does not see
+    # changes to compiled callees in another module
+    first, row_ptr, val_ptr = block_layout(starts, count)
+    rows = _shared_rows(first, row_ptr, col_ptr, col_rows)
     vals, d, ok = _numeric(lower_ptr, lower_rows, lower_vals, first, row_ptr, rows, val_ptr)
     if not ok:
         return None
-    return LDLFactor(first, row_ptr, rows, val_ptr, vals, 1.0 / d, perm), counts
+    return LDLFactor(first, row_ptr, rows, val_ptr, vals, 1.0 / d, perm), count + 1
