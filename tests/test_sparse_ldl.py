@@ -86,3 +86,48 @@ def test_a_redundant_network_falls_back_to_superlu_and_is_flagged_singular():
     assert fac.pivot_ratio < 1e-12
     s, resid = fac.null_vector()
     assert resid < 1e-6 and abs(np.linalg.norm(s) - 1.0) < 1e-12
+
+
+def _cubic_lattice_operator(m):
+    """N of the nearest-neighbour contacts of an m^3 simple cubic lattice, normals
+    exactly along the axes: contacts at right angles couple by an exact 0."""
+    index = np.arange(m**3).reshape(m, m, m)
+    pairs, normals = [], []
+    for axis in range(3):
+        lo = index.take(range(m - 1), axis=axis).ravel()
+        hi = index.take(range(1, m), axis=axis).ravel()
+        pairs.append(np.stack([lo, hi], 1))
+        normals.append(np.tile(np.eye(3)[axis], (lo.size, 1)))
+    pairs, normals = np.concatenate(pairs), np.concatenate(normals)
+    order = np.lexsort((pairs[:, 1], pairs[:, 0]))
+    return contact_operator(pairs[order], normals[order], m**3)
+
+
+def test_stored_zeros_do_not_count_as_fill():
+    N = _cubic_lattice_operator(6)
+    assert (N.data == 0).sum() > N.nnz / 2  # most couplings are exact zeros
+    stored = N.nnz
+    order = nested_dissection(N)  # N is positive definite: an open lattice carries no self-stress
+    own, superlu = SPDFactor(N, order), SPDFactor(N, order, superlu=True)
+    assert (own.method, superlu.method) == ("sparse_ldl", "superlu")
+    assert own.fill == superlu.fill
+    assert own.factor_cost == pytest.approx(superlu.factor_cost, rel=1e-12)
+    assert N.nnz == stored  # the caller's matrix keeps its stored zeros
+    b = np.random.default_rng(7).normal(size=N.shape[0])
+    assert np.allclose(own.solve(b), superlu.solve(b), rtol=1e-10, atol=1e-12 * np.abs(superlu.solve(b)).max())
+
+
+def test_an_indefinite_matrix_is_factorised_by_superlu():
+    N, _ = _contact_matrix(300, 600, 3, 8)
+    indefinite = (N - 0.3 * sp.identity(N.shape[0])).tocsc()
+    fac = SPDFactor(indefinite, nested_dissection(indefinite))
+    assert fac.method == "superlu"
+    assert SPDFactor((N + 1e-3 * sp.identity(N.shape[0])).tocsc(), nested_dissection(N)).method == "sparse_ldl"
+
+
+def test_an_order_that_is_not_a_permutation_is_refused():
+    N, _ = _contact_matrix(60, 80, 2, 9)
+    order = np.arange(N.shape[0])
+    order[3] = order[4]
+    with pytest.raises(ValueError, match="permutation"):
+        factorise(N.indptr, N.indices, N.data, order)

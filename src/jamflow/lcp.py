@@ -119,8 +119,9 @@ model was fitted before the solves ran as compiled supernodal L D L^t
 (jamflow.ldl) and before nested-dissection sets were factorised by
 jamflow.sparse_ldl: at 3D N = 1000 (165k entries of L) a solve now takes 0.18 ms
 and a factorisation ~10 ms, where the model gives 0.29 and 15 ms. It is kept as
-fitted, so the decisions (CG or refactor) are those of the SuperLU-based engine;
-the shorter factorisations are a pure speed-up."""
+fitted, so the decisions (CG or refactor) are those of the SuperLU-based engine
+(the two factors have the same structure; their pivots differ by rounding); the
+shorter factorisations are a pure speed-up."""
 
 
 SINGULAR_SHIFT = 1e-10
@@ -151,10 +152,11 @@ class SPDFactor:
     or sparse), with ``pivot_ratio`` = smallest / largest pivot (0 when the
     factorisation broke down): the pivots of an SPD matrix are bounded below by
     its smallest eigenvalue, so a tiny ratio flags an (exactly) singular matrix;
-    ``solve`` is then meaningless, ``null_vector`` is not. ``fill``: nonzeros of
-    the sparse factor L. ``ldl``: the sparse factor as an LDLFactor (None when
-    dense, or when SuperLU exchanged rows at an exactly zero pivot: then its own
-    LU solves).
+    ``solve`` is then meaningless, ``null_vector`` is not. ``fill``: entries of
+    the sparse factor L (of the nonzero pattern of the matrix). ``ldl``: the
+    sparse factor as an LDLFactor (None when dense, or when SuperLU exchanged rows
+    at an exactly zero pivot: then its own LU solves). ``method``: "lapack",
+    "sparse_ldl" or "superlu", which factorised it.
     ``factor_cost`` and ``solve_cost`` are the modelled costs in ns (COST_NS).
     order (n,): a fill-reducing elimination order of a sparse matrix (see
     jamflow.ordering); None lets SuperLU order it (MMD). A sparse matrix with an
@@ -171,6 +173,7 @@ class SPDFactor:
             self.factor_cost = COST_NS["dense_factor"] * n**3 + COST_NS["call"]
             self.solve_cost = COST_NS["dense_solve"] * n * n + COST_NS["call"]
             # LAPACK directly: the scipy.linalg wrappers cost more than the factorisation at small n
+            self.method = "lapack"
             self._chol, info = dpotrf(matrix, lower=1, clean=0)
             if info == 0:
                 piv = np.diag(self._chol) ** 2
@@ -180,8 +183,7 @@ class SPDFactor:
                 self.pivot_ratio = 0.0
         else:
             csc = sp.csc_matrix(matrix)
-            own = (sparse_ldl.factorise(csc.indptr, csc.indices, csc.data, self.order)
-                   if self.order is not None and not superlu else None)
+            own = self._factorise_own(csc) if self.order is not None and not superlu else None
             col_counts = self._own_factor(*own) if own is not None else self._superlu_factor(csc)
             n = matrix.shape[0]
             self.factor_cost = (COST_NS["sparse_factor_fill"] * float(col_counts @ col_counts)
@@ -190,8 +192,19 @@ class SPDFactor:
             self.solve_cost = (COST_NS["sparse_solve_nnz"] * 2 * self.fill
                                + COST_NS["sparse_solve_row"] * n + COST_NS["call"])
 
+    def _factorise_own(self, csc: sp.csc_matrix):
+        """jamflow.sparse_ldl's factor of csc in self.order, or None (a pivot that is not
+        positive). Stored zeros (N_ab = 0 for exactly orthogonal normals, as on a lattice)
+        are dropped first, on a copy: the factor's structure, its fill and the modelled
+        costs are then those of the nonzero pattern, as SuperLU counts them."""
+        if csc.nnz and not csc.data.all():
+            csc = csc.copy()
+            csc.eliminate_zeros()
+        return sparse_ldl.factorise(csc.indptr, csc.indices, csc.data, self.order)
+
     def _own_factor(self, ldl: LDLFactor, col_counts: np.ndarray) -> np.ndarray:
         """Keep a factor of jamflow.sparse_ldl (positive pivots); returns the column counts of L."""
+        self.method = "sparse_ldl"
         self._lu = None
         self.ldl = ldl
         pivots = 1.0 / ldl.dinv
@@ -201,6 +214,7 @@ class SPDFactor:
 
     def _superlu_factor(self, csc: sp.csc_matrix) -> np.ndarray:
         """Factorise with SuperLU (in self.order, or its own MMD order); returns the column counts of L."""
+        self.method = "superlu"
         if self.order is not None:
             csc = csc[self.order][:, self.order]
         try:

@@ -286,8 +286,14 @@ def factorise(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
     """L D L^t of the symmetric matrix A given as CSC arrays of its full pattern
     (n, n), eliminated in ``order`` (n,) (then postordered). Returns (the
     LDLFactor, column counts of L (n,), diagonal included), or None when a
-    pivot is not positive (A not numerically positive definite)."""
+    pivot is not positive (A not numerically positive definite).
+
+    Both triangles must be stored, with a symmetric pattern: the compiled phases
+    do not check it, and a one-sided pattern gives a wrong factor (and writes out
+    of bounds). Stored zeros are part of the pattern (they cost fill)."""
     order = np.ascontiguousarray(order, dtype=np.int64)
+    if order.size != indptr.size - 1 or not np.array_equal(np.sort(order), np.arange(order.size)):
+        raise ValueError(f"the elimination order must be a permutation of 0..{indptr.size - 2}")
     parent = _etree(indptr, indices, order)
     post = _postorder(parent)
     perm = order[post]
