@@ -149,3 +149,13 @@ def test_scaling_cli_writes_every_file_atomically(tmp_path):
     expo = pd.read_csv(stem.parent / "scaling.exponents.csv", comment="#").set_index("metric")
     assert expo.loc["s_per_strain", "exponent"] == pytest.approx(2.0)
     assert "| s_per_strain" in (stem.parent / "scaling.md").read_text()
+
+
+def test_factorisation_comparison_on_a_saved_state():
+    N = bm.saved_state_operator(str(ROOT / "tests" / "data" / "flow_2d_n1000.npz"), steps=3)
+    r = bm.factorisation_comparison(N, repeats=1)
+    assert r["n"] == N.shape[0] > 1000
+    assert (r["method_own_nd"], r["method_superlu_nd"], r["method_superlu_mmd"]) == ("sparse_ldl", "superlu", "superlu")
+    assert r["fill_own_nd"] == r["fill_superlu_nd"]  # the same order gives the same structure
+    assert r["max_rel_diff"] < 1e-10
+    assert all(r[k] > 0 for k in ("ms_factor_own_nd", "ms_factor_superlu_nd", "ms_factor_superlu_mmd"))

@@ -33,7 +33,9 @@ import pandas as pd
 
 from .engine import EngineConfig, Simulation, warm_sparse_solves
 from .fits import PowerLawFit
-from .geometry import separations
+from .geometry import Box, separations
+from .lcp import SPDFactor
+from .ordering import nested_dissection
 from .packing import isotropic_packing
 from .protocols import sample_flow, shear_to_jam
 
@@ -235,6 +237,49 @@ def solver_comparison(dim: int, n: int, phi: float, seed: int, warmup: float, st
             "ms_per_event_fresh": 1e3 * rf["cpu"] / max(rf["events"], 1),
             "ms_per_event_reuse": 1e3 * rr["cpu"] / max(rr["events"], 1),
             "speedup": rf["cpu"] / rr["cpu"] if rr["cpu"] > 0 else float("nan"), "repeats": repeats}
+
+
+def saved_state_operator(path: str, steps: int = 10) -> "sp.csc_matrix":
+    """N on the reference set of the factor cache after ``steps`` steps from a
+    saved engine state (an npz with x, radii, lengths, strain, active, pending,
+    as in tests/data): the matrix the cache factorises there (sparse, SPD)."""
+    d = np.load(path)
+    sim = Simulation(d["x"], d["radii"], Box(d["lengths"], float(d["strain"])), EngineConfig())
+    sim.active_keys, sim.pending_key = d["active"], int(d["pending"])
+    for _ in range(steps):
+        sim.step()
+    if sim.cache.factor is None or sim.cache.factor.dense:
+        raise ValueError(f"{path}: the factor cache holds no sparse factor after {steps} steps")
+    return sim.cache.factor.matrix
+
+
+def factorisation_comparison(matrix, repeats: int = 5, seed: int = 0) -> dict:
+    """CPU ms (min of repeats) of the sparse factorisations of an SPD ``matrix``:
+    nested dissection (METIS), jamflow.sparse_ldl and SuperLU in that order,
+    SuperLU with its own MMD order, and one L D L^t solve with each factor; their
+    fills (entries of L) and the largest difference of the solutions relative to
+    the largest entry."""
+    def cpu_ms(run):
+        best = math.inf
+        for _ in range(max(1, repeats)):
+            t0 = time.process_time()
+            out = run()
+            best = min(best, time.process_time() - t0)
+        return 1e3 * best, out
+
+    rhs = np.random.default_rng(seed).normal(size=matrix.shape[0])
+    t_nd, order = cpu_ms(lambda: nested_dissection(matrix))
+    facs = {"own_nd": lambda: SPDFactor(matrix, order), "superlu_nd": lambda: SPDFactor(matrix, order, superlu=True),
+            "superlu_mmd": lambda: SPDFactor(matrix)}
+    out = {"n": matrix.shape[0], "nnz": matrix.nnz, "ms_nd_order": t_nd}
+    solutions = {}
+    for name, make in facs.items():
+        t, fac = cpu_ms(make)
+        out[f"ms_factor_{name}"], out[f"fill_{name}"], out[f"method_{name}"] = t, fac.fill, fac.method
+        out[f"ms_solve_{name}"], solutions[name] = cpu_ms(lambda: fac.solve(rhs))
+    ref = solutions["superlu_mmd"]
+    out["max_rel_diff"] = max(float(np.abs(x - ref).max() / np.abs(ref).max()) for x in solutions.values())
+    return out
 
 
 # ----------------------------------------------------------------------------- 4. scaling
