@@ -10,6 +10,11 @@
 # N = 1000 are not measured (3D N = 128 at phi = 0.644 jams at strain 0.002-0.06); with a mean of ~5
 # a shear-jam run costs ~28 CPU h, so 600 seeds ~ 17000 CPU hours. Flow: 4 phi x 20 seeds x 22
 # strain units x 8 min ~ 240 CPU hours.
+# Seventh session's engine (own sparse LDL^t, vectorised solves): 1.52x fewer CPU ms per event than
+# the sixth's on the saved phi = 0.644 state at strain 0.021 (20.7-21.0 against 31.4-31.9,
+# alternating runs, one core, a slow hour) and 9.9 CPU ms per event in the phi = 0.62 flow scaling
+# window: ~3.7 CPU h per unit strain at 0.644, ~18 CPU h per shear-jam run, 600 seeds ~ 11000 CPU
+# hours; flow ~6.3 min per unit strain, ~185 CPU hours.
 # Pruning: ~0.1 s per m (factorisation + shift-invert Lanczos at Nc ~ 3000), ~5 s per state;
 # full spectra (dense eigvalsh, Nc ~ 3000) ~10 s per configuration. Not runnable on 2 cores.
 # Run it on SLURM: snakemake --profile profiles/slurm --config scene=paper
