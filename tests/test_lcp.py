@@ -9,6 +9,7 @@ from jamflow.geometry import Box
 from jamflow.lcp import (FactorCache, LCPError, LCPTolerances, SPDFactor, backward_residual, restrict,
                          solve_contact_forces)
 from jamflow.network import contact_operator
+from jamflow.ordering import ContactOrdering
 from jamflow.packing import isotropic_packing
 
 
@@ -208,12 +209,19 @@ def test_numerically_singular_force_set_releases_along_its_self_stress():
     d = np.load(Path(__file__).parent / "data" / "lcp_singular_force_2d_n256.npz")
     pairs, normals, n = d["pairs"], d["n_vec"], int(d["n"])
     N = contact_operator(pairs, normals, n, dense=False)
-    for cache, guess in ((None, None), (FactorCache(), d["guess"])):
+    nd_cache = FactorCache()  # nested dissection at any size: the singular set meets jamflow.sparse_ldl
+    nd_cache.ordering, nd_cache.ordering.pays = ContactOrdering(min_contacts=1), True
+    velocities = []
+    for cache, guess in ((None, None), (FactorCache(), d["guess"]), (nd_cache, d["guess"])):
         res = solve_contact_forces(N, d["g"], d["warm"], LCPTolerances(), apply_T=lambda f: apply_T(pairs, normals, f, n),
                                    keys=d["keys"], cache=cache, guess=guess)
         assert not res.jammed and res.kkt["n_excluded"] == 0
         assert res.kkt["min_f"] >= -1e-10 and res.kkt["min_w"] >= -1e-10 and res.kkt["max_fw"] <= 1e-10
         assert res.kkt["iterations"] < 100
+        velocities.append(apply_T(pairs, normals, res.forces, n))
+    assert nd_cache.factor.method == "sparse_ldl" and nd_cache.ordering.n_dissections >= 1
+    for v in velocities[1:]:  # the velocities are unique even where the forces are not
+        assert np.abs(v - velocities[0]).max() <= 1e-8 * np.abs(velocities[0]).max()
 
 
 def test_energy_never_increases_along_the_active_set_iteration():
