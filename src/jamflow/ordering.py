@@ -4,7 +4,8 @@ SuperLU's minimum-degree ordering (MMD on A^t + A) is good for 2D networks and
 small 3D ones, but at 3D N = 1000 (about 2300 active contacts) METIS nested
 dissection of the contact graph leaves 24 % less fill, and SuperLU then
 factorises in 13 ms instead of 22 ms and solves in 0.34 ms instead of 0.66 ms
-(measured on a flow state, phi = 0.62, 2-core development machine). A nested
+(measured on a flow state, phi = 0.62, 2-core development machine; sets in
+nested-dissection order are now factorised by jamflow.sparse_ldl, ~10 ms). A nested
 dissection costs about 16 ms at that size, so an ordering is reused across
 factorisations: contacts keep their rank, and a new contact is placed just after
 the highest-ranked contact it shares a particle with (eliminated after all its
