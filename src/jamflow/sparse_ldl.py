@@ -16,7 +16,8 @@ vectorises.
 At 3D N = 1000 (ND order, 2300 rows, 165k entries of L) it takes ~8 ms
 numeric plus ~2.5 ms symbolic, against ~12 ms for SuperLU's gstrf alone and
 ~19 ms for the whole SuperLU path of ``lcp.SPDFactor`` (factor, its L and U
-extracted, converted to supernodes), measured back to back on one core.
+extracted, converted to supernodes), measured back to back on one core
+(``benchmarks/factorisation.py`` in a slower hour: 10.9 against 26.3 ms).
 """
 from __future__ import annotations
 
