@@ -6,8 +6,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from jamflow.benchmarking import saved_state_simulation
 from jamflow.engine import Simulation
-from jamflow.geometry import Box
 from jamflow.lcp import FactorCache, SPDFactor, restrict
 from jamflow.network import contact_operator
 from jamflow.ordering import ContactOrdering, nested_dissection
@@ -21,10 +21,7 @@ DATA = Path(__file__).parent / "data"
 def contact_set(name="flow_3d_n1000"):
     """(N on the active contacts, their keys) of a saved flow state: 3D N = 1000 at
     phi = 0.62 (2287 active contacts) or 2D N = 1000 at phi = 0.80 (1418)."""
-    d = np.load(DATA / f"{name}.npz")
-    sim = Simulation(d["x"], d["radii"], Box(d["lengths"], float(d["strain"])))
-    sim.active_keys = d["active"]
-    sim.pending_key = int(d["pending"])
+    sim = saved_state_simulation(str(DATA / f"{name}.npz"))
     pairs, r, res = sim.forces()
     idx = np.flatnonzero(res.active)
     N = contact_operator(pairs, r / np.linalg.norm(r, axis=1)[:, None], sim.n)

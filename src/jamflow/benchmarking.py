@@ -239,13 +239,21 @@ def solver_comparison(dim: int, n: int, phi: float, seed: int, warmup: float, st
             "speedup": rf["cpu"] / rr["cpu"] if rr["cpu"] > 0 else float("nan"), "repeats": repeats}
 
 
-def saved_state_operator(path: str, steps: int = 10) -> "sp.csc_matrix":
-    """N on the reference set of the factor cache after ``steps`` steps from a
-    saved engine state (an npz with x, radii, lengths, strain, active, pending,
-    as in tests/data): the matrix the cache factorises there (sparse, SPD)."""
+def saved_state_simulation(path: str) -> Simulation:
+    """A Simulation (default EngineConfig) resumed from a saved engine state: an
+    npz with x, radii, lengths, strain, active (the last active contact keys) and
+    pending (the key of the pair that had just collided), as in tests/data."""
     d = np.load(path)
     sim = Simulation(d["x"], d["radii"], Box(d["lengths"], float(d["strain"])), EngineConfig())
     sim.active_keys, sim.pending_key = d["active"], int(d["pending"])
+    return sim
+
+
+def saved_state_operator(path: str, steps: int = 10) -> "sp.csc_matrix":
+    """N on the reference set of the factor cache after ``steps`` steps from a
+    saved engine state (see saved_state_simulation): the matrix the cache
+    factorises there (sparse, SPD)."""
+    sim = saved_state_simulation(path)
     for _ in range(steps):
         sim.step()
     if sim.cache.factor is None or sim.cache.factor.dense:
