@@ -170,13 +170,27 @@ class ForceSolve:
     at: tuple
 
 
-def _max_relative_speed(r: np.ndarray, vel: np.ndarray, pairs: np.ndarray, rate: float) -> float:
-    """Largest relative speed |rate r_y e_x + V_j - V_i| over contacts (r (Nc, D))."""
-    if pairs.shape[0] == 0:
-        return 0.0
-    u = vel[pairs[:, 1]] - vel[pairs[:, 0]]
-    u[:, 0] += rate * r[:, 1]
-    return float(np.sqrt((u * u).sum(axis=1)).max())
+@nb.njit(cache=True)
+def _max_speeds(vel, r, pairs, rate):
+    """(largest |V_i| over particles, largest relative speed |rate r_y e_x + V_j - V_i|
+    over contacts): vel (N, D) velocities, r (Nc, D) and pairs (Nc, 2) the contacts."""
+    vmax2 = 0.0
+    for i in range(vel.shape[0]):
+        v2 = 0.0
+        for k in range(vel.shape[1]):
+            v2 += vel[i, k] * vel[i, k]
+        vmax2 = max(vmax2, v2)
+    umax2 = 0.0
+    for a in range(pairs.shape[0]):
+        i, j = pairs[a, 0], pairs[a, 1]
+        u2 = 0.0
+        for k in range(vel.shape[1]):
+            u = vel[j, k] - vel[i, k]
+            if k == 0:
+                u += rate * r[a, 1]
+            u2 += u * u
+        umax2 = max(umax2, u2)
+    return np.sqrt(vmax2), np.sqrt(umax2)
 
 
 def _row_norms(a: np.ndarray) -> np.ndarray:
@@ -319,9 +333,9 @@ class Simulation:
         if np.isfinite(res.kkt["backward"]):  # unchecked with LCPTolerances(backward=inf)
             self.max_kkt["backward"] = max(self.max_kkt["backward"], res.kkt["backward"])
         vel = self.last.velocities
-        vmax = float(_row_norms(vel).max()) if vel.size else 0.0  # fastest particle
+        vmax, urel = _max_speeds(vel, r_closed, pairs, cfg.shear_rate)  # fastest particle, fastest contact
         t_cap = min(cfg.max_strain_step, strain_limit - self.strain)
-        umax = max(vmax, _max_relative_speed(r_closed, vel, pairs, cfg.shear_rate))
+        umax = max(vmax, urel)
         if umax > 0:
             t_cap = min(t_cap, cfg.max_displacement / umax)
         closed, r_all = self.last.closed, self.last.r_all

@@ -32,7 +32,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from . import sparse_ldl
-from .ldl import LDLFactor, LowRank, corrections, ldl_solve, new_contact_rows, pcg, supernodes
+from .ldl import LDLFactor, LowRank, corrections, csc_matvec, ldl_solve, new_contact_rows, pcg, supernodes
 from .ordering import ND_GAIN, ContactOrdering
 from .pair_sets import positions_in
 
@@ -258,7 +258,7 @@ class SPDFactor:
             for _ in range(3):
                 s = self.solve(s)
                 s /= np.linalg.norm(s)
-        return s, float(np.sqrt(max(s @ (self.matrix @ s), 0.0)))
+        return s, float(np.sqrt(max(s @ times(self.matrix, s), 0.0)))
 
 
 class FactorCache:
@@ -388,7 +388,7 @@ class FactorCache:
         x, res = np.zeros_like(rhs), rhs.copy()
         if x0 is not None and x0.any():
             # the multiple of x0 closest to the solution in the energy norm (never worse than 0 or x0)
-            m0 = matrix @ x0
+            m0 = times(matrix, x0)
             scale = float(x0 @ rhs) / float(x0 @ m0) if x0 @ m0 > 0 else 0.0
             x, res = scale * x0, rhs - scale * m0
         if np.linalg.norm(res) <= target:
@@ -471,13 +471,34 @@ class _ActiveSetChoices:
             self.n_excluded += 1
 
 
+def times(matrix, x: np.ndarray) -> np.ndarray:
+    """matrix @ x (n,) for a dense ndarray or sparse matrix (n, m) and x (m,); a CSC
+    one by the compiled product (no SciPy dispatch: ~6 products per event)."""
+    if isinstance(matrix, np.ndarray) or matrix.format != "csc":
+        return matrix @ x
+    out = np.empty(matrix.shape[0])
+    csc_matvec(matrix.indptr, matrix.indices, matrix.data, np.ascontiguousarray(x, dtype=np.float64), out)
+    return out
+
+
+def _covers_all(idx: np.ndarray, n: int) -> bool:
+    """Whether idx (unique indices) is 0..n-1 in order."""
+    return idx.size == n and (n == 0 or (idx[0] == 0 and idx[-1] == n - 1 and bool((np.diff(idx) == 1).all())))
+
+
 def restrict(matrix, idx: np.ndarray):
     """Principal submatrix matrix[idx][:, idx] for unique idx (sorted idx keep the
-    rows of a sparse result sorted); dense below DENSE_LIMIT."""
+    rows of a sparse result sorted); dense below DENSE_LIMIT. Sorted idx covering
+    every row (most active sets: every closed contact) return the matrix itself,
+    not a copy (a sparse one as CSC with sorted rows)."""
     if isinstance(matrix, np.ndarray):
+        if _covers_all(idx, matrix.shape[0]):
+            return matrix
         return matrix.take(idx, axis=0).take(idx, axis=1)
     csc = matrix if sp.isspmatrix_csc(matrix) else sp.csc_matrix(matrix)
     csc.sort_indices()
+    if _covers_all(idx, csc.shape[0]) and idx.size > DENSE_LIMIT:
+        return csc
     ptr, rows, vals = _principal_csc(csc.indptr, csc.indices, csc.data, np.asarray(idx, dtype=np.int64), csc.shape[0])
     sub = sp.csc_matrix((vals, rows, ptr), shape=(idx.size, idx.size))
     return sub.toarray() if idx.size <= DENSE_LIMIT else sub
@@ -572,10 +593,10 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
                 continue
             f[:] = 0.0
             f[idx] = z
-        w = N @ f + g
+        w = times(N, f) + g
         cand = np.flatnonzero(~active & ~excluded & (w < -tol.rate * gscale))
         if cand.size == 0:
-            res = _result(N, g, f, active, False, None, iteration, n_redundant, fixed, choices.n_excluded)
+            res = _result(N, g, f, active, False, None, iteration, n_redundant, fixed, choices.n_excluded, w)
             _check_backward(res, N, g, fixed, tol)
             return res
         active[choices.pick(cand, w[cand])] = True
@@ -669,10 +690,16 @@ def backward_residual(N, g: np.ndarray, f: np.ndarray, w: np.ndarray, on: np.nda
     return resid / denom if denom > 0 else (np.inf if resid > 0 else 0.0)
 
 
-def _result(N, g, f, active, jammed, f0, iterations, n_redundant, fixed, n_excluded) -> LCPResult:
+def _result(N, g, f, active, jammed, f0, iterations, n_redundant, fixed, n_excluded,
+            w: np.ndarray | None = None) -> LCPResult:
+    """The LCPResult of forces f (Nc,), with the tolerated small negative free
+    forces zeroed; w: N f + g when already computed (reused if nothing was zeroed)."""
     min_f_raw = float(f[~fixed].min()) if (~fixed).any() else 0.0  # before the tolerated negatives are zeroed
-    f = np.where((f > 0) | fixed, f, 0.0)
-    w = N @ f + g
+    keep = (f > 0) | fixed
+    changed = bool(f[~keep].any())
+    f = np.where(keep, f, 0.0)
+    if w is None or changed:
+        w = times(N, f) + g
     gmax = float(np.abs(g).max()) if g.size else 0.0
     fmax = float(f.max()) if f.size else 0.0
     gscale = gmax if gmax > 0 else 1.0
