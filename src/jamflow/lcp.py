@@ -32,7 +32,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from . import sparse_ldl
-from .ldl import LDLFactor, LowRank, corrections, csc_matvec, ldl_solve, new_contact_rows, pcg, supernodes
+from .ldl import LDLFactor, LowRank, corrections, ldl_solve, new_contact_rows, pcg, supernodes
 from .ordering import ND_GAIN, ContactOrdering
 from .pair_sets import positions_in
 
@@ -258,7 +258,7 @@ class SPDFactor:
             for _ in range(3):
                 s = self.solve(s)
                 s /= np.linalg.norm(s)
-        return s, float(np.sqrt(max(s @ times(self.matrix, s), 0.0)))
+        return s, float(np.sqrt(max(s @ self.matrix @ s, 0.0)))
 
 
 class FactorCache:
@@ -388,7 +388,7 @@ class FactorCache:
         x, res = np.zeros_like(rhs), rhs.copy()
         if x0 is not None and x0.any():
             # the multiple of x0 closest to the solution in the energy norm (never worse than 0 or x0)
-            m0 = times(matrix, x0)
+            m0 = matrix @ x0
             scale = float(x0 @ rhs) / float(x0 @ m0) if x0 @ m0 > 0 else 0.0
             x, res = scale * x0, rhs - scale * m0
         if np.linalg.norm(res) <= target:
@@ -469,16 +469,6 @@ class _ActiveSetChoices:
         if self.may_exclude and self.releases[a] >= 2 * CYCLE_TOGGLES:
             excluded[a] = True
             self.n_excluded += 1
-
-
-def times(matrix, x: np.ndarray) -> np.ndarray:
-    """matrix @ x (n,) for a dense ndarray or sparse matrix (n, m) and x (m,); a CSC
-    one by the compiled product (no SciPy dispatch: ~6 products per event)."""
-    if isinstance(matrix, np.ndarray) or matrix.format != "csc":
-        return matrix @ x
-    out = np.empty(matrix.shape[0])
-    csc_matvec(matrix.indptr, matrix.indices, matrix.data, np.ascontiguousarray(x, dtype=np.float64), out)
-    return out
 
 
 def _covers_all(idx: np.ndarray, n: int) -> bool:
@@ -593,7 +583,7 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
                 continue
             f[:] = 0.0
             f[idx] = z
-        w = times(N, f) + g
+        w = N @ f + g
         cand = np.flatnonzero(~active & ~excluded & (w < -tol.rate * gscale))
         if cand.size == 0:
             res = _result(N, g, f, active, False, None, iteration, n_redundant, fixed, choices.n_excluded, w)
@@ -699,7 +689,7 @@ def _result(N, g, f, active, jammed, f0, iterations, n_redundant, fixed, n_exclu
     changed = bool(f[~keep].any())
     f = np.where(keep, f, 0.0)
     if w is None or changed:
-        w = times(N, f) + g
+        w = N @ f + g
     gmax = float(np.abs(g).max()) if g.size else 0.0
     fmax = float(f.max()) if f.size else 0.0
     gscale = gmax if gmax > 0 else 1.0
