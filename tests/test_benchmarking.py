@@ -159,3 +159,19 @@ def test_factorisation_comparison_on_a_saved_state():
     assert r["fill_own_nd"] == r["fill_superlu_nd"]  # the same order gives the same structure
     assert r["max_rel_diff"] < 1e-10
     assert all(r[k] > 0 for k in ("ms_factor_own_nd", "ms_factor_superlu_nd", "ms_factor_superlu_mmd"))
+
+
+def test_event_cost_floor_counts_the_cache_work():
+    r = bm.event_cost_floor(str(ROOT / "tests" / "data" / "flow_2d_n1000.npz"), window=0.002, repeats=1)
+    assert r["events"] > 0 and r["method"] in ("sparse_ldl", "superlu")
+    # every CG start takes at least one iteration; some events change contacts (column solves)
+    assert r["pcg_iterations_per_event"] >= r["n_pcg_per_event"] > 0
+    assert r["n_column_solves_per_event"] > 0
+    parts = r["ms_cg_per_event"] + r["ms_column_solves_per_event"] + r["ms_factorisations_per_event"]
+    assert r["floor_ms"] == pytest.approx(parts)
+    assert r["ms_cg_per_event"] == pytest.approx(r["pcg_iterations_per_event"] * (r["ms_solve"] + r["ms_matvec"]))
+
+
+def test_event_cost_floor_refuses_a_window_without_events():
+    with pytest.raises(ValueError, match="no event"):
+        bm.event_cost_floor(str(ROOT / "tests" / "data" / "flow_2d_n1000.npz"), window=0.0, repeats=1)

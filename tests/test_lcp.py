@@ -48,6 +48,10 @@ def test_cache_solves_changed_sets_exactly():
     assert np.linalg.norm(dense_M @ x - b) <= 1e-11 * np.linalg.norm(b)
     # the low-rank corrections make the preconditioner exact for set changes: CG needs ~1 step
     assert cache.pcg_iterations <= 3
+    # one factor solve per changed contact, cached for the life of the factor
+    assert cache.n_column_solves == 10 + 12
+    assert cache.solve(M, 2.0 * b, keys[cur], 1e-12) is not None
+    assert cache.n_column_solves == 10 + 12
     # a dense set (at most DENSE_LIMIT contacts) is refactorised, never solved by CG
     small = cur[:150]
     assert cache.solve(restrict(N, small), b[:150], keys[small], 1e-12) is None

@@ -261,33 +261,75 @@ def saved_state_operator(path: str, steps: int = 10) -> "sp.csc_matrix":
     return sim.cache.factor.matrix
 
 
+def _min_cpu_ms(run: Callable[[], object], repeats: int) -> tuple[float, object]:
+    """(smallest CPU time of ``repeats`` calls of run in ms, what the last call returned)."""
+    best, out = math.inf, None
+    for _ in range(max(1, repeats)):
+        t0 = time.process_time()
+        out = run()
+        best = min(best, time.process_time() - t0)
+    return 1e3 * best, out
+
+
 def factorisation_comparison(matrix, repeats: int = 5, seed: int = 0) -> dict:
     """CPU ms (min of repeats) of the sparse factorisations of an SPD ``matrix``:
     nested dissection (METIS), jamflow.sparse_ldl and SuperLU in that order,
     SuperLU with its own MMD order, and one L D L^t solve with each factor; their
     fills (entries of L) and the largest difference of the solutions relative to
     the largest entry."""
-    def cpu_ms(run):
-        best = math.inf
-        for _ in range(max(1, repeats)):
-            t0 = time.process_time()
-            out = run()
-            best = min(best, time.process_time() - t0)
-        return 1e3 * best, out
-
     rhs = np.random.default_rng(seed).normal(size=matrix.shape[0])
-    t_nd, order = cpu_ms(lambda: nested_dissection(matrix))
+    t_nd, order = _min_cpu_ms(lambda: nested_dissection(matrix), repeats)
     facs = {"own_nd": lambda: SPDFactor(matrix, order), "superlu_nd": lambda: SPDFactor(matrix, order, superlu=True),
             "superlu_mmd": lambda: SPDFactor(matrix)}
     out = {"n": matrix.shape[0], "nnz": matrix.nnz, "ms_nd_order": t_nd}
     solutions = {}
     for name, make in facs.items():
-        t, fac = cpu_ms(make)
+        t, fac = _min_cpu_ms(make, repeats)
         out[f"ms_factor_{name}"], out[f"fill_{name}"], out[f"method_{name}"] = t, fac.fill, fac.method
-        out[f"ms_solve_{name}"], solutions[name] = cpu_ms(lambda: fac.solve(rhs))
+        out[f"ms_solve_{name}"], solutions[name] = _min_cpu_ms(lambda: fac.solve(rhs), repeats)
     ref = solutions["superlu_mmd"]
     out["max_rel_diff"] = max(float(np.abs(x - ref).max() / np.abs(ref).max()) for x in solutions.values())
     return out
+
+
+def event_cost_floor(path: str, window: float, repeats: int = 20, seed: int = 0) -> dict:
+    """What the linear algebra of one event costs at least, on a saved engine
+    state (see saved_state_simulation): counts per event over a flow window of
+    strain ``window`` (after 10 steps) of the factor cache's work (CG iterations,
+    each one factor solve and one product with the matrix; column solves of the
+    low-rank corrections; factorisations), times the CPU ms of those kernels
+    alone (min of ``repeats``) on the cache's last factor. ``floor_ms`` is their
+    sum: the time per event that the run would take if nothing else cost
+    anything, against ``ms_per_event`` measured (CPU)."""
+    sim = saved_state_simulation(path)
+    for _ in range(10):
+        sim.step()
+    cache = sim.cache
+    counters = ("pcg_iterations", "n_pcg", "n_column_solves", "n_factor")
+    before = {c: getattr(cache, c) for c in counters}
+    events0, passes0, strain0 = sim.events, sim.projection_passes, sim.strain
+    t0 = time.process_time()
+    while sim.strain < strain0 + window:
+        sim.step()
+    cpu = time.process_time() - t0
+    events = sim.events - events0
+    if events == 0 or cache.factor is None or cache.factor.dense:
+        raise ValueError(f"{path}: no event, or no sparse factor, in a window of strain {window}")
+    per_event = {c: (getattr(cache, c) - before[c]) / events for c in counters}
+    fac = cache.factor
+    rhs = np.random.default_rng(seed).normal(size=fac.matrix.shape[0])
+    kernels = {"solve": _min_cpu_ms(lambda: fac.solve(rhs), repeats)[0],
+               "matvec": _min_cpu_ms(lambda: fac.matrix @ rhs, repeats)[0],
+               "factor": _min_cpu_ms(lambda: SPDFactor(fac.matrix, fac.order), max(1, repeats // 4))[0]}
+    parts = {"cg": per_event["pcg_iterations"] * (kernels["solve"] + kernels["matvec"]),
+             "column_solves": per_event["n_column_solves"] * kernels["solve"],
+             "factorisations": per_event["n_factor"] * kernels["factor"]}
+    return {"events": events, "rows": fac.matrix.shape[0], "fill": fac.fill, "method": fac.method,
+            "projection_passes_per_event": (sim.projection_passes - passes0) / events,
+            **{f"{c}_per_event": v for c, v in per_event.items()},
+            **{f"ms_{k}": v for k, v in kernels.items()},
+            **{f"ms_{k}_per_event": v for k, v in parts.items()},
+            "floor_ms": sum(parts.values()), "ms_per_event": 1e3 * cpu / events}
 
 
 # ----------------------------------------------------------------------------- 4. scaling

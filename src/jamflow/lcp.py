@@ -286,7 +286,8 @@ class FactorCache:
         self.n_factor = 0
         self.ordering = ContactOrdering()
         self.n_pcg = 0
-        self.pcg_iterations = 0
+        self.pcg_iterations = 0  # = preconditioner applications (factor solves) and matrix products in CG
+        self.n_column_solves = 0  # factor solves for the columns of removed and added contacts
 
     @property
     def refresh_after(self) -> int:
@@ -331,6 +332,7 @@ class FactorCache:
             e = np.zeros(self.keys.size)
             e[ref_pos] = 1.0
             col = self._removed[key] = self.factor.solve(e)
+            self.n_column_solves += 1
         return col
 
     def _added_column(self, key: int, coupling: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -339,6 +341,7 @@ class FactorCache:
         entry = self._added.get(key)
         if entry is None:
             entry = self._added[key] = (coupling.copy(), self.factor.solve(coupling))
+            self.n_column_solves += 1
         return entry
 
     def _low_rank(self, matrix, keys: np.ndarray) -> LowRank | None:
