@@ -123,6 +123,15 @@ def test_bad_arguments_give_one_clear_line(tmp_path, capsys, args, msg):
     assert not out.exists()
 
 
+def test_an_unjammed_run_reports_the_strain_it_gave_up_at(tmp_path, capsys):
+    out = tmp_path / "x.h5"
+    assert main(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.6", "--seed", "1", "--max-strain", "0.002",
+                 "--out", str(out)]) == 0
+    line = capsys.readouterr().out.strip()
+    assert "unjammed by strain 0.002," in line and "nan" not in line
+    assert out.exists()
+
+
 def test_dimension_other_than_2_or_3_is_refused():
     with pytest.raises(PackingError):
         isotropic_packing(4, 16, 0.5, 1)

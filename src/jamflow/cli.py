@@ -70,8 +70,8 @@ def _cmd_shear_jam(args) -> int:
     header = _run_header(args, phi) | {"min_strain": args.min_strain, "max_strain": args.max_strain,
                                        "timeseries_columns": ",".join(TIMESERIES_COLUMNS)}
     write_states(args.out, header, state=state, tables={"timeseries": series})
-    print(f"{args.out}: {attrs['outcome']} at strain {attrs['jam_strain']:.4f}, {attrs['events']} events, "
-          f"{attrs['wall_seconds']:.1f} s")
+    where = f"at strain {attrs['jam_strain']:.4f}" if attrs["jammed"] else f"by strain {args.max_strain:g}"
+    print(f"{args.out}: {attrs['outcome']} {where}, {attrs['events']} events, {attrs['wall_seconds']:.1f} s")
     return 0
 
 
