@@ -121,7 +121,12 @@ jamflow.sparse_ldl: at 3D N = 1000 (165k entries of L) a solve now takes 0.18 ms
 and a factorisation ~10 ms, where the model gives 0.29 and 15 ms. It is kept as
 fitted, so the decisions (CG or refactor) are those of the SuperLU-based engine
 (the two factors have the same structure; their pivots differ by rounding); the
-shorter factorisations are a pure speed-up."""
+shorter factorisations are a pure speed-up. What the model decides there is
+``FactorCache.refresh_after``, half the ratio of factorisation to CG-iteration
+cost: 20 from the model, 15-18 from the kernels timed alone (eighth session).
+Over the saved 3D N = 1000 window no solve reaches either count (every
+refactorisation there is forced by ``max_changes``), so a refit would not change
+those trajectories."""
 
 
 SINGULAR_SHIFT = 1e-10
