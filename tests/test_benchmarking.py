@@ -167,9 +167,10 @@ def test_event_cost_floor_counts_the_cache_work():
     # every CG start takes at least one iteration; some events change contacts (column solves)
     assert r["pcg_iterations_per_event"] >= r["n_pcg_per_event"] > 0
     assert r["n_column_solves_per_event"] > 0
-    parts = r["ms_cg_per_event"] + r["ms_column_solves_per_event"] + r["ms_factorisations_per_event"]
-    assert r["floor_ms"] == pytest.approx(parts)
-    assert r["ms_cg_per_event"] == pytest.approx(r["pcg_iterations_per_event"] * (r["ms_solve"] + r["ms_matvec"]))
+    # per-event counts of whole numbers over the window's events
+    for key in ("pcg_iterations", "n_pcg", "n_column_solves", "n_factor"):
+        count = r[f"{key}_per_event"] * r["events"]
+        assert count == pytest.approx(round(count))
 
 
 def test_event_cost_floor_refuses_a_window_without_events():

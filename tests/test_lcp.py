@@ -48,9 +48,12 @@ def test_cache_solves_changed_sets_exactly():
     assert np.linalg.norm(dense_M @ x - b) <= 1e-11 * np.linalg.norm(b)
     # the low-rank corrections make the preconditioner exact for set changes: CG needs ~1 step
     assert cache.pcg_iterations <= 3
-    # one factor solve per changed contact, cached for the life of the factor
+    # one factor solve per changed contact, cached for the life of the factor: other sets made of
+    # the same changes (one new contact left out; one removed contact back) need none
     assert cache.n_column_solves == 10 + 12
-    assert cache.solve(M, 2.0 * b, keys[cur], 1e-12) is not None
+    new_contacts = np.setdiff1d(cur, ref)
+    for other in (np.setdiff1d(cur, new_contacts[:1]), np.union1d(cur, ref[:1])):
+        assert cache.solve(restrict(N, other), rng.normal(size=other.size), keys[other], 1e-12) is not None
     assert cache.n_column_solves == 10 + 12
     # a dense set (at most DENSE_LIMIT contacts) is refactorised, never solved by CG
     small = cur[:150]

@@ -35,6 +35,7 @@ from .engine import EngineConfig, Simulation, warm_sparse_solves
 from .fits import PowerLawFit
 from .geometry import Box, separations
 from .lcp import SPDFactor
+from .ldl import csc_matvec
 from .ordering import nested_dissection
 from .packing import isotropic_packing
 from .protocols import sample_flow, shear_to_jam
@@ -300,7 +301,10 @@ def event_cost_floor(path: str, window: float, repeats: int = 20, seed: int = 0)
     low-rank corrections; factorisations), times the CPU ms of those kernels
     alone (min of ``repeats``) on the cache's last factor. ``floor_ms`` is their
     sum: the time per event that the run would take if nothing else cost
-    anything, against ``ms_per_event`` measured (CPU)."""
+    anything, against ``ms_per_event`` measured (CPU). Not counted (so the floor
+    is a lower bound): iterations of CG solves that failed, factorisations that
+    were not stored (a tiny pivot, the one comparison of orderings, exact solves
+    once an active set cycles), and the products with N outside CG."""
     sim = saved_state_simulation(path)
     for _ in range(10):
         sim.step()
@@ -318,8 +322,9 @@ def event_cost_floor(path: str, window: float, repeats: int = 20, seed: int = 0)
     per_event = {c: (getattr(cache, c) - before[c]) / events for c in counters}
     fac = cache.factor
     rhs = np.random.default_rng(seed).normal(size=fac.matrix.shape[0])
+    csc, product = fac.matrix.tocsc(), np.empty(fac.matrix.shape[0])
     kernels = {"solve": _min_cpu_ms(lambda: fac.solve(rhs), repeats)[0],
-               "matvec": _min_cpu_ms(lambda: fac.matrix @ rhs, repeats)[0],
+               "matvec": _min_cpu_ms(lambda: csc_matvec(csc.indptr, csc.indices, csc.data, rhs, product), repeats)[0],
                "factor": _min_cpu_ms(lambda: SPDFactor(fac.matrix, fac.order), max(1, repeats // 4))[0]}
     parts = {"cg": per_event["pcg_iterations"] * (kernels["solve"] + kernels["matvec"]),
              "column_solves": per_event["n_column_solves"] * kernels["solve"],

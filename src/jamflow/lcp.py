@@ -263,7 +263,7 @@ class SPDFactor:
             for _ in range(3):
                 s = self.solve(s)
                 s /= np.linalg.norm(s)
-        return s, float(np.sqrt(max(s @ self.matrix @ s, 0.0)))
+        return s, float(np.sqrt(max(s @ (self.matrix @ s), 0.0)))
 
 
 class FactorCache:

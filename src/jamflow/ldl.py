@@ -377,8 +377,8 @@ def _precondition(first, row_ptr, rows, val_ptr, vals, dinv, perm, known, kept_r
 
 
 @nb.njit(cache=True)
-def _csc_matvec(indptr, indices, data, p, out):
-    """out = A p for a CSC matrix A (columns of a symmetric matrix = its rows)."""
+def csc_matvec(indptr, indices, data, p, out):
+    """out (n,) = A p (p (m,)) for a CSC matrix A (n, m) given as its arrays: the product of the CG loop."""
     out[:] = 0.0
     for j in range(p.size):
         pj = p[j]
@@ -400,7 +400,7 @@ def _pcg(a_ptr, a_idx, a_val, x, res, target, max_iter,
     p = z.copy()
     rz = res @ z
     for it in range(1, max_iter + 1):
-        _csc_matvec(a_ptr, a_idx, a_val, p, q)
+        csc_matvec(a_ptr, a_idx, a_val, p, q)
         pq = p @ q
         if pq <= 0.0 or rz <= 0.0:
             return -1
