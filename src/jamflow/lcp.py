@@ -123,7 +123,7 @@ fitted, so the decisions (CG or refactor) are those of the SuperLU-based engine
 (the two factors have the same structure; their pivots differ by rounding); the
 shorter factorisations are a pure speed-up. What the model decides there is
 ``FactorCache.refresh_after``, half the ratio of factorisation to CG-iteration
-cost: 20 from the model, 15-18 from the kernels timed alone (eighth session).
+cost: 20-23 from the model, 15-18 from the kernels timed alone (eighth session).
 Over the saved 3D N = 1000 window (~240 events) no solve comes near either count
 (at most 5 CG iterations; all 29 refactorisations are forced by ``max_changes``),
 so a refit would not change those trajectories."""
