@@ -311,12 +311,9 @@ def event_cost_floor(path: str, window: float, repeats: int = 20, seed: int = 0)
     cache = sim.cache
     counters = ("pcg_iterations", "n_pcg", "n_column_solves", "n_factor")
     before = {c: getattr(cache, c) for c in counters}
-    events0, passes0, strain0 = sim.events, sim.projection_passes, sim.strain
-    t0 = time.process_time()
-    while sim.strain < strain0 + window:
-        sim.step()
-    cpu = time.process_time() - t0
-    events = sim.events - events0
+    passes0 = sim.projection_passes
+    timed = timed_window(sim, window)
+    events = timed["events"]
     if events == 0 or cache.factor is None or cache.factor.dense:
         raise ValueError(f"{path}: no event, or no sparse factor, in a window of strain {window}")
     per_event = {c: (getattr(cache, c) - before[c]) / events for c in counters}
@@ -334,7 +331,7 @@ def event_cost_floor(path: str, window: float, repeats: int = 20, seed: int = 0)
             **{f"{c}_per_event": v for c, v in per_event.items()},
             **{f"ms_{k}": v for k, v in kernels.items()},
             **{f"ms_{k}_per_event": v for k, v in parts.items()},
-            "floor_ms": sum(parts.values()), "ms_per_event": 1e3 * cpu / events}
+            "floor_ms": sum(parts.values()), "ms_per_event": 1e3 * timed["cpu"] / events}
 
 
 # ----------------------------------------------------------------------------- 4. scaling
