@@ -1,8 +1,8 @@
 """The linear-algebra floor of an event: how many factor solves, matrix products
 and factorisations the engine spends per event on a saved flow state, what each
 of those kernels costs alone, and their sum against the measured CPU time per
-event. The difference is everything else (operators, submatrices, low-rank
-assembly, pair selection, collision search, Python). The measurement is
+event. The difference is everything else (operators, submatrices, pair
+selection, collision search, Python). The measurement is
 ``jamflow.benchmarking.event_cost_floor``.
 
 Usage: python benchmarks/event_floor.py [state.npz ...] [--window 0.006] [--repeats 20]
@@ -33,9 +33,9 @@ def main() -> None:
         print(f"CG iterations (factor solve + product) | {r['pcg_iterations_per_event']:.2f} "
               f"({r['n_pcg_per_event']:.2f} CG starts) | {r['ms_solve']:.3f} + {r['ms_matvec']:.3f} | "
               f"{r['ms_cg_per_event']:.2f}")
-        print(f"column solves (low-rank corrections) | {r['n_column_solves_per_event']:.2f} | {r['ms_solve']:.3f} | "
-              f"{r['ms_column_solves_per_event']:.2f}")
-        print(f"factorisations (without ordering) | {r['n_factor_per_event']:.3f} | {r['ms_factor']:.2f} | "
+        print(f"row additions + deletions | {r['n_rowadd_per_event']:.2f} + {r['n_rowdel_per_event']:.2f} | "
+              f"{r['ms_row_change']:.3f} | {r['ms_row_changes_per_event']:.2f}")
+        print(f"factorisations (with spare slots, without ordering) | {r['n_factor_per_event']:.3f} | {r['ms_factor']:.2f} | "
               f"{r['ms_factorisations_per_event']:.2f}")
         print(f"floor (sum) | | | {r['floor_ms']:.2f}")
         print(f"measured | | | {r['ms_per_event']:.2f}")

@@ -1,5 +1,5 @@
 """Solver strategy: a fresh factorisation for every linear solve versus the factor
-cache (CG preconditioned by a reused factor with low-rank corrections).
+cache (CG preconditioned by the CHOLMOD factor kept current by row changes).
 
 Same seed, same strain window; prints time per event for both, the speed-up, and
 the largest position difference at the end (the two agree to the CG tolerance

@@ -151,24 +151,14 @@ def test_scaling_cli_writes_every_file_atomically(tmp_path):
     assert "| s_per_strain" in (stem.parent / "scaling.md").read_text()
 
 
-def test_factorisation_comparison_on_a_saved_state():
-    N = bm.saved_state_operator(str(ROOT / "tests" / "data" / "flow_2d_n1000.npz"), steps=3)
-    r = bm.factorisation_comparison(N, repeats=1)
-    assert r["n"] == N.shape[0] > 1000
-    assert (r["method_own_nd"], r["method_superlu_nd"], r["method_superlu_mmd"]) == ("sparse_ldl", "superlu", "superlu")
-    assert r["fill_own_nd"] == r["fill_superlu_nd"]  # the same order gives the same structure
-    assert r["max_rel_diff"] < 1e-10
-    assert all(r[k] > 0 for k in ("ms_factor_own_nd", "ms_factor_superlu_nd", "ms_factor_superlu_mmd"))
-
-
 def test_event_cost_floor_counts_the_cache_work():
     r = bm.event_cost_floor(str(ROOT / "tests" / "data" / "flow_2d_n1000.npz"), window=0.002, repeats=1)
-    assert r["events"] > 0 and r["method"] in ("sparse_ldl", "superlu")
-    # every CG start takes at least one iteration; some events change contacts (column solves)
+    assert r["events"] > 0 and r["method"] == "cholmod"
+    # every CG start takes at least one iteration; events change contacts (row additions, deletions)
     assert r["pcg_iterations_per_event"] >= r["n_pcg_per_event"] > 0
-    assert r["n_column_solves_per_event"] > 0
+    assert r["n_rowadd_per_event"] > 0 and r["n_rowdel_per_event"] > 0
     # per-event counts of whole numbers over the window's events
-    for key in ("pcg_iterations", "n_pcg", "n_column_solves", "n_factor"):
+    for key in ("pcg_iterations", "n_pcg", "n_rowadd", "n_rowdel", "n_factor"):
         count = r[f"{key}_per_event"] * r["events"]
         assert count == pytest.approx(round(count))
 

@@ -29,14 +29,15 @@ def _lower(m: sp.csc_matrix):
     return low.indptr, low.indices, low.data
 
 
-@pytest.mark.parametrize("on_candidates", [False, True])
-def test_factor_after_random_row_changes_is_that_of_the_changed_matrix(on_candidates):
+@pytest.mark.parametrize("supernodal, given", [(False, False), (True, False), (True, True)])
+def test_factor_after_random_row_changes_is_that_of_the_changed_matrix(supernodal, given):
     rng = np.random.default_rng(3)
     n = 240
     a = _spd(n, 1)
     on = rng.random(n) < 0.6
-    pattern = _lower(a)[:2] if on_candidates else None
-    fac = SlotFactor(n, *_lower(_slots(a, on)), pattern=pattern)
+    perm = rng.permutation(n) if given else None
+    fac = SlotFactor(n, *_lower(_slots(a, on)), perm=perm, supernodal=supernodal)
+    np.testing.assert_array_equal(np.sort(fac.perm), np.arange(n))
     for _ in range(300):
         k = int(rng.integers(n))
         if on[k]:
@@ -51,7 +52,7 @@ def test_factor_after_random_row_changes_is_that_of_the_changed_matrix(on_candid
     P = sp.identity(n, format="csc")[fac.perm]
     rebuilt = (L @ sp.diags(d) @ L.T - P @ m @ P.T).toarray()
     assert np.abs(rebuilt).max() <= 1e-12 * np.abs(m).max()
-    fresh = SlotFactor(n, *_lower(m), pattern=pattern)
+    fresh = SlotFactor(n, *_lower(m), perm=fac.perm)
     b = rng.standard_normal(n)
     x, y = fac.solve(b), fresh.solve(b)
     assert np.linalg.norm(x - y) <= 1e-12 * np.linalg.norm(y)
@@ -68,6 +69,12 @@ def test_rowadd_into_an_identity_slot_of_a_2x2_matrix_is_exact():
     P = np.eye(2)[fac.perm]
     np.testing.assert_allclose((L @ np.diag(d) @ L.T), P @ a @ P.T, rtol=1e-15)
     np.testing.assert_allclose(fac.solve(np.array([1.0, 0.0])), np.linalg.solve(a, [1.0, 0.0]), rtol=1e-15)
+
+
+def test_a_bad_order_is_refused():
+    a = _spd(20, 2)
+    with pytest.raises(ValueError, match="not a permutation"):
+        SlotFactor(20, *_lower(a), perm=np.zeros(20, dtype=int))
 
 
 def test_missing_library_is_one_line(tmp_path, monkeypatch):

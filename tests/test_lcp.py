@@ -6,8 +6,8 @@ from scipy.sparse.linalg import spsolve
 
 from jamflow.engine import EngineConfig, Simulation
 from jamflow.geometry import Box
-from jamflow.lcp import (FactorCache, LCPError, LCPTolerances, SPDFactor, backward_residual, restrict,
-                         solve_contact_forces)
+from jamflow.factor import FactorCache
+from jamflow.lcp import LCPError, LCPTolerances, backward_residual, restrict, solve_contact_forces
 from jamflow.network import contact_operator
 from jamflow.ordering import ContactOrdering
 from jamflow.packing import isotropic_packing
@@ -25,7 +25,7 @@ def random_operator(n_contacts=120, n=60, dim=2, seed=0):
     return pairs, normals
 
 
-def test_cache_solves_changed_sets_exactly():
+def test_cache_follows_changed_sets_by_row_changes_and_solves_exactly():
     # sets above DENSE_LIMIT: the cache runs CG on sparse sets only
     n = 300
     pairs, normals = random_operator(n_contacts=500, n=n, dim=2)
@@ -33,9 +33,8 @@ def test_cache_solves_changed_sets_exactly():
     keys = pairs[:, 0] * n + pairs[:, 1]
     rng = np.random.default_rng(1)
     ref = np.sort(rng.choice(len(pairs), 320, replace=False))
-    cache = FactorCache(max_changes=40, min_refresh=50)
-    cache.store(keys[ref], SPDFactor(restrict(N, ref)))
-    cache.iteration_cost = 1.0  # force the CG path regardless of size
+    cache = FactorCache(max_changes=40, fill_growth=10.0)
+    cache.store(keys[ref], cache.factorise(restrict(N, ref), keys[ref]))
     # current set: 10 reference contacts removed, 12 others added
     cur = np.sort(np.concatenate([ref[10:], np.setdiff1d(np.arange(len(pairs)), ref)[:12]]))
     M = restrict(N, cur)
@@ -46,19 +45,46 @@ def test_cache_solves_changed_sets_exactly():
     x = cache.solve(M, b, keys[cur], 1e-12)
     assert x is not None
     assert np.linalg.norm(dense_M @ x - b) <= 1e-11 * np.linalg.norm(b)
-    # the low-rank corrections make the preconditioner exact for set changes: CG needs ~1 step
-    assert cache.pcg_iterations <= 3
-    # one factor solve per changed contact, cached for the life of the factor: other sets made of
-    # the same changes (one new contact left out; one removed contact back) need none
-    assert cache.n_column_solves == 10 + 12
-    new_contacts = np.setdiff1d(cur, ref)
-    for other in (np.setdiff1d(cur, new_contacts[:1]), np.union1d(cur, ref[:1])):
-        assert cache.solve(restrict(N, other), rng.normal(size=other.size), keys[other], 1e-12) is not None
-    assert cache.n_column_solves == 10 + 12
-    # a dense set (at most DENSE_LIMIT contacts) is refactorised, never solved by CG
+    # one row deletion per removed contact, one addition per new one: the factor is then that of
+    # the current set, and CG converges in one step (the rest is rounding)
+    assert (cache.n_rowdel, cache.n_rowadd) == (10, 12)
+    assert cache.pcg_iterations <= 2
+    assert sorted(cache.slot_keys[cache.slot_keys >= 0]) == sorted(keys[cur])
+    # back to the reference set: the same contacts change again
+    x = cache.solve(restrict(N, ref), b[:ref.size], keys[ref], 1e-12)
+    assert np.linalg.norm(restrict(N, ref) @ x - b[:ref.size]) <= 1e-11 * np.linalg.norm(b[:ref.size])
+    assert (cache.n_rowdel, cache.n_rowadd) == (22, 22)
+    # the structure deleted rows leave behind counts towards the fill bound
+    assert cache.factor.slots.fill() > cache._fill0 and not cache.stale
+    cache.fill_growth = 1.0
+    cache.solve(restrict(N, cur), b, keys[cur], 1e-12)
+    assert cache.stale and cache.solve(restrict(N, cur), b, keys[cur], 1e-12) is None
+    cache.store(keys[ref], cache.factorise(restrict(N, ref), keys[ref]))
+    # more changes than max_changes are refactorised; so is a dense set (at most DENSE_LIMIT contacts)
+    far = np.setdiff1d(np.arange(len(pairs)), ref)[:41]
+    assert cache.solve(restrict(N, np.union1d(ref, far)), rng.normal(size=ref.size + 41), keys[np.union1d(ref, far)],
+                       1e-12) is None
     small = cur[:150]
     assert cache.solve(restrict(N, small), b[:150], keys[small], 1e-12) is None
 
+
+def test_cache_refuses_a_contact_that_makes_the_set_singular():
+    # a contact whose row is a combination of the set's (here: a copy of one already in it) leaves
+    # a zero pivot after its row addition: the cache hands the set back for an exact analysis
+    n = 300
+    pairs, normals = random_operator(n_contacts=400, n=n, dim=2, seed=7)
+    keys = pairs[:, 0] * n + pairs[:, 1]
+    twin_pairs = np.concatenate([pairs, pairs[:1]])
+    twin_normals = np.concatenate([normals, normals[:1]])
+    twin_keys = np.concatenate([keys, [10**9]])
+    N = contact_operator(twin_pairs, twin_normals, n)
+    N.sum_duplicates()  # the two copies share both particles: their coupling is one entry
+    ref = np.arange(400)
+    cache = FactorCache()
+    cache.store(keys, cache.factorise(restrict(N, ref), keys))
+    every = np.arange(401)
+    assert cache.solve(restrict(N, every), np.ones(401), twin_keys, 1e-12) is None
+    assert cache.stale and cache.solve(restrict(N, every), np.ones(401), twin_keys, 1e-12) is None
 
 
 def test_cache_solve_stops_at_the_absolute_residual():
@@ -66,9 +92,8 @@ def test_cache_solve_stops_at_the_absolute_residual():
     pairs, normals = random_operator(n_contacts=500, n=n, dim=2, seed=2)
     keys = pairs[:, 0] * n + pairs[:, 1]
     ref = np.arange(0, 500, 2)
-    cache = FactorCache()
-    cache.store(keys[ref], SPDFactor(restrict(contact_operator(pairs, normals, n), ref)))
-    cache.iteration_cost = 1.0
+    cache = FactorCache(refresh_after=50)  # a 2 % turn of every normal needs more than the default
+    cache.store(keys[ref], cache.factorise(restrict(contact_operator(pairs, normals, n), ref), keys[ref]))
     # the same set with its normals turned a little: the stale factor is no longer exact
     rng = np.random.default_rng(3)
     moved = normals + 0.02 * rng.normal(size=normals.shape)
@@ -216,7 +241,7 @@ def test_numerically_singular_force_set_releases_along_its_self_stress():
     d = np.load(Path(__file__).parent / "data" / "lcp_singular_force_2d_n256.npz")
     pairs, normals, n = d["pairs"], d["n_vec"], int(d["n"])
     N = contact_operator(pairs, normals, n, dense=False)
-    nd_cache = FactorCache()  # nested dissection at any size: the singular set meets jamflow.sparse_ldl
+    nd_cache = FactorCache()  # nested dissection at any size: the singular set in CHOLMOD with a given order
     nd_cache.ordering, nd_cache.ordering.pays = ContactOrdering(min_contacts=1), True
     velocities = []
     for cache, guess in ((None, None), (FactorCache(), d["guess"]), (nd_cache, d["guess"])):
@@ -226,7 +251,7 @@ def test_numerically_singular_force_set_releases_along_its_self_stress():
         assert res.kkt["min_f"] >= -1e-10 and res.kkt["min_w"] >= -1e-10 and res.kkt["max_fw"] <= 1e-10
         assert res.kkt["iterations"] < 100
         velocities.append(apply_T(pairs, normals, res.forces, n))
-    assert nd_cache.factor.method == "sparse_ldl" and nd_cache.ordering.n_dissections >= 1
+    assert nd_cache.factor.method == "cholmod" and nd_cache.ordering.n_dissections >= 1
     for v in velocities[1:]:  # the velocities are unique even where the forces are not
         assert np.abs(v - velocities[0]).max() <= 1e-8 * np.abs(velocities[0]).max()
 

@@ -8,7 +8,8 @@ import scipy.sparse.linalg as spla
 
 from jamflow.benchmarking import saved_state_simulation
 from jamflow.engine import Simulation
-from jamflow.lcp import FactorCache, SPDFactor, restrict
+from jamflow.factor import FactorCache, SPDFactor
+from jamflow.lcp import restrict
 from jamflow.network import contact_operator
 from jamflow.ordering import ContactOrdering, nested_dissection
 from jamflow.packing import isotropic_packing
@@ -89,7 +90,7 @@ def test_reused_ordering_keeps_ranks_and_places_new_contacts_after_their_neighbo
     assert ordering.n_dissections == 2
 
 
-def test_small_sets_are_left_to_superlu():
+def test_small_sets_are_left_to_amd():
     M, keys = contact_set("flow_2d_n1000")
     assert ContactOrdering(min_contacts=M.shape[0] + 1).order(M, keys) is None
 
@@ -111,13 +112,13 @@ def test_nested_dissection_in_the_engine_does_not_change_the_trajectory():
 
 
 def test_nested_dissection_is_kept_only_where_it_pays():
-    # compared once with MMD on the first large set: fewer nonzeros in 3D, not in 2D
+    # compared once with AMD on the first large set: fewer nonzeros in 3D, not in 2D
     for name, expected in (("flow_3d_n1000", True), ("flow_2d_n1000", False)):
         M, keys = contact_set(name)
         cache = FactorCache()
         cache.ordering = ContactOrdering(min_contacts=0)
         fac = cache.factorise(M, keys)
-        mmd = SPDFactor(M)
-        assert cache.ordering.pays is expected, (name, fac.fill, mmd.fill)
-        assert fac.fill <= mmd.fill
-        assert (fac.order is not None) == expected
+        amd = SPDFactor(M)
+        assert cache.ordering.pays is expected, (name, fac.fill, amd.fill)
+        assert fac.fill <= amd.fill
+        assert np.array_equal(fac.order, amd.order) != expected

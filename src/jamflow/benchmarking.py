@@ -30,13 +30,12 @@ from typing import Callable
 
 import numpy as np
 import pandas as pd
+import scipy.sparse as sp
 
 from .engine import EngineConfig, Simulation, warm_sparse_solves
 from .fits import PowerLawFit
 from .geometry import Box, separations
-from .lcp import SPDFactor
-from .ldl import csc_matvec
-from .ordering import nested_dissection
+from .factor import SPDFactor
 from .packing import isotropic_packing
 from .protocols import sample_flow, shear_to_jam
 
@@ -272,44 +271,23 @@ def _min_cpu_ms(run: Callable[[], object], repeats: int) -> tuple[float, object]
     return 1e3 * best, out
 
 
-def factorisation_comparison(matrix, repeats: int = 5, seed: int = 0) -> dict:
-    """CPU ms (min of repeats) of the sparse factorisations of an SPD ``matrix``:
-    nested dissection (METIS), jamflow.sparse_ldl and SuperLU in that order,
-    SuperLU with its own MMD order, and one L D L^t solve with each factor; their
-    fills (entries of L) and the largest difference of the solutions relative to
-    the largest entry."""
-    rhs = np.random.default_rng(seed).normal(size=matrix.shape[0])
-    t_nd, order = _min_cpu_ms(lambda: nested_dissection(matrix), repeats)
-    facs = {"own_nd": lambda: SPDFactor(matrix, order), "superlu_nd": lambda: SPDFactor(matrix, order, superlu=True),
-            "superlu_mmd": lambda: SPDFactor(matrix)}
-    out = {"n": matrix.shape[0], "nnz": matrix.nnz, "ms_nd_order": t_nd}
-    solutions = {}
-    for name, make in facs.items():
-        t, fac = _min_cpu_ms(make, repeats)
-        out[f"ms_factor_{name}"], out[f"fill_{name}"], out[f"method_{name}"] = t, fac.fill, fac.method
-        out[f"ms_solve_{name}"], solutions[name] = _min_cpu_ms(lambda: fac.solve(rhs), repeats)
-    ref = solutions["superlu_mmd"]
-    out["max_rel_diff"] = max(float(np.abs(x - ref).max() / np.abs(ref).max()) for x in solutions.values())
-    return out
-
-
 def event_cost_floor(path: str, window: float, repeats: int = 20, seed: int = 0) -> dict:
     """What the linear algebra of one event costs at least, on a saved engine
     state (see saved_state_simulation): counts per event over a flow window of
     strain ``window`` (after 10 steps) of the factor cache's work (CG iterations,
-    each one factor solve and one product with the matrix; column solves of the
-    low-rank corrections; factorisations), times the CPU ms of those kernels
-    alone (min of ``repeats``) on the cache's last factor. ``floor_ms`` is their
-    sum: the time per event that the run would take if nothing else cost
-    anything, against ``ms_per_event`` measured (CPU). Not counted (so the floor
-    is a lower bound): iterations of CG solves that failed, factorisations that
-    were not stored (a tiny pivot, the one comparison of orderings, exact solves
-    once an active set cycles), and the products with N outside CG."""
+    each one factor solve and one product with the matrix; row additions and
+    deletions; factorisations), times the CPU ms of those kernels alone (min of
+    ``repeats``) on the cache's last factor. ``floor_ms`` is their sum: the time
+    per event that the run would take if nothing else cost anything, against
+    ``ms_per_event`` measured (CPU). Not counted (so the floor is a lower bound):
+    iterations of CG solves that failed, factorisations that were not stored (a
+    tiny pivot, the one comparison of orderings, exact solves once an active set
+    cycles), and the products with N outside CG."""
     sim = saved_state_simulation(path)
     for _ in range(10):
         sim.step()
     cache = sim.cache
-    counters = ("pcg_iterations", "n_pcg", "n_column_solves", "n_factor")
+    counters = ("pcg_iterations", "n_pcg", "n_rowadd", "n_rowdel", "n_factor")
     before = {c: getattr(cache, c) for c in counters}
     passes0 = sim.projection_passes
     timed = timed_window(sim, window)
@@ -318,15 +296,23 @@ def event_cost_floor(path: str, window: float, repeats: int = 20, seed: int = 0)
         raise ValueError(f"{path}: no event, or no sparse factor, in a window of strain {window}")
     per_event = {c: (getattr(cache, c) - before[c]) / events for c in counters}
     fac = cache.factor
-    rhs = np.random.default_rng(seed).normal(size=fac.matrix.shape[0])
-    csc, product = fac.matrix.tocsc(), np.empty(fac.matrix.shape[0])
+    csc = sp.csc_matrix(fac.matrix)
+    rhs = np.random.default_rng(seed).normal(size=csc.shape[0])
+    a = csc.shape[0] // 2  # a contact of the factored set: deleted and added back, the factor is unchanged
+    rows, vals = csc.indices[csc.indptr[a]:csc.indptr[a + 1]], csc.data[csc.indptr[a]:csc.indptr[a + 1]]
+
+    def row_change():
+        fac.slots.rowdel(a)
+        fac.slots.rowadd(a, rows, vals)
+
     kernels = {"solve": _min_cpu_ms(lambda: fac.solve(rhs), repeats)[0],
-               "matvec": _min_cpu_ms(lambda: csc_matvec(csc.indptr, csc.indices, csc.data, rhs, product), repeats)[0],
-               "factor": _min_cpu_ms(lambda: SPDFactor(fac.matrix, fac.order), max(1, repeats // 4))[0]}
+               "matvec": _min_cpu_ms(lambda: csc @ rhs, repeats)[0],
+               "row_change": _min_cpu_ms(row_change, repeats)[0] / 2,
+               "factor": _min_cpu_ms(lambda: SPDFactor(csc, fac.order, fac.spare), max(1, repeats // 4))[0]}
     parts = {"cg": per_event["pcg_iterations"] * (kernels["solve"] + kernels["matvec"]),
-             "column_solves": per_event["n_column_solves"] * kernels["solve"],
+             "row_changes": (per_event["n_rowadd"] + per_event["n_rowdel"]) * kernels["row_change"],
              "factorisations": per_event["n_factor"] * kernels["factor"]}
-    return {"events": events, "rows": fac.matrix.shape[0], "fill": fac.fill, "method": fac.method,
+    return {"events": events, "rows": csc.shape[0], "fill": fac.fill, "method": fac.method,
             "projection_passes_per_event": (sim.projection_passes - passes0) / events,
             **{f"{c}_per_event": v for c, v in per_event.items()},
             **{f"ms_{k}": v for k, v in kernels.items()},

@@ -35,12 +35,18 @@ class CholmodError(RuntimeError):
 # cholmod_core.h constants
 CHOLMOD_INT, CHOLMOD_REAL, CHOLMOD_DOUBLE = 0, 1, 0
 CHOLMOD_A = 0  # solve A x = b (with the factor's permutation)
-CHOLMOD_SIMPLICIAL = 0
+CHOLMOD_SIMPLICIAL, CHOLMOD_SUPERNODAL = 0, 2
+CHOLMOD_GIVEN = 1  # ordering method: the user's permutation
 COMMON_BYTES = 1 << 16
 """Bytes reserved for cholmod_common (its real size in 3.0.x is a few kB)."""
 # byte offsets in cholmod_common (cholmod_core.h, CHOLMOD 3.0)
 _COMMON_SUPERNODAL = 48  # int supernodal (after five 8-byte fields and supernodal_switch)
+_COMMON_FINAL_ASIS, _COMMON_FINAL_SUPER, _COMMON_FINAL_LL = 52, 56, 60
 _COMMON_FINAL_PACK = 64  # int final_pack
+_COMMON_FINAL_RESYMBOL = 72  # int final_resymbol
+_COMMON_NMETHODS = 168  # int nmethods (after the error_handler pointer at 160)
+_COMMON_METHOD0_ORDERING = 184 + 132  # method[0].ordering (method[] at 184, 168 bytes each)
+_COMMON_POSTORDER = 184 + 10 * 168  # int postorder, after method[CHOLMOD_MAXMETHODS + 1]
 # word (8-byte) offsets in cholmod_factor
 _FACTOR_N, _FACTOR_MINOR, _FACTOR_PERM = 0, 1, 2
 _FACTOR_P, _FACTOR_I, _FACTOR_X, _FACTOR_NZ = 6, 7, 8, 10
@@ -77,7 +83,8 @@ _SIGNATURES = {
     "cholmod_start": (ctypes.c_int, [ctypes.c_size_t]),
     "cholmod_finish": (ctypes.c_int, [ctypes.c_size_t]),
     "cholmod_version": (ctypes.c_int, [ctypes.c_size_t]),
-    "cholmod_analyze": (ctypes.c_size_t, [ctypes.c_size_t, ctypes.c_size_t]),
+    "cholmod_analyze_p": (ctypes.c_size_t, [ctypes.c_size_t] * 5),
+    "cholmod_amd": (ctypes.c_int, [ctypes.c_size_t] * 5),
     "cholmod_factorize": (ctypes.c_int, [ctypes.c_size_t, ctypes.c_size_t, ctypes.c_size_t]),
     "cholmod_free_factor": (ctypes.c_int, [ctypes.c_size_t, ctypes.c_size_t]),
     "cholmod_free_dense": (ctypes.c_int, [ctypes.c_size_t, ctypes.c_size_t]),
@@ -144,6 +151,44 @@ def dense_struct(values: np.ndarray) -> np.ndarray:
     return d
 
 
+def _start_common(lib, supernodal: bool) -> np.ndarray:
+    """A started cholmod_common (int64 buffer of COMMON_BYTES) set for a given
+    elimination order, and a factor the Modify routines can change."""
+    common = np.zeros(COMMON_BYTES // 8, dtype=np.int64)
+    if not lib.cholmod_start(common.ctypes.data):
+        raise CholmodError("cholmod_start failed")
+    raw = common.view(np.int32)
+    raw[_COMMON_NMETHODS // 4] = 1
+    raw[_COMMON_METHOD0_ORDERING // 4] = CHOLMOD_GIVEN
+    raw[_COMMON_POSTORDER // 4] = 1  # an elimination-tree postorder of the order: same fill, larger supernodes
+    raw[_COMMON_FINAL_RESYMBOL // 4] = 1  # drop the zeros of relaxed supernodes from the simplicial factor
+    if supernodal:  # factorise in supernodes (BLAS), then convert to the simplicial LDL^t that Modify needs
+        raw[_COMMON_SUPERNODAL // 4] = CHOLMOD_SUPERNODAL
+        raw[_COMMON_FINAL_ASIS // 4] = 0
+        raw[_COMMON_FINAL_SUPER // 4] = 0
+        raw[_COMMON_FINAL_LL // 4] = 0
+    else:
+        raw[_COMMON_SUPERNODAL // 4] = CHOLMOD_SIMPLICIAL
+    raw[_COMMON_FINAL_PACK // 4] = 0  # leave each column room to grow under rowadd
+    return common
+
+
+def amd_order(n: int, indptr: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """AMD's fill-reducing elimination order (n,) of the symmetric matrix whose lower
+    triangle has the CSC pattern (indptr, indices) (CHOLMOD's cholmod_amd)."""
+    lib = library()
+    common = _start_common(lib, False)
+    ptr, idx = np.ascontiguousarray(indptr, dtype=np.int32), np.ascontiguousarray(indices, dtype=np.int32)
+    ones = np.ones(idx.size)
+    perm = np.zeros(n, dtype=np.int32)
+    ok = lib.cholmod_amd(sparse_struct(n, n, ptr, idx, ones, -1).ctypes.data, 0, 0, perm.ctypes.data,
+                         common.ctypes.data)
+    lib.cholmod_finish(common.ctypes.data)
+    if not ok:
+        raise CholmodError(f"cholmod_amd failed on a {n}-by-{n} matrix")
+    return perm.astype(np.int64)
+
+
 def _view(address: int, dtype, count: int) -> np.ndarray:
     """A numpy view of ``count`` items at a C address (owned by CHOLMOD)."""
     if count == 0:
@@ -157,40 +202,38 @@ class SlotFactor:
     matrix A whose unused slots are identity rows and columns.
 
     Built from the lower triangle of A in CSC form (int32 indptr (n + 1,), int32
-    sorted indices, float64 data, diagonal included), ordered by CHOLMOD's own
-    fill-reducing choice (AMD, or METIS where that pays) on that pattern. ``rowdel(k)``
-    turns slot k into an identity row and column; ``rowadd(k, rows, values)`` puts
-    column k of A (rows in slot indices, the diagonal included) into an identity slot;
-    the factor is then exactly that of the modified matrix (up to rounding).
-    Pivots are not checked: ``pivot(k)`` reads D at slot k. Raises CholmodError on a
-    failed call, CholmodUnavailable when the library is missing.
+    sorted indices, float64 data, diagonal included) in the elimination order
+    ``perm`` (n,) (None: AMD's, see amd_order), followed by a postorder of its
+    elimination tree (the same fill; isolated slots placed last stay last): ``perm``
+    then holds the order used. ``supernodal``: factorise in supernodes with
+    BLAS, then convert to the simplicial form the row modifications need (faster for
+    3D contact networks). ``rowdel(k)`` turns slot k into an identity row and
+    column; ``rowadd(k, rows, values)`` puts column k of A (rows in slot indices, the
+    diagonal included) into an identity slot; the factor is then exactly that of the
+    modified matrix (up to rounding). Pivots are not checked: ``minor`` tells where a
+    factorisation broke down, ``pivots()`` reads D. Raises CholmodError on a failed
+    call, CholmodUnavailable when the library is missing.
     """
 
     def __init__(self, n: int, indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
-                 pattern: tuple[np.ndarray, np.ndarray] | None = None):
+                 perm: np.ndarray | None = None, supernodal: bool = False):
         self.lib = library()
         self.n = int(n)
-        self._common = np.zeros(COMMON_BYTES // 8, dtype=np.int64)
+        self._common = _start_common(self.lib, supernodal)
         self._addr = self._common.ctypes.data
-        if not self.lib.cholmod_start(self._addr):
-            raise CholmodError("cholmod_start failed")
-        raw = self._common.view(np.int32)
-        raw[_COMMON_SUPERNODAL // 4] = CHOLMOD_SIMPLICIAL  # the Modify routines need a simplicial factor
-        raw[_COMMON_FINAL_PACK // 4] = 0  # leave each column room to grow under rowadd
         self._L = np.zeros(1, dtype=np.int64)  # cholmod_factor *, for the free call
         self._handles = np.zeros(3, dtype=np.int64)  # X, Y, E of cholmod_solve2, reused
+        self._x_view = None  # (X, a view of its values)
         self._rhs = np.zeros(self.n)
         self._rhs_struct = dense_struct(self._rhs)
         self._col_ptr = np.array([0, 0], dtype=np.int32)
         a = self._lower(indptr, indices, data)
-        if pattern is None:
-            L = self.lib.cholmod_analyze(a.ctypes.data, self._addr)
-        else:
-            p_ptr, p_idx = (np.ascontiguousarray(v, dtype=np.int32) for v in pattern)
-            ones = np.ones(p_idx.size)
-            L = self.lib.cholmod_analyze(sparse_struct(self.n, self.n, p_ptr, p_idx, ones, -1).ctypes.data, self._addr)
+        user = np.ascontiguousarray(amd_order(self.n, indptr, indices) if perm is None else perm, dtype=np.int32)
+        if user.size != self.n or not np.array_equal(np.sort(user), np.arange(self.n)):
+            raise ValueError(f"perm is not a permutation of 0..{self.n - 1}")
+        L = self.lib.cholmod_analyze_p(a.ctypes.data, user.ctypes.data, 0, 0, self._addr)
         if not L:
-            raise CholmodError(f"cholmod_analyze failed on a {n}-by-{n} matrix")
+            raise CholmodError(f"cholmod_analyze_p failed on a {n}-by-{n} matrix")
         self._L[0] = L
         if not self.lib.cholmod_factorize(a.ctypes.data, L, self._addr):
             raise CholmodError("cholmod_factorize failed")
@@ -215,7 +258,7 @@ class SlotFactor:
     def _arrays(self):
         """(p, i, x, nz) of the simplicial factor: column j of L (permuted indices)
         holds nz[j] entries from p[j], the first of them its diagonal, D_jj."""
-        w = _view(int(self._L[0]), np.int64, 12)
+        w = self._words
         p = _view(int(w[_FACTOR_P]), np.int32, self.n + 1)
         nz = _view(int(w[_FACTOR_NZ]), np.int32, self.n)
         size = int(p[self.n])
@@ -256,7 +299,9 @@ class SlotFactor:
         if not self.lib.cholmod_solve2(CHOLMOD_A, int(self._L[0]), self._rhs_struct.ctypes.data, 0,
                                        base, 0, base + 8, base + 16, self._addr):
             raise CholmodError("cholmod_solve2 failed")
-        return _view(int(_view(int(h[0]), np.int64, DENSE_WORDS)[4]), np.float64, self.n).copy()
+        if self._x_view is None or self._x_view[0] != h[0]:  # solve2 reuses X while its size fits
+            self._x_view = (int(h[0]), _view(int(_view(int(h[0]), np.int64, DENSE_WORDS)[4]), np.float64, self.n))
+        return self._x_view[1].copy()
 
     def rowadd(self, k: int, rows: np.ndarray, values: np.ndarray) -> None:
         """Put column k of A into identity slot k: rows (m,) slot indices (k among

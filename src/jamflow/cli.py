@@ -11,12 +11,13 @@ import sys
 import threading
 from pathlib import Path
 
+from .cholmod import CholmodError, CholmodUnavailable
 from .engine import EngineError
 from .geometry import GeometryError
 from .io import StateFileError
 from .lcp import LCPError
 
-EXPECTED_ERRORS = (StateFileError, GeometryError, ValueError, EngineError, LCPError)
+EXPECTED_ERRORS = (StateFileError, GeometryError, ValueError, EngineError, LCPError, CholmodUnavailable, CholmodError)
 
 
 def _cmd_inspect(args) -> int:

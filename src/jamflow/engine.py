@@ -24,7 +24,9 @@ import numba as nb
 import numpy as np
 
 from .geometry import Box, neighbour_pairs, separations, wrap
-from .lcp import DENSE_LIMIT, FactorCache, LCPResult, LCPTolerances, solve_contact_forces
+from .cholmod import library
+from .factor import DENSE_LIMIT, FactorCache
+from .lcp import LCPResult, LCPTolerances, solve_contact_forces
 from .network import apply_T, contact_operator
 from .pair_sets import lookup, member, select_pairs
 
@@ -205,10 +207,13 @@ def _keys(pairs: np.ndarray, n: int) -> np.ndarray:
 class Simulation:
     """Hard-sphere ASM shear flow from a given overlap-free configuration.
 
-    positions (N, D) [d], radii (N,) [d], box (with its initial strain).
+    positions (N, D) [d], radii (N,) [d], box (with its initial strain). Raises
+    jamflow.cholmod.CholmodUnavailable before any work when the sparse factor's
+    library cannot be loaded.
     """
 
     def __init__(self, positions: np.ndarray, radii: np.ndarray, box: Box, config: EngineConfig = EngineConfig()):
+        library()  # fail now, not at the first sparse contact set
         self.config = config
         self.radii = np.ascontiguousarray(radii, dtype=np.float64)
         self.lengths = box.lengths.copy()

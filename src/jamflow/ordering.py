@@ -1,25 +1,16 @@
 """Fill-reducing orderings of the contact operator N for its sparse factorisations.
 
-SuperLU's minimum-degree ordering (MMD on A^t + A) is good for 2D networks and
-small 3D ones, but at 3D N = 1000 (about 2300 active contacts) METIS nested
-dissection of the contact graph leaves 24 % less fill, and SuperLU then
-factorises in 13 ms instead of 22 ms and solves in 0.34 ms instead of 0.66 ms
-(measured on a flow state, phi = 0.62, 2-core development machine; sets in
-nested-dissection order are now factorised by jamflow.sparse_ldl, ~10 ms). A nested
-dissection costs about 16 ms at that size, so an ordering is reused across
-factorisations: contacts keep their rank, and a new contact is placed just after
-the highest-ranked contact it shares a particle with (eliminated after all its
-neighbours, it adds little fill). The fill of a reused ordering grows by about
-2 % after 20 events and 12 % after 40, so a fresh dissection is made once the
-contacts placed by insertion exceed ``REORDER_FRACTION`` of the set. Over a
-290-event window of that state, CPU ms per event in factorisations went from
-4.9 to 3.3, in solves from 6.9 to 6.2, plus 0.45 in orderings.
-
-The cost model ``lcp.COST_NS`` that decides CG against refactorising was fitted
-with MMD, whose ordering is part of the factorisation call; with a precomputed
-order it overestimates the factorisation a little, so the cache refactorises
-slightly less often than it would with a refitted model (the decisions stay
-deterministic).
+AMD (CHOLMOD's, the default of jamflow.factor) is good for 2D networks and small 3D
+ones, but at 3D N = 1000 (about 2300 active contacts) METIS nested dissection of the
+contact graph leaves ~30 % less fill (161k against 223k entries of L on the saved
+flow state), and CHOLMOD then factorises it in 7.5 ms instead of 25 ms
+(docs/measurements.md). A nested dissection costs about 16 ms at that size, so an
+ordering is reused across factorisations: contacts keep their rank, and a new
+contact is placed just after the highest-ranked contact it shares a particle with
+(eliminated after all its neighbours, it adds little fill). The fill of a reused
+ordering grows by about 2 % after 20 events and 12 % after 40, so a fresh
+dissection is made once the contacts placed by insertion exceed
+``REORDER_FRACTION`` of the set.
 """
 from __future__ import annotations
 
@@ -31,13 +22,13 @@ from .pair_sets import positions_in
 
 ND_MIN_CONTACTS = 1500
 """Sets at least this large are ordered by nested dissection: below it (2D up to
-N = 1000, 3D N = 256) MMD fills no more and needs no separate ordering step."""
+N = 1000, 3D N = 256) AMD fills no more."""
 
 ND_GAIN = 0.9
 """Nested dissection is used for a run only if, on its first set of at least
-ND_MIN_CONTACTS, it leaves less than this fraction of MMD's fill (the two are
-compared once, by FactorCache.factorise). 2D N = 1000: 16.5k against 16.2k
-nonzeros of L, so MMD stays; 3D N = 1000: 160k against 211k."""
+ND_MIN_CONTACTS, it leaves less than this fraction of AMD's fill (the two are
+compared once, by FactorCache.factorise; with SuperLU's MMD, 2D N = 1000 gave
+16.5k against 16.2k nonzeros of L, 3D N = 1000 160k against 211k)."""
 
 REORDER_FRACTION = 0.02
 """Fresh dissection once this fraction of the set was placed by insertion (0.01,
@@ -64,11 +55,11 @@ class ContactOrdering:
         self._ranks = np.zeros(0)
         self._inserted = 0  # contacts placed by insertion since the last dissection
         self.n_dissections = 0
-        self.pays: bool | None = None  # decided by the first comparison with MMD (ND_GAIN)
+        self.pays: bool | None = None  # decided by the first comparison with AMD (ND_GAIN)
 
     def order(self, matrix: sp.spmatrix, keys: np.ndarray) -> np.ndarray | None:
         """Elimination order (n,) for N on the contacts ``keys`` (n,), or None
-        (let SuperLU order it) for sets below ``min_contacts`` or when nested
+        (AMD) for sets below ``min_contacts`` or when nested
         dissection was found not to pay."""
         n = keys.size
         if n < self.min_contacts or self.pays is False:

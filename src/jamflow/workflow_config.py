@@ -29,7 +29,8 @@ PHI_MAX = {2: math.pi / (2 * math.sqrt(3)), 3: math.pi / (3 * math.sqrt(2))}
 # stage only; tests/test_workflow.py checks the lists against the imports).
 _CORE = ["__init__.py", "geometry.py", "network.py", "io.py"]
 STAGE_SOURCES = {
-    "runs": _CORE + ["engine.py", "lcp.py", "ldl.py", "ordering.py", "pair_sets.py", "packing.py", "protocols.py"],
+    "runs": _CORE + ["engine.py", "lcp.py", "factor.py", "cholmod.py", "ordering.py", "pair_sets.py", "packing.py",
+             "protocols.py"],
     "prune": _CORE + ["prune.py", "aggregate.py", "analysis_io.py"],
     "spectra": _CORE + ["prune.py", "spectra.py", "aggregate.py", "analysis_io.py", "fits.py"],
     "flow_analysis": _CORE + ["spectra.py", "prune.py", "aggregate.py", "analysis_io.py", "fits.py"],

@@ -1,0 +1,307 @@
+"""Factorisations of the contact operator N on a set of contacts, and the factor that
+the engine keeps current from one solve to the next.
+
+``SPDFactor``: a dense set (at most ``DENSE_LIMIT`` contacts) by LAPACK Cholesky; a
+sparse one by CHOLMOD (``jamflow.cholmod``) in a fill-reducing order, as L D L^t with
+spare identity slots for contacts that join later.
+
+``FactorCache``: one CHOLMOD factor of N on the current set, changed by one row
+addition or deletion per contact that joins or leaves it (the active-set changes of
+the force solve and the gap projection). Its rows hold N's entries at the positions
+where each was added or last factorised, so each solve is a CG on the current N with
+that factor as preconditioner, started from the last solution; the factor is
+refreshed when a solve needs more than ``REFRESH_AFTER`` iterations, when the fill has
+grown by ``FILL_GROWTH``, or when a set changes by more than ``MAX_CHANGES`` contacts.
+Every decision counts iterations and entries, never time, so a seed gives the same
+trajectory on every run.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.linalg.lapack import dpotrf, dpotrs
+
+from .cholmod import SlotFactor, amd_order
+from .ordering import ND_GAIN, ContactOrdering
+from .pair_sets import positions_in
+
+DENSE_LIMIT = 200
+"""Sets up to this size are factorised densely (LAPACK Cholesky), larger ones by
+CHOLMOD. At 2D N = 256 (377 active contacts) the sparse path cost 5.4 CPU ms per
+event against 14.3 dense."""
+
+SINGULAR_SHIFT = 1e-10
+"""A sparse matrix whose Cholesky factorisation breaks down (an exactly singular or
+indefinite set) is refactorised with this multiple of its largest diagonal entry
+added to the diagonal; inverse iteration with that factor still converges to its
+null vector."""
+
+MAX_CHANGES = 12
+"""A set that differs from the factor's by more than this many contacts is
+refactorised rather than followed by row changes."""
+
+REFRESH_AFTER = 8
+"""A CG solve that needs more iterations marks the factor stale (see docs/measurements.md)."""
+
+FILL_GROWTH = 1.25
+"""The factor is refreshed once row changes have grown its entries by this factor
+(a deleted row leaves its structure behind)."""
+
+ROWADD_PIVOT = 1e-8
+"""After row additions, a pivot below this fraction of the largest (a new contact
+nearly a combination of the set's rows: a self-stress) stops the cache from
+following the set: the caller then factorises it afresh and analyses it exactly."""
+
+
+def spare_slots(n: int) -> int:
+    """Identity slots a factor of n contacts keeps for contacts that join later."""
+    return max(32, n // 16)
+
+
+class SPDFactor:
+    """Factorisation of a symmetric positive (semi-)definite matrix (dense ndarray or
+    sparse), with ``pivot_ratio`` = smallest / largest pivot (0 when the Cholesky
+    factorisation broke down): the pivots of an SPD matrix are bounded below by its
+    smallest eigenvalue, so a tiny ratio flags an (exactly) singular matrix; ``solve``
+    is then meaningless, ``null_vector`` is not.
+
+    Sparse: ``order`` (n,) an elimination order (jamflow.ordering), None for CHOLMOD's
+    own (AMD), which ``order`` then holds; ``spare`` identity slots after the n rows
+    (FactorCache adds contacts there); ``slots`` the CHOLMOD factor, ``fill`` its
+    entries on the n rows.
+    ``method``: "lapack" or "cholmod"."""
+
+    def __init__(self, matrix, order: np.ndarray | None = None, spare: int = 0):
+        self.matrix = matrix
+        self.dense = isinstance(matrix, np.ndarray)
+        self.n = matrix.shape[0]
+        self.slots = None
+        if self.dense:
+            self.method = "lapack"
+            # LAPACK directly: the scipy.linalg wrappers cost more than the factorisation at small n
+            self._chol, info = dpotrf(matrix, lower=1, clean=0)
+            if info == 0:
+                piv = np.diag(self._chol) ** 2
+                self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
+            else:  # not positive definite: the factorisation broke down
+                self._chol = None
+                self.pivot_ratio = 0.0
+            return
+        self.method = "cholmod"
+        self.spare = int(spare)
+        size = self.n + self.spare
+        lower = _slot_lower(sp.csc_matrix(matrix), self.spare)
+        if order is None:
+            order = amd_order(self.n, lower.indptr[:self.n + 1], lower.indices[:lower.indptr[self.n]])
+        # spare slots last: a contact added there is eliminated last, its pivot is its Schur complement
+        self.order = np.asarray(order, dtype=np.int64)
+        perm = np.concatenate([self.order, np.arange(self.n, size)])
+        fac = SlotFactor(size, lower.indptr, lower.indices, lower.data, perm=perm, supernodal=True)
+        if fac.minor < size:  # not positive definite: keep a factor of M + shift for null_vector
+            shift = SINGULAR_SHIFT * float(np.abs(lower.diagonal()).max())
+            lower = (lower + shift * sp.identity(size, format="csc")).tocsc()
+            fac = SlotFactor(size, lower.indptr, lower.indices, lower.data, perm=perm, supernodal=True)
+            self.pivot_ratio = 0.0
+        else:
+            piv = fac.pivots()[:self.n]
+            self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
+        self.slots = fac
+        self.fill = fac.fill() - self.spare
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """x (n,) with matrix x = rhs."""
+        if self.dense:
+            return dpotrs(self._chol, rhs, lower=1)[0]
+        b = np.zeros(self.n + self.spare)
+        b[:self.n] = rhs
+        return self.slots.solve(b)[:self.n]
+
+    def null_vector(self) -> tuple[np.ndarray, float]:
+        """Lowest eigenvector s of the matrix and sqrt(s^t M s) = |T s| for |s| = 1
+        (dense: eigh; sparse: three steps of inverse iteration with the factor)."""
+        if self.dense:
+            vals, vecs = np.linalg.eigh(self.matrix)
+            s = vecs[:, 0]
+        else:
+            s = 1.0 + 0.5 * np.cos(np.arange(self.n) * 1.2345)  # fixed start: runs are reproducible
+            for _ in range(3):
+                s = self.solve(s)
+                s /= np.linalg.norm(s)
+        return s, float(np.sqrt(max(s @ (self.matrix @ s), 0.0)))
+
+
+def _slot_lower(csc: sp.csc_matrix, spare: int) -> sp.csc_matrix:
+    """Lower triangle (diagonal included, rows sorted) of the matrix followed by
+    ``spare`` identity rows and columns. Stored zeros (N_ab = 0 for orthogonal
+    normals, as on a lattice) are dropped: the factor's structure is that of the
+    nonzero pattern."""
+    low = sp.tril(csc, format="csc")
+    low.eliminate_zeros()
+    if spare:
+        low = sp.block_diag([low, sp.identity(spare)], format="csc")
+    low.sort_indices()
+    return low
+
+
+class FactorCache:
+    """A CHOLMOD factor of N kept current by row changes (see the module docstring).
+
+    Contacts carry integer keys, stable from step to step; slot s of the factor holds
+    the contact ``slot_keys[s]`` (-1: an identity slot). Counters: n_factor (factors
+    stored), n_pcg and pcg_iterations (CG solves and their iterations = factor
+    solves), n_rowadd, n_rowdel."""
+
+    def __init__(self, max_changes: int = MAX_CHANGES, refresh_after: int = REFRESH_AFTER,
+                 fill_growth: float = FILL_GROWTH):
+        self.max_changes, self.refresh_after, self.fill_growth = max_changes, refresh_after, fill_growth
+        self.stale = False
+        self.factor: SPDFactor | None = None
+        self.ordering = ContactOrdering()
+        self.n_factor = self.n_pcg = self.pcg_iterations = self.n_rowadd = self.n_rowdel = 0
+
+    def factorise(self, matrix, keys: np.ndarray) -> SPDFactor:
+        """Factor of ``matrix`` (N on the contacts ``keys``), with spare slots when
+        sparse, in the nested-dissection order of ``self.ordering`` when that pays. On
+        the first set large enough for it both orders are factorised, and nested
+        dissection is kept for the run only if it leaves less than ND_GAIN of AMD's
+        fill (it does in 3D, not in 2D)."""
+        if isinstance(matrix, np.ndarray):
+            return SPDFactor(matrix)
+        spare = spare_slots(matrix.shape[0])
+        order = self.ordering.order(matrix, keys)
+        if order is None:
+            return SPDFactor(matrix, spare=spare)
+        fac = SPDFactor(matrix, order, spare=spare)
+        if self.ordering.pays is None:
+            amd = SPDFactor(matrix, spare=spare)
+            self.ordering.pays = fac.fill < ND_GAIN * amd.fill
+            return fac if self.ordering.pays else amd
+        return fac
+
+    def store(self, keys: np.ndarray, factor: SPDFactor) -> None:
+        """Make ``factor`` (of N on contacts ``keys``, in that order) the current one."""
+        self.factor = factor
+        self.stale = False
+        self.n_factor += 1
+        if factor.dense:
+            return
+        self.slot_keys = np.full(factor.n + factor.spare, -1, dtype=np.int64)
+        self.slot_keys[:factor.n] = keys
+        self._index()
+        self._fill0 = factor.slots.fill()
+
+    def _index(self) -> None:
+        """Sorted keys of the occupied slots and their slots (for lookups)."""
+        occupied = np.flatnonzero(self.slot_keys >= 0)
+        order = np.argsort(self.slot_keys[occupied])
+        self._sorted_keys, self._sorted_slots = self.slot_keys[occupied][order], occupied[order]
+
+    def _slots_of(self, keys: np.ndarray) -> np.ndarray:
+        pos = positions_in(keys, self._sorted_keys)
+        return np.where(pos >= 0, self._sorted_slots[np.maximum(pos, 0)], -1)
+
+    def _follow(self, matrix: sp.csc_matrix, keys: np.ndarray) -> np.ndarray | None:
+        """Change the factor's rows to the set ``keys`` (matrix: N on it, CSC, rows
+        sorted): returns the slot of each contact, or None when the set is not followed
+        (too many changes, no spare slot, a contact nearly redundant with the set)."""
+        slot = self._slots_of(keys)
+        present = np.zeros(self.slot_keys.size, dtype=bool)
+        present[slot[slot >= 0]] = True
+        gone = np.flatnonzero((self.slot_keys >= 0) & ~present)
+        new = np.flatnonzero(slot < 0)
+        if gone.size + new.size > self.max_changes:
+            return None
+        if gone.size == 0 and new.size == 0:
+            return slot
+        slots = self.factor.slots
+        for s in gone:
+            slots.rowdel(int(s))
+            self.slot_keys[s] = -1
+        self.n_rowdel += gone.size
+        free = np.flatnonzero(self.slot_keys < 0)
+        if new.size > free.size:
+            self.stale = True
+            self._index()
+            return None
+        for a, s in zip(new, free[:new.size]):
+            lo, hi = matrix.indptr[a], matrix.indptr[a + 1]
+            rows, vals = matrix.indices[lo:hi], matrix.data[lo:hi]
+            slot[a] = s
+            to = slot[rows]
+            keep = to >= 0  # rows already in the factor, and this contact's own diagonal
+            slots.rowadd(int(s), to[keep], vals[keep])
+            self.slot_keys[s] = keys[a]
+            self.n_rowadd += 1
+        self._index()
+        if new.size:
+            piv = slots.pivots()[self.slot_keys >= 0]
+            if not piv.min() >= ROWADD_PIVOT * piv.max():
+                self.stale = True
+                return None
+        if slots.fill() > self.fill_growth * self._fill0:
+            self.stale = True  # this solve still uses it
+        return slot
+
+    def solve(self, matrix, rhs: np.ndarray, keys: np.ndarray, rtol: float,
+              x0: np.ndarray | None = None, atol: float = 0.0) -> np.ndarray | None:
+        """CG solution of matrix x = rhs (matrix: N on the contacts ``keys``, sparse
+        CSC) to relative residual rtol (or absolute 2-norm residual atol, whichever is
+        larger), started from x0 (default 0), preconditioned by the current factor
+        after row changes to this set; or None when the cache does not fit (the caller
+        then factorises). Dense sets (at most DENSE_LIMIT contacts) are always
+        refactorised."""
+        if self.factor is None or self.stale or self.factor.dense or isinstance(matrix, np.ndarray):
+            return None
+        if not rhs.any():
+            return np.zeros_like(rhs)
+        slot = self._follow(matrix, keys)
+        if slot is None:
+            return None
+        target = max(rtol * np.linalg.norm(rhs), atol)
+        x, res = np.zeros_like(rhs), rhs.copy()
+        if x0 is not None and x0.any():
+            # the multiple of x0 closest to the solution in the energy norm (never worse than 0 or x0)
+            m0 = matrix @ x0
+            scale = float(x0 @ rhs) / float(x0 @ m0) if x0 @ m0 > 0 else 0.0
+            x, res = scale * x0, rhs - scale * m0
+        if np.linalg.norm(res) <= target:
+            return x
+        iterations = self._pcg(matrix, x, res, target, slot, 2 * self.refresh_after + 10)
+        if iterations < 0:
+            self.stale = True
+            return None
+        self.n_pcg += 1
+        self.pcg_iterations += iterations
+        self.stale |= iterations > self.refresh_after
+        return x
+
+    def _pcg(self, matrix, x: np.ndarray, res: np.ndarray, target: float, slot: np.ndarray, max_iter: int) -> int:
+        """Preconditioned CG continuing from x with residual res (both updated in
+        place) until |res| <= target; returns the iterations, or -1 on a breakdown or
+        after max_iter."""
+        slots = self.factor.slots
+        work = np.zeros(self.slot_keys.size)
+
+        def precondition(r):
+            work[slot] = r
+            return slots.solve(work)[slot]
+
+        z = precondition(res)
+        p = z.copy()
+        rz = float(res @ z)
+        for it in range(1, max_iter + 1):
+            q = matrix @ p
+            pq = float(p @ q)
+            if pq <= 0.0 or rz <= 0.0:
+                return -1
+            alpha = rz / pq
+            x += alpha * p
+            res -= alpha * q
+            if np.linalg.norm(res) <= target:
+                return it
+            z = precondition(res)
+            rz_new = float(res @ z)
+            p *= rz_new / rz
+            p += z
+            rz = rz_new
+        return -1
