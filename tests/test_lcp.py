@@ -7,6 +7,7 @@ from scipy.sparse.linalg import spsolve
 from jamflow.engine import EngineConfig, Simulation
 from jamflow.geometry import Box
 from jamflow.factor import FactorCache
+from jamflow.factor_kernels import FILL0
 from jamflow.lcp import LCPError, LCPTolerances, backward_residual, restrict, solve_contact_forces
 from jamflow.network import contact_operator
 from jamflow.ordering import ContactOrdering
@@ -55,7 +56,7 @@ def test_cache_follows_changed_sets_by_row_changes_and_solves_exactly():
     assert np.linalg.norm(restrict(N, ref) @ x - b[:ref.size]) <= 1e-11 * np.linalg.norm(b[:ref.size])
     assert (cache.n_rowdel, cache.n_rowadd) == (22, 22)
     # the structure deleted rows leave behind counts towards the fill bound
-    assert cache.factor.slots.fill() > cache._fill0 and not cache.stale
+    assert cache.factor.slots.fill() > cache.state[FILL0] and not cache.stale
     cache.fill_growth = 1.0
     cache.solve(restrict(N, cur), b, keys[cur], 1e-12)
     assert cache.stale and cache.solve(restrict(N, cur), b, keys[cur], 1e-12) is None

@@ -23,6 +23,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from . import cholmod_kernels as kernels
+
 
 class CholmodUnavailable(RuntimeError):
     """The CHOLMOD shared library could not be found or loaded (one line says why)."""
@@ -34,7 +36,6 @@ class CholmodError(RuntimeError):
 
 # cholmod_core.h constants
 CHOLMOD_INT, CHOLMOD_REAL, CHOLMOD_DOUBLE = 0, 1, 0
-CHOLMOD_A = 0  # solve A x = b (with the factor's permutation)
 CHOLMOD_SIMPLICIAL, CHOLMOD_SUPERNODAL = 0, 2
 CHOLMOD_GIVEN = 1  # ordering method: the user's permutation
 COMMON_BYTES = 1 << 16
@@ -47,9 +48,8 @@ _COMMON_FINAL_RESYMBOL = 72  # int final_resymbol
 _COMMON_NMETHODS = 168  # int nmethods (after the error_handler pointer at 160)
 _COMMON_METHOD0_ORDERING = 184 + 132  # method[0].ordering (method[] at 184, 168 bytes each)
 _COMMON_POSTORDER = 184 + 10 * 168  # int postorder, after method[CHOLMOD_MAXMETHODS + 1]
-# word (8-byte) offsets in cholmod_factor
-_FACTOR_N, _FACTOR_MINOR, _FACTOR_PERM = 0, 1, 2
-_FACTOR_P, _FACTOR_I, _FACTOR_X, _FACTOR_NZ = 6, 7, 8, 10
+# word (8-byte) offsets in cholmod_factor (the rest are in jamflow.cholmod_kernels)
+_FACTOR_MINOR, _FACTOR_PERM = 1, 2
 # cholmod_sparse: nrow, ncol, nzmax, p, i, nz, x, z (8-byte words), then six ints
 SPARSE_WORDS = 11
 # cholmod_dense: nrow, ncol, nzmax, d, x, z (8-byte words), xtype, dtype (ints)
@@ -223,7 +223,6 @@ class SlotFactor:
         self._addr = self._common.ctypes.data
         self._L = np.zeros(1, dtype=np.int64)  # cholmod_factor *, for the free call
         self._handles = np.zeros(3, dtype=np.int64)  # X, Y, E of cholmod_solve2, reused
-        self._x_view = None  # (X, a view of its values)
         self._rhs = np.zeros(self.n)
         self._rhs_struct = dense_struct(self._rhs)
         self._col_ptr = np.array([0, 0], dtype=np.int32)
@@ -241,6 +240,7 @@ class SlotFactor:
         self.perm = _view(int(self._words[_FACTOR_PERM]), np.int32, self.n).astype(np.int64)
         self.iperm = np.empty(self.n, dtype=np.int64)
         self.iperm[self.perm] = np.arange(self.n)
+        self.handle = self._make_handle()
 
     def _lower(self, indptr, indices, data) -> np.ndarray:
         self._a_arrays = (np.ascontiguousarray(indptr, dtype=np.int32), np.ascontiguousarray(indices, dtype=np.int32),
@@ -255,35 +255,31 @@ class SlotFactor:
         pivot (n: none)."""
         return int(self._words[_FACTOR_MINOR])
 
-    def _arrays(self):
-        """(p, i, x, nz) of the simplicial factor: column j of L (permuted indices)
-        holds nz[j] entries from p[j], the first of them its diagonal, D_jj."""
-        w = self._words
-        p = _view(int(w[_FACTOR_P]), np.int32, self.n + 1)
-        nz = _view(int(w[_FACTOR_NZ]), np.int32, self.n)
-        size = int(p[self.n])
-        return p, _view(int(w[_FACTOR_I]), np.int32, size), _view(int(w[_FACTOR_X]), np.float64, size), nz
+    def _make_handle(self) -> tuple:
+        """The arrays through which compiled code uses this factor (jamflow.cholmod_kernels)."""
+        fns = [ctypes.cast(getattr(self.lib, name), ctypes.c_void_p).value
+               for name in ("cholmod_solve2", "cholmod_rowadd", "cholmod_rowdel")]
+        ptrs = np.array([int(self._L[0]), self._addr, *fns], dtype=np.int64)
+        r_ptr = np.zeros(2, dtype=np.int32)
+        r_idx = np.zeros(self.n, dtype=np.int32)
+        r_val = np.zeros(self.n)
+        r_struct = sparse_struct(self.n, 1, r_ptr, r_idx, r_val, stype=0)
+        return (ptrs, self._handles, self._rhs, self._rhs_struct, self.iperm, r_struct, r_ptr, r_idx, r_val)
 
     def pivots(self) -> np.ndarray:
         """D (n,) in slot order."""
-        p, _, x, _ = self._arrays()
-        return x[p[:-1]][self.iperm]
-
-    def pivot(self, k: int) -> float:
-        """D at slot k."""
-        p, _, x, _ = self._arrays()
-        return float(x[p[self.iperm[k]]])
+        return kernels.pivots(self.handle)
 
     def fill(self) -> int:
         """Entries of L, its diagonal included."""
-        return int(self._arrays()[3].sum())
+        return int(kernels.fill(self.handle))
 
     def lower_factor(self):
         """(L, D) with L (n, n) unit lower triangular scipy CSC and D (n,), in the
         factor's permuted order: P A P^t = L diag(D) L^t, P the rows self.perm of I."""
         import scipy.sparse as sp
 
-        p, i, x, nz = self._arrays()
+        p, i, x, nz = kernels.factor_arrays(self.handle)
         cols = np.repeat(np.arange(self.n), nz)
         take = np.concatenate([np.arange(p[j], p[j] + nz[j]) for j in range(self.n)]) if self.n else np.zeros(0, int)
         vals = x[take].copy()
@@ -293,31 +289,21 @@ class SlotFactor:
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         """x (n,) with A x = b, b (n,) in slot order."""
-        self._rhs[:] = b
-        h = self._handles
-        base = h.ctypes.data
-        if not self.lib.cholmod_solve2(CHOLMOD_A, int(self._L[0]), self._rhs_struct.ctypes.data, 0,
-                                       base, 0, base + 8, base + 16, self._addr):
+        out = np.empty(self.n)
+        if not kernels.solve_into(self.handle, np.ascontiguousarray(b, dtype=np.float64), out):
             raise CholmodError("cholmod_solve2 failed")
-        if self._x_view is None or self._x_view[0] != h[0]:  # solve2 reuses X while its size fits
-            self._x_view = (int(h[0]), _view(int(_view(int(h[0]), np.int64, DENSE_WORDS)[4]), np.float64, self.n))
-        return self._x_view[1].copy()
+        return out
 
     def rowadd(self, k: int, rows: np.ndarray, values: np.ndarray) -> None:
         """Put column k of A into identity slot k: rows (m,) slot indices (k among
         them, for the diagonal), values (m,) the entries A[rows, k]."""
-        rows = self.iperm[np.asarray(rows, dtype=np.int64)]
-        order = np.argsort(rows)
-        idx = np.ascontiguousarray(rows[order], dtype=np.int32)
-        val = np.ascontiguousarray(np.asarray(values, dtype=np.float64)[order])
-        self._col_ptr[1] = idx.size
-        r = sparse_struct(self.n, 1, self._col_ptr, idx, val, stype=0)
-        if not self.lib.cholmod_rowadd(int(self.iperm[k]), r.ctypes.data, int(self._L[0]), self._addr):
+        if not kernels.rowadd(self.handle, int(k), np.asarray(rows, dtype=np.int64),
+                              np.asarray(values, dtype=np.float64)):
             raise CholmodError(f"cholmod_rowadd failed at slot {k}")
 
     def rowdel(self, k: int) -> None:
         """Turn slot k into an identity row and column."""
-        if not self.lib.cholmod_rowdel(int(self.iperm[k]), 0, int(self._L[0]), self._addr):
+        if not kernels.rowdel(self.handle, int(k)):
             raise CholmodError(f"cholmod_rowdel failed at slot {k}")
 
     def close(self) -> None:

@@ -21,9 +21,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg.lapack import dpotrf, dpotrs
 
+from . import factor_kernels as fk
 from .cholmod import SlotFactor, amd_order
 from .ordering import ND_GAIN, ContactOrdering
-from .pair_sets import positions_in
 
 DENSE_LIMIT = 200
 """Sets up to this size are factorised densely (LAPACK Cholesky), larger ones by
@@ -144,7 +144,8 @@ def _slot_lower(csc: sp.csc_matrix, spare: int) -> sp.csc_matrix:
 
 
 class FactorCache:
-    """A CHOLMOD factor of N kept current by row changes (see the module docstring).
+    """A CHOLMOD factor of N kept current by row changes (see the module docstring; the
+    compiled work is jamflow.factor_kernels).
 
     Contacts carry integer keys, stable from step to step; slot s of the factor holds
     the contact ``slot_keys[s]`` (-1: an identity slot). Counters: n_factor (factors
@@ -153,11 +154,28 @@ class FactorCache:
 
     def __init__(self, max_changes: int = MAX_CHANGES, refresh_after: int = REFRESH_AFTER,
                  fill_growth: float = FILL_GROWTH):
-        self.max_changes, self.refresh_after, self.fill_growth = max_changes, refresh_after, fill_growth
-        self.stale = False
+        self.fill_growth = fill_growth
+        self.state = np.zeros(fk.STATE_SIZE, dtype=np.int64)
+        self.state[fk.MAX_CHANGES], self.state[fk.REFRESH_AFTER] = max_changes, refresh_after
         self.factor: SPDFactor | None = None
         self.ordering = ContactOrdering()
-        self.n_factor = self.n_pcg = self.pcg_iterations = self.n_rowadd = self.n_rowdel = 0
+        self.n_factor = 0
+
+    max_changes = property(lambda self: int(self.state[fk.MAX_CHANGES]))
+    refresh_after = property(lambda self: int(self.state[fk.REFRESH_AFTER]))
+    n_pcg = property(lambda self: int(self.state[fk.N_PCG]))
+    pcg_iterations = property(lambda self: int(self.state[fk.PCG_ITERATIONS]))
+    n_rowadd = property(lambda self: int(self.state[fk.N_ROWADD]))
+    n_rowdel = property(lambda self: int(self.state[fk.N_ROWDEL]))
+
+    @property
+    def stale(self) -> bool:
+        """The factor must be replaced before the next solve."""
+        return bool(self.state[fk.STALE])
+
+    @stale.setter
+    def stale(self, value: bool) -> None:
+        self.state[fk.STALE] = bool(value)
 
     def factorise(self, matrix, keys: np.ndarray) -> SPDFactor:
         """Factor of ``matrix`` (N on the contacts ``keys``), with spare slots when
@@ -185,123 +203,34 @@ class FactorCache:
         self.n_factor += 1
         if factor.dense:
             return
-        self.slot_keys = np.full(factor.n + factor.spare, -1, dtype=np.int64)
+        size = factor.n + factor.spare
+        self.slot_keys = np.full(size, -1, dtype=np.int64)
         self.slot_keys[:factor.n] = keys
-        self._index()
-        self._fill0 = factor.slots.fill()
+        self._sorted_keys = np.zeros(size, dtype=np.int64)
+        self._sorted_slots = np.zeros(size, dtype=np.int64)
+        fk.index_slots(self.slot_keys, self._sorted_keys, self._sorted_slots, self.state)
+        self.state[fk.FILL0] = factor.slots.fill()
 
-    def _index(self) -> None:
-        """Sorted keys of the occupied slots and their slots (for lookups)."""
-        occupied = np.flatnonzero(self.slot_keys >= 0)
-        order = np.argsort(self.slot_keys[occupied])
-        self._sorted_keys, self._sorted_slots = self.slot_keys[occupied][order], occupied[order]
-
-    def _slots_of(self, keys: np.ndarray) -> np.ndarray:
-        pos = positions_in(keys, self._sorted_keys)
-        return np.where(pos >= 0, self._sorted_slots[np.maximum(pos, 0)], -1)
-
-    def _follow(self, matrix: sp.csc_matrix, keys: np.ndarray) -> np.ndarray | None:
-        """Change the factor's rows to the set ``keys`` (matrix: N on it, CSC, rows
-        sorted): returns the slot of each contact, or None when the set is not followed
-        (too many changes, no spare slot, a contact nearly redundant with the set)."""
-        slot = self._slots_of(keys)
-        present = np.zeros(self.slot_keys.size, dtype=bool)
-        present[slot[slot >= 0]] = True
-        gone = np.flatnonzero((self.slot_keys >= 0) & ~present)
-        new = np.flatnonzero(slot < 0)
-        if gone.size + new.size > self.max_changes:
-            return None
-        if gone.size == 0 and new.size == 0:
-            return slot
-        slots = self.factor.slots
-        for s in gone:
-            slots.rowdel(int(s))
-            self.slot_keys[s] = -1
-        self.n_rowdel += gone.size
-        free = np.flatnonzero(self.slot_keys < 0)
-        if new.size > free.size:
-            self.stale = True
-            self._index()
-            return None
-        for a, s in zip(new, free[:new.size]):
-            lo, hi = matrix.indptr[a], matrix.indptr[a + 1]
-            rows, vals = matrix.indices[lo:hi], matrix.data[lo:hi]
-            slot[a] = s
-            to = slot[rows]
-            keep = to >= 0  # rows already in the factor, and this contact's own diagonal
-            slots.rowadd(int(s), to[keep], vals[keep])
-            self.slot_keys[s] = keys[a]
-            self.n_rowadd += 1
-        self._index()
-        if new.size:
-            piv = slots.pivots()[self.slot_keys >= 0]
-            if not piv.min() >= ROWADD_PIVOT * piv.max():
-                self.stale = True
-                return None
-        if slots.fill() > self.fill_growth * self._fill0:
-            self.stale = True  # this solve still uses it
-        return slot
+    def kernel_args(self) -> tuple:
+        """(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots): the
+        cache as jamflow.factor_kernels takes it (valid until the next store)."""
+        return (self.factor.slots.handle, self.state, self.fill_growth, ROWADD_PIVOT, self.slot_keys,
+                self._sorted_keys, self._sorted_slots)
 
     def solve(self, matrix, rhs: np.ndarray, keys: np.ndarray, rtol: float,
               x0: np.ndarray | None = None, atol: float = 0.0) -> np.ndarray | None:
         """CG solution of matrix x = rhs (matrix: N on the contacts ``keys``, sparse
-        CSC) to relative residual rtol (or absolute 2-norm residual atol, whichever is
-        larger), started from x0 (default 0), preconditioned by the current factor
-        after row changes to this set; or None when the cache does not fit (the caller
-        then factorises). Dense sets (at most DENSE_LIMIT contacts) are always
-        refactorised."""
+        CSC, rows sorted) to relative residual rtol (or absolute 2-norm residual atol,
+        whichever is larger), started from x0 (default 0), preconditioned by the
+        current factor after row changes to this set; or None when the cache does not
+        fit (the caller then factorises). Dense sets (at most DENSE_LIMIT contacts) are
+        always refactorised."""
         if self.factor is None or self.stale or self.factor.dense or isinstance(matrix, np.ndarray):
             return None
-        if not rhs.any():
-            return np.zeros_like(rhs)
-        slot = self._follow(matrix, keys)
-        if slot is None:
-            return None
-        target = max(rtol * np.linalg.norm(rhs), atol)
-        x, res = np.zeros_like(rhs), rhs.copy()
-        if x0 is not None and x0.any():
-            # the multiple of x0 closest to the solution in the energy norm (never worse than 0 or x0)
-            m0 = matrix @ x0
-            scale = float(x0 @ rhs) / float(x0 @ m0) if x0 @ m0 > 0 else 0.0
-            x, res = scale * x0, rhs - scale * m0
-        if np.linalg.norm(res) <= target:
-            return x
-        iterations = self._pcg(matrix, x, res, target, slot, 2 * self.refresh_after + 10)
-        if iterations < 0:
-            self.stale = True
-            return None
-        self.n_pcg += 1
-        self.pcg_iterations += iterations
-        self.stale |= iterations > self.refresh_after
-        return x
-
-    def _pcg(self, matrix, x: np.ndarray, res: np.ndarray, target: float, slot: np.ndarray, max_iter: int) -> int:
-        """Preconditioned CG continuing from x with residual res (both updated in
-        place) until |res| <= target; returns the iterations, or -1 on a breakdown or
-        after max_iter."""
-        slots = self.factor.slots
-        work = np.zeros(self.slot_keys.size)
-
-        def precondition(r):
-            work[slot] = r
-            return slots.solve(work)[slot]
-
-        z = precondition(res)
-        p = z.copy()
-        rz = float(res @ z)
-        for it in range(1, max_iter + 1):
-            q = matrix @ p
-            pq = float(p @ q)
-            if pq <= 0.0 or rz <= 0.0:
-                return -1
-            alpha = rz / pq
-            x += alpha * p
-            res -= alpha * q
-            if np.linalg.norm(res) <= target:
-                return it
-            z = precondition(res)
-            rz_new = float(res @ z)
-            p *= rz_new / rz
-            p += z
-            rz = rz_new
-        return -1
+        csc = matrix if sp.isspmatrix_csc(matrix) else sp.csc_matrix(matrix)
+        out = np.empty(rhs.size)
+        start = np.zeros(rhs.size) if x0 is None else np.ascontiguousarray(x0, dtype=np.float64)
+        status = fk.cache_solve(*self.kernel_args(), csc.indptr, csc.indices, csc.data,
+                                np.ascontiguousarray(rhs, dtype=np.float64), np.ascontiguousarray(keys, dtype=np.int64),
+                                float(rtol), float(atol), start, out)
+        return out if status == fk.SOLVED else None
