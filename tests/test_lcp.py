@@ -2,7 +2,6 @@
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from scipy.sparse.linalg import spsolve
 
 from jamflow.engine import EngineConfig, Simulation
 from jamflow.geometry import Box
@@ -147,19 +146,26 @@ def test_backward_residual_by_hand_and_independent_of_conditioning():
     assert backward_residual(M, gg, ff, ww, np.ones(80, dtype=bool)) < 1e-13
 
 
-def test_a_force_solve_beyond_the_backward_tolerance_raises(monkeypatch):
-    # a CG answer off by a relative 1e-6 (a broken reused factor) must not pass as forces
+def test_a_force_solve_beyond_the_backward_tolerance_raises():
+    # a CG answer left at a relative residual of 1e-5 (a loose or broken reused factor) must not
+    # pass as forces: the second solve runs on the first one's factor with every normal turned
     n = 300
     pairs, normals = random_operator(n_contacts=400, n=n, dim=2, seed=5)
-    N = contact_operator(pairs, normals, n)
     keys = pairs[:, 0] * n + pairs[:, 1]
-    g = -(N @ np.random.default_rng(6).uniform(1.0, 2.0, 400))  # solved by positive forces
     cache = FactorCache()
-    good = solve_contact_forces(N, g, np.ones(400, dtype=bool), keys=keys, cache=cache)
-    assert good.kkt["backward"] < 1e-12
-    monkeypatch.setattr(FactorCache, "solve", lambda self, matrix, rhs, *a, **k: 1.000001 * spsolve(matrix, rhs))
-    with pytest.raises(LCPError, match="backward error"):
-        solve_contact_forces(N, g, np.ones(400, dtype=bool), keys=keys, cache=cache)
+    tol = LCPTolerances(cg_rtol=1e-5)
+    for turn in (0.0, 0.01):
+        moved = normals + turn * np.random.default_rng(7).normal(size=normals.shape)
+        moved /= np.linalg.norm(moved, axis=1)[:, None]
+        N = contact_operator(pairs, moved, n)
+        g = -(N @ np.random.default_rng(6).uniform(1.0, 2.0, 400))  # solved by positive forces
+        if turn == 0.0:
+            good = solve_contact_forces(N, g, np.ones(400, dtype=bool), tol, keys=keys, cache=cache)
+            assert good.kkt["backward"] < 1e-12  # a fresh factorisation
+        else:
+            with pytest.raises(LCPError, match="backward error"):
+                solve_contact_forces(N, g, np.ones(400, dtype=bool), tol, keys=keys, cache=cache)
+    assert cache.n_pcg == 1
 
 
 def test_redundant_contacts_keep_unique_velocities():

@@ -211,6 +211,10 @@ class FactorCache:
         fk.index_slots(self.slot_keys, self._sorted_keys, self._sorted_slots, self.state)
         self.state[fk.FILL0] = factor.slots.fill()
 
+    def usable(self) -> bool:
+        """Whether the next sparse solve can try the current factor (a sparse one, not stale)."""
+        return self.factor is not None and not self.factor.dense and not self.stale
+
     def kernel_args(self) -> tuple:
         """(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots): the
         cache as jamflow.factor_kernels takes it (valid until the next store)."""
@@ -225,7 +229,7 @@ class FactorCache:
         current factor after row changes to this set; or None when the cache does not
         fit (the caller then factorises). Dense sets (at most DENSE_LIMIT contacts) are
         always refactorised."""
-        if self.factor is None or self.stale or self.factor.dense or isinstance(matrix, np.ndarray):
+        if not self.usable() or isinstance(matrix, np.ndarray):
             return None
         csc = matrix if sp.isspmatrix_csc(matrix) else sp.csc_matrix(matrix)
         out = np.empty(rhs.size)

@@ -122,7 +122,7 @@ def follow(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_sl
 
 
 @nb.njit(cache=True)
-def _csc_product(indptr, indices, data, p, out):
+def csc_product(indptr, indices, data, p, out):
     """out = A p for a symmetric CSC matrix A."""
     out[:] = 0.0
     for j in range(p.size):
@@ -158,7 +158,7 @@ def pcg(h, slot, indptr, indices, data, x, res, target, max_iter) -> int:
     p = z.copy()
     rz = res @ z
     for it in range(1, max_iter + 1):
-        _csc_product(indptr, indices, data, p, q)
+        csc_product(indptr, indices, data, p, q)
         pq = p @ q
         if pq <= 0.0 or rz <= 0.0:
             return -1
@@ -204,7 +204,7 @@ def cache_solve(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sort
     out[:] = 0.0
     if np.any(x0 != 0.0):
         m0 = np.empty(n)
-        _csc_product(indptr, indices, data, x0, m0)
+        csc_product(indptr, indices, data, x0, m0)
         curvature = x0 @ m0
         scale = (x0 @ rhs) / curvature if curvature > 0 else 0.0
         for i in range(n):

@@ -29,6 +29,7 @@ import numba as nb
 import numpy as np
 import scipy.sparse as sp
 
+from . import factor_kernels as fk
 from .factor import DENSE_LIMIT, FactorCache, SPDFactor
 
 
@@ -207,11 +208,31 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
     n_redundant = 0
     choices = _ActiveSetChoices(nc, may_exclude=bool(fixed.any()))
     limit = tol.max_iter + 2 * nc
-    for iteration in range(limit):
+    compiled = cache is not None and not isinstance(N, np.ndarray)
+    if compiled:
+        N = N if sp.isspmatrix_csc(N) else sp.csc_matrix(N)
+        N.sort_indices()
+        keys = np.ascontiguousarray(keys, dtype=np.int64)
+    iteration = -1
+    while True:
+        iteration += 1
+        if compiled and not choices.cycling and cache.usable():
+            # the iterations that need no new factorisation run compiled (_iterate); the others,
+            # and all once the set cycles, take the general path below
+            iteration, w = _iterate(iteration, limit, N.indptr, N.indices, N.data, g, keys, fixed, active, excluded,
+                                    f, start, choices.releases, tol.force, tol.rate * gscale, tol.cg_rtol,
+                                    tol.cg_atol, *cache.kernel_args())
+            choices.cycling = bool((choices.releases >= CYCLE_TOGGLES).any())
+            if w.size:
+                res = _result(N, g, f, active, False, None, iteration, n_redundant, fixed, choices.n_excluded, w)
+                _check_backward(res, N, g, fixed, tol)
+                return res
+        if iteration >= limit:
+            break
         idx = np.flatnonzero(active)
         free = ~fixed[idx]
         if choices.cycling:
-            cache = None  # exact solves from now on
+            cache, compiled = None, False  # exact solves from now on
         if idx.size:
             sub = restrict(N, idx)
             z = (cache.solve(sub, -g[idx], keys[idx], tol.cg_rtol, start[idx], tol.cg_atol)
@@ -268,6 +289,83 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
             return res
         active[choices.pick(cand, w[cand])] = True
     raise LCPError(f"contact-force active set did not converge in {limit} changes (Nc = {nc})")
+
+
+@nb.njit(cache=True)
+def _iterate(iteration, limit, n_ptr, n_idx, n_val, g, keys, fixed, active, excluded, f, start, releases,
+             force_tol, rate_floor, rtol, atol, h, state, fill_growth, pivot_floor, slot_keys, sorted_keys,
+             sorted_slots):
+    """Active-set iterations of solve_contact_forces from ``iteration`` on, with the
+    factor cache's compiled solves, as long as no factorisation is needed and the set
+    does not cycle. Updates active, f, start and releases in place and returns
+    (iteration, w): w (Nc,) = N f + g once the KKT conditions hold at that
+    iteration, else an empty w and the iteration that needs the general path (the
+    cache refused, a contact reached CYCLE_TOGGLES releases, or limit was reached).
+    N: CSC arrays of the closed set (rows sorted); rate_floor: tol.rate * max|g|."""
+    nc = g.size
+    w = np.empty(nc)
+    while iteration < limit:
+        idx = np.flatnonzero(active)
+        m = idx.size
+        if m:
+            if m == nc:
+                s_ptr, s_idx, s_val = n_ptr, n_idx, n_val
+            else:
+                s_ptr, s_idx, s_val = _principal_csc(n_ptr, n_idx, n_val, idx, nc)
+            rhs = np.empty(m)
+            x0 = np.empty(m)
+            for t in range(m):
+                rhs[t] = -g[idx[t]]
+                x0[t] = start[idx[t]]
+            z = np.empty(m)
+            if fk.cache_solve(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, s_ptr,
+                              s_idx, s_val, rhs, keys[idx], rtol, atol, x0, z) != fk.SOLVED:
+                return iteration, np.empty(0)
+            zmax = 0.0
+            for t in range(m):
+                start[idx[t]] = z[t]
+                zmax = max(zmax, abs(z[t]))
+            # ratio test towards z over the free contacts pulling (z < -force_tol max|z|): move to
+            # f + t (z - f) with the largest t keeping them >= 0; release the first blocking one (all
+            # of them at t = 0)
+            ratio = np.full(m, np.inf)
+            t_min = np.inf
+            for t in range(m):
+                a = idx[t]
+                if not fixed[a] and z[t] < -force_tol * zmax:
+                    ratio[t] = f[a] / (f[a] - z[t])
+                    t_min = min(t_min, ratio[t])
+            if t_min < np.inf:
+                for t in range(m):
+                    a = idx[t]
+                    f[a] += t_min * (z[t] - f[a])
+                for t in range(m):
+                    if ratio[t] <= t_min:
+                        a = idx[t]
+                        f[a] = 0.0
+                        active[a] = False
+                        releases[a] += 1
+                        if t_min > 0:
+                            break
+                iteration += 1
+                for t in range(m):
+                    if releases[idx[t]] >= CYCLE_TOGGLES:
+                        return iteration, np.empty(0)
+                continue
+            f[:] = 0.0
+            for t in range(m):
+                f[idx[t]] = z[t]
+        fk.csc_product(n_ptr, n_idx, n_val, f, w)
+        best = -1
+        for a in range(nc):
+            w[a] += g[a]
+            if not active[a] and not excluded[a] and w[a] < -rate_floor and (best < 0 or w[a] < w[best]):
+                best = a
+        if best < 0:
+            return iteration, w
+        active[best] = True
+        iteration += 1
+    return iteration, np.empty(0)
 
 
 def _check_backward(res: LCPResult, N, g: np.ndarray, fixed: np.ndarray, tol: LCPTolerances) -> None:
