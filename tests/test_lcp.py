@@ -220,8 +220,14 @@ def test_projection_lcp_that_used_to_cycle_converges():
     for cache in (None, FactorCache()):
         res = solve_contact_forces(N, d["g"], d["warm"], LCPTolerances(cg_rtol=1e-4, backward=np.inf), fixed=d["fixed"],
                                    keys=d["keys"], cache=cache)
-        # released 2 CYCLE_TOGGLES times (re-admitted in between), then left out
         assert res.kkt["iterations"] <= 4 * CYCLE_TOGGLES + 1
+        if res.jammed:
+            # N has a two-dimensional null space here, and which self-stress the factor's rounding
+            # finds first decides the path: one that only held contacts carry is the verdict on
+            # which the engine releases them (Simulation._project); only the cache path takes it
+            assert cache is not None and res.kkt["n_excluded"] == 0
+            continue
+        # released 2 CYCLE_TOGGLES times (re-admitted in between), then left out
         assert res.kkt["n_excluded"] == 1 and not res.active[437]
         assert res.kkt["min_w"] < 0  # the residual of the left-out contact is reported, not hidden
         assert np.all(res.forces[~d["fixed"]] >= 0)

@@ -45,6 +45,7 @@ _COMMON_SUPERNODAL = 48  # int supernodal (after five 8-byte fields and supernod
 _COMMON_FINAL_ASIS, _COMMON_FINAL_SUPER, _COMMON_FINAL_LL = 52, 56, 60
 _COMMON_FINAL_PACK = 64  # int final_pack
 _COMMON_FINAL_RESYMBOL = 72  # int final_resymbol
+_COMMON_PRINT = 144  # int print (level)
 _COMMON_NMETHODS = 168  # int nmethods (after the error_handler pointer at 160)
 _COMMON_METHOD0_ORDERING = 184 + 132  # method[0].ordering (method[] at 184, 168 bytes each)
 _COMMON_POSTORDER = 184 + 10 * 168  # int postorder, after method[CHOLMOD_MAXMETHODS + 1]
@@ -158,9 +159,10 @@ def _start_common(lib, supernodal: bool) -> np.ndarray:
     if not lib.cholmod_start(common.ctypes.data):
         raise CholmodError("cholmod_start failed")
     raw = common.view(np.int32)
+    raw[_COMMON_PRINT // 4] = 0  # failures are reported by return values, never printed
     raw[_COMMON_NMETHODS // 4] = 1
     raw[_COMMON_METHOD0_ORDERING // 4] = CHOLMOD_GIVEN
-    raw[_COMMON_POSTORDER // 4] = 1  # an elimination-tree postorder of the order: same fill, larger supernodes
+    raw[_COMMON_POSTORDER // 4] = 0  # the order as given (a postorder would move the spare slots)
     raw[_COMMON_FINAL_RESYMBOL // 4] = 1  # drop the zeros of relaxed supernodes from the simplicial factor
     if supernodal:  # factorise in supernodes (BLAS), then convert to the simplicial LDL^t that Modify needs
         raw[_COMMON_SUPERNODAL // 4] = CHOLMOD_SUPERNODAL
@@ -264,7 +266,8 @@ class SlotFactor:
         r_idx = np.zeros(self.n, dtype=np.int32)
         r_val = np.zeros(self.n)
         r_struct = sparse_struct(self.n, 1, r_ptr, r_idx, r_val, stype=0)
-        return (ptrs, self._handles, self._rhs, self._rhs_struct, self.iperm, r_struct, r_ptr, r_idx, r_val)
+        return (ptrs, self._handles, self._rhs, self._rhs_struct, self.iperm, r_struct, r_ptr, r_idx, r_val,
+                self.perm)
 
     def pivots(self) -> np.ndarray:
         """D (n,) in slot order."""

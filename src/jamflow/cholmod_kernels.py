@@ -3,14 +3,15 @@ addition and deletion, pivots and fill, callable from other compiled code.
 
 A factor is passed as its handle (``SlotFactor.handle``), a tuple of arrays:
 
-    (ptrs, handles, rhs, rhs_struct, iperm, r_struct, r_ptr, r_idx, r_val)
+    (ptrs, handles, rhs, rhs_struct, iperm, r_struct, r_ptr, r_idx, r_val, perm)
 
 ptrs int64 (5,): the cholmod_factor and cholmod_common addresses and the addresses
 of cholmod_solve2, cholmod_rowadd and cholmod_rowdel; handles int64 (3,): X, Y, E of
 cholmod_solve2 (kept between calls); rhs float64 (n,) and rhs_struct (a cholmod_dense
 over it); iperm int64 (n,): slot -> position in the elimination order; r_struct (a
 cholmod_sparse column over r_ptr int32 (2,), r_idx int32 (n,), r_val float64 (n,)):
-the work space of a row addition. Function addresses are runtime arguments, called
+the work space of a row addition; perm int64 (n,): position in the elimination
+order -> slot. Function addresses are runtime arguments, called
 through ``_call4`` / ``_call_solve2`` (LLVM inttoptr), so these functions cache like
 any other compiled code.
 """

@@ -40,7 +40,7 @@ MAX_CHANGES = 12
 """A set that differs from the factor's by more than this many contacts is
 refactorised rather than followed by row changes."""
 
-REFRESH_AFTER = 8
+REFRESH_AFTER = 5
 """A CG solve that needs more iterations marks the factor stale (see docs/measurements.md)."""
 
 FILL_GROWTH = 1.25
@@ -53,9 +53,33 @@ nearly a combination of the set's rows: a self-stress) stops the cache from
 following the set: the caller then factorises it afresh and analyses it exactly."""
 
 
+SPARE_EVERY = 16
+"""A factor keeps one spare identity slot per this many contacts, interleaved with them
+in the elimination order (see interleave_spares)."""
+
+
 def spare_slots(n: int) -> int:
     """Identity slots a factor of n contacts keeps for contacts that join later."""
-    return max(32, n // 16)
+    return max(32, n // SPARE_EVERY)
+
+
+def interleave_spares(order: np.ndarray, spare: int) -> np.ndarray:
+    """Elimination order (n + spare,) of n contacts (``order``, rows 0..n-1) and
+    ``spare`` identity slots (rows n..n+spare-1), one spare after every n // spare
+    contacts: a contact that joins takes the first free slot after its neighbours in
+    the order (factor_kernels.follow), where it adds little fill."""
+    order = np.asarray(order, dtype=np.int64)
+    n = order.size
+    if spare == 0:
+        return order
+    every = max(1, n // spare)
+    inside = min(spare, n // every)  # the others go last
+    out = np.empty(n + spare, dtype=np.int64)
+    i = np.arange(n)
+    out[i + np.minimum(i // every, inside)] = order
+    s = np.arange(spare)
+    out[np.where(s < inside, (s + 1) * every + s, n + s)] = n + s
+    return out
 
 
 class SPDFactor:
@@ -93,9 +117,8 @@ class SPDFactor:
         lower = _slot_lower(sp.csc_matrix(matrix), self.spare)
         if order is None:
             order = amd_order(self.n, lower.indptr[:self.n + 1], lower.indices[:lower.indptr[self.n]])
-        # spare slots last: a contact added there is eliminated last, its pivot is its Schur complement
         self.order = np.asarray(order, dtype=np.int64)
-        perm = np.concatenate([self.order, np.arange(self.n, size)])
+        perm = interleave_spares(self.order, self.spare)
         fac = SlotFactor(size, lower.indptr, lower.indices, lower.data, perm=perm, supernodal=True)
         if fac.minor < size:  # not positive definite: keep a factor of M + shift for null_vector
             shift = SINGULAR_SHIFT * float(np.abs(lower.diagonal()).max())
@@ -175,7 +198,14 @@ class FactorCache:
 
     @stale.setter
     def stale(self, value: bool) -> None:
-        self.state[fk.STALE] = bool(value)
+        self.state[fk.STALE] = int(bool(value))
+
+    def refusals(self) -> dict:
+        """How often the factor went stale, by reason, and how many sets were refused for
+        too many changes."""
+        out = {name: int(self.state[fk.STALE_COUNTS + code]) for code, name in fk.STALE_REASONS.items()}
+        out["too many changes"] = int(self.state[fk.N_TOO_MANY])
+        return out
 
     def factorise(self, matrix, keys: np.ndarray) -> SPDFactor:
         """Factor of ``matrix`` (N on the contacts ``keys``), with spare slots when

@@ -16,10 +16,23 @@ from . import cholmod_kernels as ck
 from .pair_sets import positions_in
 
 # indices in the state array
-STALE, N_PCG, PCG_ITERATIONS, N_ROWADD, N_ROWDEL, FILL0, MAX_CHANGES, REFRESH_AFTER, OCCUPIED = range(9)
-STATE_SIZE = 9
+STALE, N_PCG, PCG_ITERATIONS, N_ROWADD, N_ROWDEL, FILL0, MAX_CHANGES, REFRESH_AFTER, OCCUPIED, N_TOO_MANY = range(10)
+STATE_SIZE = 10 + 6
+STALE_COUNTS = 10
+"""state[STALE] is 0 for a usable factor, else why it went stale (a code below);
+state[STALE_COUNTS + code] counts each reason, state[N_TOO_MANY] the sets refused
+for more than state[MAX_CHANGES] changes."""
+STALE_ITERATIONS, STALE_FILL, STALE_PIVOT, STALE_NO_SLOT, STALE_BREAKDOWN = 1, 2, 3, 4, 5
+STALE_REASONS = {STALE_ITERATIONS: "CG iterations", STALE_FILL: "fill growth", STALE_PIVOT: "small pivot",
+                 STALE_NO_SLOT: "no spare slot", STALE_BREAKDOWN: "CG breakdown"}
 
 SOLVED, REFUSED = 1, 0
+
+
+@nb.njit(cache=True)
+def _go_stale(state, code):
+    state[STALE] = code
+    state[STALE_COUNTS + code] += 1
 
 
 @nb.njit(cache=True)
@@ -50,7 +63,8 @@ def slots_of(keys, sorted_keys, sorted_slots, state):
 def follow(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, indptr, indices, data, keys):
     """Change the factor's rows to the contact set ``keys`` (n,) (its N as symmetric
     CSC arrays, rows sorted): one row deletion per contact that left, one addition per
-    contact that joined (into the lowest free slot). Returns the slot of each contact,
+    contact that joined (into the first free slot after its neighbours in the
+    elimination order). Returns the slot of each contact,
     or an empty array when the set is not followed (more than state[MAX_CHANGES]
     changes, no free slot, or a pivot below pivot_floor times the largest after the
     additions: a new self-stress); the last two mark the factor stale, as does fill
@@ -69,6 +83,7 @@ def follow(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_sl
         if slot_keys[s] >= 0 and not present[s]:
             n_gone += 1
     if n_gone + n_new > state[MAX_CHANGES]:
+        state[N_TOO_MANY] += 1
         return np.zeros(0, dtype=np.int64)
     if n_gone + n_new == 0:
         return slot
@@ -78,14 +93,28 @@ def follow(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_sl
                 raise RuntimeError("cholmod_rowdel failed")
             slot_keys[s] = -1
             state[N_ROWDEL] += 1
-    free = 0
+    iperm, perm = h[4], h[9]
     for a in range(keys.size):
         if slot[a] >= 0:
             continue
-        while free < size and slot_keys[free] >= 0:
-            free += 1
-        if free == size:
-            state[STALE] = 1
+        # the first free slot after the contact's neighbours in the elimination order (else the
+        # last free one before them): eliminated after them, it adds little fill
+        after = -1
+        for t in range(indptr[a], indptr[a + 1]):
+            if slot[indices[t]] >= 0:
+                after = max(after, iperm[slot[indices[t]]])
+        free = -1
+        for pos in range(after + 1, size):
+            if slot_keys[perm[pos]] < 0:
+                free = perm[pos]
+                break
+        if free < 0:
+            for pos in range(after, -1, -1):
+                if slot_keys[perm[pos]] < 0:
+                    free = perm[pos]
+                    break
+        if free < 0:
+            _go_stale(state, STALE_NO_SLOT)
             index_slots(slot_keys, sorted_keys, sorted_slots, state)
             return np.zeros(0, dtype=np.int64)
         slot[a] = free
@@ -114,10 +143,10 @@ def follow(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_sl
                 lo_p = min(lo_p, piv[s])
                 hi_p = max(hi_p, piv[s])
         if not lo_p >= pivot_floor * hi_p:
-            state[STALE] = 1
+            _go_stale(state, STALE_PIVOT)
             return np.zeros(0, dtype=np.int64)
     if ck.fill(h) > fill_growth * state[FILL0]:
-        state[STALE] = 1
+        _go_stale(state, STALE_FILL)
     return slot
 
 
@@ -214,10 +243,10 @@ def cache_solve(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sort
         return SOLVED
     iterations = pcg(h, slot, indptr, indices, data, out, res, target, 2 * state[REFRESH_AFTER] + 10)
     if iterations < 0:
-        state[STALE] = 1
+        _go_stale(state, STALE_BREAKDOWN)
         return REFUSED
     state[N_PCG] += 1
     state[PCG_ITERATIONS] += iterations
     if iterations > state[REFRESH_AFTER]:
-        state[STALE] = 1
+        _go_stale(state, STALE_ITERATIONS)
     return SOLVED
