@@ -185,3 +185,23 @@ def test_mirror_flow_of_a_sparse_system(start256):
 def test_warm_up_reaches_the_sparse_cg_path():
     # `workflow warm` relies on it to compile the CG and supernodal kernels before parallel jobs start
     assert warm_sparse_solves() >= 1
+
+
+@pytest.mark.parametrize("name", ["flow_3d_n1000", "flow_2d_n1000"])
+def test_engine_reproduces_the_reference_trajectory_of_the_saved_windows(name):
+    # the references were run from the same saved states by the engine of 33b56a5 (SuperLU / own
+    # supernodal factors, PCG with low-rank corrections): the same 250 events, and positions within
+    # 1e-9 d, are the same physics whatever the linear algebra
+    from pathlib import Path
+    from jamflow.benchmarking import saved_state_simulation
+    data = Path(__file__).parent / "data"
+    ref = np.load(data / f"reference_{name}.npz")
+    sim = saved_state_simulation(str(data / f"{name}.npz"))
+    while sim.events < int(ref["events"]):
+        sim.step()
+    assert sim.steps == int(ref["steps"])
+    assert abs(sim.strain - float(ref["strain"])) < 1e-12
+    d = sim.x - ref["x"]
+    d -= np.round(d / sim.lengths) * sim.lengths  # the same particle may sit in another image
+    assert np.abs(d).max() < 1e-9
+    assert sim.max_overlap < sim.config.overlap_tol and sim.max_kkt["backward"] < 1e-12
