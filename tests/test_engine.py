@@ -205,3 +205,19 @@ def test_engine_reproduces_the_reference_trajectory_of_the_saved_windows(name):
     d -= np.round(d / sim.lengths) * sim.lengths  # the same particle may sit in another image
     assert np.abs(d).max() < 1e-9
     assert sim.max_overlap < sim.config.overlap_tol and sim.max_kkt["backward"] < 1e-12
+
+
+def test_a_jammed_state_has_every_contact_of_its_support_closed():
+    # 2D N = 32 phi = 0.82 seed 6 jams at strain 0.134 with support gaps up to 6.9e-7 d left by the
+    # relaxed projections before the jam (the hold tolerance); close_jam shears on by 8.6e-7 and
+    # moves the particles until every gap is below 0.1 gap_tol, without an overlap
+    x, radii, box, _ = isotropic_packing(2, 32, 0.82, seed=6)
+    sim = Simulation(x, radii, box)
+    state, attrs, _ = shear_to_jam(sim, 0.0, 1.0)
+    assert attrs["jammed"]
+    r = separations(state.positions, state.pairs, state.box)
+    gaps = np.linalg.norm(r, axis=1) - radii[state.pairs].sum(axis=1)
+    assert np.abs(gaps).max() <= 0.1 * sim.config.gap_tol
+    assert attrs["jam_close_strain_added"] > 1e-7 and attrs["jam_close_passes"] >= 1
+    assert attrs["jam_close_overlap"] <= 0.1 * sim.config.gap_tol
+    assert attrs["force_balance"] < 1e-12 and attrs["isostatic"] and attrs["min_f0_over_mean"] > 0

@@ -22,13 +22,15 @@ from dataclasses import dataclass, field, replace
 
 import numba as nb
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from .geometry import Box, neighbour_pairs, separations, wrap
 from .cholmod import library
-from .factor import DENSE_LIMIT, FactorCache
+from .factor import DENSE_LIMIT, FactorCache, SPDFactor
 from .lcp import LCPResult, LCPTolerances, solve_contact_forces
 from .network import apply_T, contact_operator
-from .pair_sets import lookup, member, select_pairs
+from .pair_sets import lookup, member, positions_in, select_pairs
 
 
 PROJECTION_PASSES = 5
@@ -48,6 +50,8 @@ PROJECTION_CG_ATOL = 0.5
 """A projection solve also stops once its 2-norm residual is below this
 fraction of the settled threshold (PROJECTION_SETTLED gap_tol): to first order
 the residual is the gap it leaves, so no pass is spent on drifts smaller than that."""
+JAM_CLOSE_PASSES = 4
+"""Newton passes of Simulation.close_jam (each squares the gaps' residual)."""
 PROJECTION_AMPLIFICATION = 1e3
 """A projection moving particles by more than this many times the largest gap it
 corrects is ill-conditioned (nearly redundant held contacts) and is not applied."""
@@ -200,6 +204,18 @@ def _row_norms(a: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("ij,ij->i", a, a))
 
 
+def _bordered_solve(N, gamma: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """lambda with (N + gamma gamma^t) lambda = rhs, through the sparse bordered system
+    [[N, gamma], [gamma^t, -1]] [lambda; mu] = [rhs; 0] (no dense rank-one term);
+    N (S, S) dense or sparse, positive semi-definite with a null vector s, gamma.s != 0."""
+    n = gamma.size
+    if isinstance(N, np.ndarray):
+        return np.linalg.solve(N + np.outer(gamma, gamma), rhs)
+    border = sp.bmat([[sp.csc_matrix(N), sp.csc_matrix(gamma[:, None])],
+                      [sp.csc_matrix(gamma[None, :]), sp.csc_matrix(np.array([[-1.0]]))]], format="csc")
+    return spla.spsolve(border, np.append(rhs, 0.0))[:n]
+
+
 def _keys(pairs: np.ndarray, n: int) -> np.ndarray:
     return pairs[:, 0] * n + pairs[:, 1]
 
@@ -237,6 +253,7 @@ class Simulation:
         self._projection_tol = replace(config.lcp, cg_rtol=PROJECTION_CG_RTOL, backward=np.inf,
                                        cg_atol=PROJECTION_CG_ATOL * PROJECTION_SETTLED * config.gap_tol)
         self.projection_passes = 0
+        self.jam_close: dict = {}  # what close_jam did (after a shear jam)
         self.time_solve = 0.0
         self.time_search = 0.0
         self.last: ForceSolve | None = None  # the last contact-force solve
@@ -448,12 +465,71 @@ class Simulation:
 
     # -- outputs ---------------------------------------------------------------------------
     def jammed_forces(self):
-        """(pairs (Nc, 2), f0 (Nc,)) of the jammed state found by the last solve:
-        the support of the self-stress, renormalised to unit norm."""
+        """(pairs (Nc, 2), f0 (Nc,)) of the jammed state found by the last solve, with
+        every contact of it closed (close_jam): the support of the self-stress, f0 the
+        unit-norm self-stress of the closed geometry."""
         pairs, res = self.last.pairs, self.last.result
         support = res.null_vector > self.config.lcp.force * res.null_vector.max()
-        f0 = res.null_vector[support]
-        return pairs[support], f0 / np.linalg.norm(f0)
+        return pairs[support], self.close_jam(self.last.keys[support], pairs[support])
+
+    def close_jam(self, keys: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+        """Close every contact of a jammed support (keys (S,), pairs (S, 2)) and return
+        its self-stress f0 (S,), unit norm, non-negative.
+
+        The support has one contact more than the degrees of freedom it constrains, so
+        its gaps h cannot all be zeroed by moving particles: their component along the
+        self-stress s is invariant to first order. The strain is not (<s|gamma> < 0
+        resists the shear), so each pass is a Newton step on positions and strain,
+        minimum-norm: (N + gamma gamma^t) lambda = -h, dX = T lambda, d(strain) =
+        gamma.lambda, the particles moved by dX plus the affine shear of d(strain):
+        shearing on until the last gap closes. Closed pairs (gap < gap_tol) that reach
+        a particle outside the support are closed with it (their particles follow).
+        Up to JAM_CLOSE_PASSES passes, until every support gap and every overlap is
+        below PROJECTION_SETTLED gap_tol; what is left is kept in ``jam_close``
+        (max_gap on the support, strain added, passes, overlap) and an overlap beyond
+        overlap_tol raises EngineError."""
+        cfg = self.config
+        where = positions_in(keys, self.nbr_keys)
+        if (where < 0).any():
+            raise EngineError("a contact of the jammed support is not a neighbour pair")
+        in_support = np.zeros(self.nbr_keys.size, dtype=bool)
+        in_support[where] = True
+        on_support = np.zeros(self.n, dtype=bool)
+        on_support[pairs.ravel()] = True
+        # closed pairs that reach a particle outside the support bring their own degrees of
+        # freedom: they are closed with it (their particles follow), the others must open
+        outside = ~(on_support[self.nbr[:, 0]] & on_support[self.nbr[:, 1]])
+        settled = PROJECTION_SETTLED * cfg.gap_tol
+        added, passes = 0.0, 0
+        for passes in range(JAM_CLOSE_PASSES + 1):
+            r_all, dist_all = self._neighbour_separations()
+            gaps = dist_all - self.nbr_sigma
+            closed = in_support | (outside & (gaps < cfg.gap_tol))
+            if (np.abs(gaps[in_support]).max() <= settled and gaps.min() >= -settled) or passes == JAM_CLOSE_PASSES:
+                break
+            r, d, h = r_all[closed], dist_all[closed], gaps[closed]
+            normals = r / d[:, None]
+            gamma = cfg.shear_rate * r[:, 0] * r[:, 1] / d
+            near = self.nbr[closed]
+            N = contact_operator(near, normals, self.n, dense=near.shape[0] <= DENSE_LIMIT)
+            lam = _bordered_solve(N, gamma, -h)
+            dstrain = float(gamma @ lam)
+            dx = apply_T(near, normals, lam, self.n).reshape(self.n, self.dim)
+            dx[:, 0] += cfg.shear_rate * self.x[:, 1] * dstrain
+            self.x = wrap(self.x + dx, self.box_at(self.strain + dstrain))
+            self.strain += dstrain
+            added += dstrain
+        overlap = float(max(0.0, -gaps.min())) if gaps.size else 0.0
+        self.jam_close = {"max_gap": float(np.abs(gaps[in_support]).max()), "strain_added": added, "passes": passes,
+                          "overlap": overlap}
+        self.max_overlap = max(self.max_overlap, overlap)
+        if overlap > cfg.overlap_tol:
+            raise EngineError(f"closing the jammed contacts made an overlap of {overlap:.3e} d")
+        normals = r_all[where] / dist_all[where][:, None]
+        N = contact_operator(pairs, normals, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
+        f0, _ = SPDFactor(N).null_vector()
+        f0 = f0 if f0.sum() > 0 else -f0
+        return f0 / np.linalg.norm(f0)
 
     def snapshot_forces(self):
         """(pairs (Nc, 2), f (Nc,)) of the contacts carrying force in the last solve."""

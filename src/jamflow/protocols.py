@@ -114,9 +114,10 @@ def shear_to_jam(sim: Simulation, min_strain: float, max_strain: float, progress
         progress.done()
     attrs = run_stats(sim, time.perf_counter() - t0)
     if jammed:
-        pairs, forces = sim.jammed_forces()
+        pairs, forces = sim.jammed_forces()  # closes the support's contacts: the strain moves by ~1e-7
         jam_strain = sim.strain - start
         attrs.update(jammed_checks(sim, pairs, forces))
+        attrs.update({f"jam_close_{key}": value for key, value in sim.jam_close.items()})
         attrs.update(jammed=True, jam_strain=jam_strain, long_enough=bool(jam_strain >= min_strain),
                      outcome="jammed" if jam_strain >= min_strain else "jammed_early")
     else:
