@@ -40,7 +40,7 @@ def index_slots(slot_keys, sorted_keys, sorted_slots, state):
     """Refresh (sorted_keys, sorted_slots) from slot_keys."""
     occupied = np.flatnonzero(slot_keys >= 0)
     keys = slot_keys[occupied]
-    order = np.argsort(keys)
+    order = np.argsort(keys, kind="mergesort")  # numba's quicksort is quadratic on the nearly sorted keys
     m = occupied.size
     for t in range(m):
         sorted_keys[t] = keys[order[t]]
