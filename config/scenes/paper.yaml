@@ -15,6 +15,12 @@
 # alternating runs, one core, a slow hour) and 9.9 CPU ms per event in the phi = 0.62 flow scaling
 # window: ~3.7 CPU h per unit strain at 0.644, ~18 CPU h per shear-jam run, 600 seeds ~ 11000 CPU
 # hours; flow ~6.3 min per unit strain, ~185 CPU hours.
+# Ninth session's engine (CHOLMOD factor kept current by row changes), alternating with 33b56a5 on
+# a phi = 0.644 state at strain 0.03 (600 events, one core, quiet hour): 12.5-13.4 against
+# 12.5-14.0 CPU ms per event, 5.97e5 events per unit strain (the same trajectory): ~2.1-2.2 CPU h per
+# unit strain in that hour for both engines, so the engine did not change this estimate; at the
+# slow hour's ~3.7 CPU h per unit strain and a mean of ~5 strain units per run, 600 seeds ~ 6000-11000
+# CPU hours (docs/measurements.md).
 # Pruning: ~0.1 s per m (factorisation + shift-invert Lanczos at Nc ~ 3000), ~5 s per state;
 # full spectra (dense eigvalsh, Nc ~ 3000) ~10 s per configuration. Not runnable on 2 cores.
 # Run it on SLURM: snakemake --profile profiles/slurm --config scene=paper
