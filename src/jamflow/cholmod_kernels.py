@@ -54,34 +54,24 @@ def _call_solve2(typingctx, fn, system, a, b, c, d, e, f, g, h):
     return sig, codegen
 
 
-@intrinsic
-def _int64_at(typingctx, address):
-    sig = types.CPointer(types.int64)(types.int64)
+def _pointer_at(item, llvm_item):
+    """An intrinsic: the int64 address -> a numba pointer to ``item`` (for nb.carray)."""
 
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], ir.IntType(64).as_pointer())
+    @intrinsic
+    def at(typingctx, address):
+        sig = types.CPointer(item)(types.int64)
 
-    return sig, codegen
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], llvm_item.as_pointer())
 
+        return sig, codegen
 
-@intrinsic
-def _int32_at(typingctx, address):
-    sig = types.CPointer(types.int32)(types.int64)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], ir.IntType(32).as_pointer())
-
-    return sig, codegen
+    return at
 
 
-@intrinsic
-def _float64_at(typingctx, address):
-    sig = types.CPointer(types.float64)(types.int64)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], ir.DoubleType().as_pointer())
-
-    return sig, codegen
+_int64_at = _pointer_at(types.int64, ir.IntType(64))
+_int32_at = _pointer_at(types.int32, ir.IntType(32))
+_float64_at = _pointer_at(types.float64, ir.DoubleType())
 
 
 @nb.njit(cache=True)
