@@ -158,26 +158,27 @@ def test_smoke_scene_end_to_end(tmp_path):
 
 
 
-def test_stage_sources_cover_what_each_stage_imports():
-    """Editing any module a stage imports (directly or not) must rerun that stage."""
-    import re
+def test_stage_sources_cover_what_each_stage_imports(tmp_path):
+    """Editing any module a stage imports (directly or not, at module level or inside a
+    function) must rerun that stage: checked with the standard library's modulefinder,
+    which reads the bytecode of every function, against workflow_config's own closure."""
+    from modulefinder import ModuleFinder
     from pathlib import Path
 
-    from jamflow.workflow_config import STAGE_SOURCES
+    from jamflow.workflow_config import STAGE_ENTRIES, stage_sources
 
     src = Path(__file__).resolve().parents[1] / "src" / "jamflow"
+    for stage, entries in STAGE_ENTRIES.items():
+        script = tmp_path / f"{stage}.py"
+        script.write_text("".join(f"import jamflow.{name[:-3]}\n" for name in entries))
+        finder = ModuleFinder(path=[str(src.parent)])  # third-party modules are not followed
+        finder.run_script(str(script))
+        found = {name.split(".")[1] + ".py" for name in finder.modules if name.startswith("jamflow.")}
+        listed = {Path(p).name for p in stage_sources(stage, src)}
+        assert found <= listed, f"stage {stage} misses {sorted(found - listed)}"
+    # what the hand-written lists of 33b56a5 missed: forces.py (called by the aggregation) and, for
+    # the runs, a module imported as `from . import x` (sparse_ldl then, the kernels now)
+    assert "forces.py" in {Path(p).name for p in stage_sources("aggregate", src)}
+    assert {"factor_kernels.py", "cholmod_kernels.py"} <= {Path(p).name for p in stage_sources("runs", src)}
 
-    def imported(name, seen):
-        if name in seen:
-            return seen
-        seen.add(name)
-        for dep in re.findall(r"^from \.(\w+) import", (src / name).read_text(), flags=re.M):
-            imported(dep + ".py", seen)
-        return seen
 
-    for stage, files in STAGE_SOURCES.items():
-        needed = set()
-        for name in files:
-            if name != "__init__.py":
-                needed |= imported(name, set())
-        assert needed <= set(files), f"stage {stage} misses {sorted(needed - set(files))}"

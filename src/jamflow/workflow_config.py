@@ -8,6 +8,7 @@ raised as ``ConfigError``.
 """
 from __future__ import annotations
 
+import ast
 import copy
 import hashlib
 import json
@@ -25,18 +26,54 @@ SCENES = Path("config") / "scenes"
 # Densest packings (hexagonal / FCC): a phi above these is impossible for hard particles.
 PHI_MAX = {2: math.pi / (2 * math.sqrt(3)), 3: math.pi / (3 * math.sqrt(2))}
 
-# Source modules each stage imports, directly or not (listed as rule inputs: editing one reruns its
-# stage only; tests/test_workflow.py checks the lists against the imports).
-_CORE = ["__init__.py", "geometry.py", "network.py", "io.py"]
-STAGE_SOURCES = {
-    "runs": _CORE + ["engine.py", "lcp.py", "factor.py", "cholmod.py", "ordering.py", "pair_sets.py", "packing.py",
-             "protocols.py"],
-    "prune": _CORE + ["prune.py", "aggregate.py", "analysis_io.py"],
-    "spectra": _CORE + ["prune.py", "spectra.py", "aggregate.py", "analysis_io.py", "fits.py"],
-    "flow_analysis": _CORE + ["spectra.py", "prune.py", "aggregate.py", "analysis_io.py", "fits.py"],
-    "aggregate": _CORE + ["aggregate.py", "fits.py", "spectra.py", "analysis_io.py", "prune.py"],
-    "figures": _CORE + ["figures.py", "aggregate.py", "analysis_io.py", "prune.py"],
+# The modules whose functions each stage's command calls; the stage's sources (rule inputs: editing
+# one reruns that stage) are their import closure within the package (stage_sources), found by
+# reading every import statement, those inside functions included.
+STAGE_ENTRIES = {
+    "runs": ["protocols.py", "packing.py", "engine.py"],
+    "prune": ["prune.py", "aggregate.py", "analysis_io.py"],
+    "spectra": ["prune.py", "spectra.py", "aggregate.py", "analysis_io.py", "fits.py"],
+    "flow_analysis": ["spectra.py", "prune.py", "aggregate.py", "analysis_io.py", "fits.py"],
+    "aggregate": ["aggregate.py", "fits.py", "spectra.py", "analysis_io.py", "prune.py"],
+    "figures": ["figures.py", "aggregate.py", "analysis_io.py", "prune.py"],
 }
+
+
+def _package_imports(path: Path) -> set[str]:
+    """File names of the package modules that the module at ``path`` imports anywhere in it
+    (``from . import x``, ``from .x import y``, ``import jamflow.x``, ``from jamflow.x import y``)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.ImportFrom):
+            inside = node.level == 1 or (node.level == 0 and (node.module or "").split(".")[0] == "jamflow")
+            if not inside:
+                continue
+            parts = (node.module or "").split(".")
+            module = parts[-1] if node.module and parts != ["jamflow"] else ""
+            if module:
+                found.add(module + ".py")
+            else:  # from . import a, b
+                found.update(alias.name + ".py" for alias in node.names)
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                parts = alias.name.split(".")
+                if parts[0] == "jamflow" and len(parts) > 1:
+                    found.add(parts[1] + ".py")
+    return found
+
+
+def import_closure(names, src_dir) -> list[str]:
+    """The package modules ``names`` (file names) and all they import, directly or not,
+    with ``__init__.py``; sorted file names of the files that exist in src_dir."""
+    src_dir = Path(src_dir)
+    todo, seen = list(names) + ["__init__.py"], set()
+    while todo:
+        name = todo.pop()
+        if name in seen or not (src_dir / name).exists():
+            continue
+        seen.add(name)
+        todo.extend(_package_imports(src_dir / name) - seen)
+    return sorted(seen)
 
 
 class ConfigError(ValueError):
@@ -44,9 +81,8 @@ class ConfigError(ValueError):
 
 
 def stage_sources(stage: str, src_dir) -> list[str]:
-    """Paths of the source files of a stage (only those that exist)."""
-    src_dir = Path(src_dir)
-    return [str(src_dir / name) for name in STAGE_SOURCES[stage] if (src_dir / name).exists()]
+    """Paths of the source files of a stage: the import closure of its STAGE_ENTRIES."""
+    return [str(Path(src_dir) / name) for name in import_closure(STAGE_ENTRIES[stage], src_dir)]
 
 
 def _merge(base: dict, over: dict) -> dict:
