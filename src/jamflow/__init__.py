@@ -1,8 +1,7 @@
 """jamflow: hard-sphere ASM flow near jamming (Lerner, During, Wyart 2012)."""
 import hashlib
 import os
-
-import numba
+import sys
 
 __version__ = "0.1.0"
 
@@ -13,7 +12,7 @@ def _numba_cache_dir() -> str:
     numba checks only the file of a cached function, so a compiled caller in one module
     would keep running an edited compiled callee from another (factor_kernels called by
     lcp, say); one directory per hash of the package's sources makes any edit recompile
-    everything. Under NUMBA_CACHE_DIR when set, else the package's __pycache__."""
+    everything. Under JAMFLOW_NUMBA_CACHE_DIR when set, else the package's __pycache__."""
     here = os.path.dirname(os.path.abspath(__file__))
     digest = hashlib.sha1()
     for name in sorted(os.listdir(here)):
@@ -21,8 +20,14 @@ def _numba_cache_dir() -> str:
             digest.update(name.encode())
             with open(os.path.join(here, name), "rb") as handle:
                 digest.update(handle.read())
-    base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(here, "__pycache__")
+    base = os.environ.get("JAMFLOW_NUMBA_CACHE_DIR") or os.path.join(here, "__pycache__")
     return os.path.join(base, f"numba-{digest.hexdigest()[:16]}")
 
 
-numba.config.CACHE_DIR = _numba_cache_dir()  # read when each cached function is defined
+# numba reads NUMBA_CACHE_DIR when it is imported, config.CACHE_DIR when each cached function is
+# defined: set whichever applies, without importing numba here (the workflow's DAG does not need it)
+_CACHE_DIR = _numba_cache_dir()
+if "numba" in sys.modules:
+    sys.modules["numba"].config.CACHE_DIR = _CACHE_DIR
+else:
+    os.environ["NUMBA_CACHE_DIR"] = _CACHE_DIR
