@@ -221,3 +221,26 @@ def test_a_jammed_state_has_every_contact_of_its_support_closed():
     assert attrs["jam_close_strain_added"] > 1e-7 and attrs["jam_close_passes"] >= 1
     assert attrs["jam_close_overlap"] <= 0.1 * sim.config.gap_tol
     assert attrs["force_balance"] < 1e-12 and attrs["isostatic"] and attrs["min_f0_over_mean"] > 0
+
+
+def test_numba_cache_directory_follows_the_source_tree(tmp_path):
+    # one directory per hash of the package's sources: an edit anywhere recompiles everything
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+    src = Path(__file__).resolve().parents[1] / "src" / "jamflow"
+    copy = tmp_path / "jamflow"
+    shutil.copytree(src, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    probe = "import os, jamflow; print(os.environ['NUMBA_CACHE_DIR'])"
+
+    def cache_dir():
+        out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=tmp_path,
+                             env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(tmp_path)}, timeout=120)
+        assert out.returncode == 0, out.stderr
+        return out.stdout.strip()
+
+    first = cache_dir()
+    assert first.startswith(str(copy / "__pycache__" / "numba-")) and cache_dir() == first
+    (copy / "factor_kernels.py").write_text((copy / "factor_kernels.py").read_text() + "\n# an edit\n")
+    assert cache_dir() != first

@@ -298,3 +298,46 @@ def test_energy_never_increases_along_the_active_set_iteration():
     assert len(energies) > 5 and energies[-1] < energies[0]  # the iterate moves (not reset to zero)
     assert np.all(np.diff(energies) <= 1e-12 * np.abs(energies).max())
     assert res.jammed or res.kkt["min_w"] >= -1e-10
+
+
+def test_spare_slots_are_interleaved_and_a_joining_contact_goes_after_its_neighbours():
+    from jamflow.factor import interleave_spares, spare_slots
+    order = np.random.default_rng(0).permutation(2400)
+    perm = interleave_spares(order, spare_slots(2400))
+    assert np.array_equal(np.sort(perm), np.arange(2400 + 150)) and np.array_equal(perm[perm < 2400], order)
+    spare_positions = np.flatnonzero(perm >= 2400)
+    assert np.diff(spare_positions).max() == 17  # one spare after every 16 contacts
+    # a contact joining the factor takes the first free slot after the last of its neighbours
+    n = 300
+    pairs, normals = random_operator(n_contacts=500, n=n, dim=2, seed=4)
+    N = contact_operator(pairs, normals, n)
+    keys = pairs[:, 0] * n + pairs[:, 1]
+    ref = np.arange(1, 500)  # all but contact 0
+    cache = FactorCache()
+    cache.store(keys[ref], cache.factorise(restrict(N, ref), keys[ref]))
+    every = np.arange(500)
+    assert cache.solve(restrict(N, every), np.ones(500), keys, 1e-12) is not None
+    slots = cache.factor.slots
+    slot_of = {int(k): s for s, k in enumerate(cache.slot_keys) if k >= 0}
+    new_pos = slots.iperm[slot_of[int(keys[0])]]
+    neighbours = restrict(N, every)[:, 0].indices
+    neighbour_pos = [slots.iperm[slot_of[int(keys[b])]] for b in neighbours if b != 0]
+    assert new_pos > max(neighbour_pos)
+    free_between = [p for p in range(max(neighbour_pos) + 1, new_pos) if cache.slot_keys[slots.perm[p]] < 0]
+    assert free_between == []
+    assert cache.refusals()["too many changes"] == 0
+
+
+def test_the_cache_says_why_its_factor_went_stale():
+    n = 300
+    pairs, normals = random_operator(n_contacts=500, n=n, dim=2, seed=2)
+    keys = pairs[:, 0] * n + pairs[:, 1]
+    ref = np.arange(0, 500, 2)
+    cache = FactorCache(refresh_after=1)
+    cache.store(keys[ref], cache.factorise(restrict(contact_operator(pairs, normals, n), ref), keys[ref]))
+    moved = normals + 0.02 * np.random.default_rng(3).normal(size=normals.shape)
+    moved /= np.linalg.norm(moved, axis=1)[:, None]
+    M = restrict(contact_operator(pairs, moved, n), ref)
+    assert cache.solve(M, np.ones(ref.size), keys[ref], 1e-12) is not None  # more than one iteration
+    assert cache.stale and cache.refusals()["CG iterations"] == 1
+    assert cache.solve(M, np.ones(ref.size), keys[ref], 1e-12) is None
