@@ -71,6 +71,10 @@ def test_rowadd_into_an_identity_slot_of_a_2x2_matrix_is_exact():
     np.testing.assert_allclose(fac.solve(np.array([1.0, 0.0])), np.linalg.solve(a, [1.0, 0.0]), rtol=1e-15)
 
 
+def test_the_bundled_library_is_cholmod_3():
+    assert cholmod.version()[0] == 3
+
+
 def test_a_bad_order_is_refused():
     a = _spd(20, 2)
     with pytest.raises(ValueError, match="not a permutation"):

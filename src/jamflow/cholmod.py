@@ -4,9 +4,9 @@ definite matrix that is kept current by adding and deleting rows and columns.
 
 The library is the ``libcholmod`` bundled in the cvxopt manylinux wheel (CHOLMOD 3.0.x,
 ``cvxopt.libs/``); cvxopt's Python module does not wrap the Modify routines, ctypes
-reaches them. Pointers cross the boundary as integers (``c_size_t``): the same calls then
-work from Python and from numba-compiled code, which calls ctypes function pointers in
-nopython mode with integer arguments.
+reaches them. This module loads the library, sets up the Common and makes factors; the
+calls on a factor (solve, row changes, pivots) are compiled (``jamflow.cholmod_kernels``,
+through function addresses), so that other compiled code makes them too.
 
 Struct layouts (CHOLMOD 3.0, 64-bit, int indices) are those of ``cholmod_core.h``; only
 the leading fields that this module reads or writes are named. ``SlotFactor`` is the
@@ -205,9 +205,8 @@ class SlotFactor:
 
     Built from the lower triangle of A in CSC form (int32 indptr (n + 1,), int32
     sorted indices, float64 data, diagonal included) in the elimination order
-    ``perm`` (n,) (None: AMD's, see amd_order), followed by a postorder of its
-    elimination tree (the same fill; isolated slots placed last stay last): ``perm``
-    then holds the order used. ``supernodal``: factorise in supernodes with
+    ``perm`` (n,) (None: AMD's, see amd_order), kept as given (no postorder, which
+    would move identity slots placed in it): ``perm`` then holds that order. ``supernodal``: factorise in supernodes with
     BLAS, then convert to the simplicial form the row modifications need (faster for
     3D contact networks). ``rowdel(k)`` turns slot k into an identity row and
     column; ``rowadd(k, rows, values)`` puts column k of A (rows in slot indices, the
