@@ -27,8 +27,8 @@ from .ordering import ND_GAIN, ContactOrdering
 
 DENSE_LIMIT = 200
 """Sets up to this size are factorised densely (LAPACK Cholesky), larger ones by
-CHOLMOD. At 2D N = 256 (377 active contacts) the sparse path cost 5.4 CPU ms per
-event against 14.3 dense."""
+CHOLMOD. At 2D N = 256 (377 active contacts) the sparse path (then SuperLU) cost 5.4
+CPU ms per event against 14.3 dense; not remeasured with CHOLMOD."""
 
 SINGULAR_SHIFT = 1e-10
 """A sparse matrix whose Cholesky factorisation breaks down (an exactly singular or
