@@ -101,3 +101,14 @@ def test_missing_library_ends_a_command_with_one_error_line(tmp_path):
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("jamflow: error:") and "gone.so" in lines[0]
+
+
+def test_supernodes_postorder_the_order_and_partition_it():
+    from jamflow.cholmod import supernodes
+    a = _spd(200, 5)
+    perm = np.random.default_rng(1).permutation(200)
+    order, starts = supernodes(200, *_lower(a)[:2], perm)
+    assert np.array_equal(np.sort(order), np.arange(200))
+    assert starts[0] == 0 and starts[-1] == 200 and np.all(np.diff(starts) > 0)
+    # a postorder of the elimination tree leaves the fill of the given order
+    assert SlotFactor(200, *_lower(a), perm=order).fill() == SlotFactor(200, *_lower(a), perm=perm).fill()

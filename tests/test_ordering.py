@@ -8,7 +8,7 @@ import scipy.sparse.linalg as spla
 
 from jamflow.benchmarking import saved_state_simulation
 from jamflow.engine import Simulation
-from jamflow.factor import FactorCache, SPDFactor
+from jamflow.factor import FactorCache, SPDFactor, spare_slots
 from jamflow.lcp import restrict
 from jamflow.network import contact_operator
 from jamflow.ordering import ContactOrdering, nested_dissection
@@ -118,7 +118,7 @@ def test_nested_dissection_is_kept_only_where_it_pays():
         cache = FactorCache()
         cache.ordering = ContactOrdering(min_contacts=0)
         fac = cache.factorise(M, keys)
-        amd = SPDFactor(M)
+        amd = SPDFactor(M, spare=spare_slots(M.shape[0]))  # as the cache makes it (postordered, spares)
         assert cache.ordering.pays is expected, (name, fac.fill, amd.fill)
         assert fac.fill <= amd.fill
         assert np.array_equal(fac.order, amd.order) != expected

@@ -50,7 +50,7 @@ _COMMON_NMETHODS = 168  # int nmethods (after the error_handler pointer at 160)
 _COMMON_METHOD0_ORDERING = 184 + 132  # method[0].ordering (method[] at 184, 168 bytes each)
 _COMMON_POSTORDER = 184 + 10 * 168  # int postorder, after method[CHOLMOD_MAXMETHODS + 1]
 # word (8-byte) offsets in cholmod_factor (the rest are in jamflow.cholmod_kernels)
-_FACTOR_MINOR, _FACTOR_PERM = 1, 2
+_FACTOR_MINOR, _FACTOR_PERM, _FACTOR_NSUPER, _FACTOR_SUPER = 1, 2, 13, 18
 # cholmod_sparse: nrow, ncol, nzmax, p, i, nz, x, z (8-byte words), then six ints
 SPARSE_WORDS = 11
 # cholmod_dense: nrow, ncol, nzmax, d, x, z (8-byte words), xtype, dtype (ints)
@@ -189,6 +189,33 @@ def amd_order(n: int, indptr: np.ndarray, indices: np.ndarray) -> np.ndarray:
     if not ok:
         raise CholmodError(f"cholmod_amd failed on a {n}-by-{n} matrix")
     return perm.astype(np.int64)
+
+
+def supernodes(n: int, indptr: np.ndarray, indices: np.ndarray, perm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(order (n,), starts (s + 1,)): the elimination order ``perm`` followed by a postorder
+    of its elimination tree (the same fill) and the first column of each of the s
+    supernodes of CHOLMOD's supernodal analysis in that order (a symbolic analysis of
+    the symmetric matrix whose lower triangle has the CSC pattern (indptr, indices))."""
+    lib = library()
+    common = _start_common(lib, True)
+    common.view(np.int32)[_COMMON_POSTORDER // 4] = 1
+    ptr, idx = np.ascontiguousarray(indptr, dtype=np.int32), np.ascontiguousarray(indices, dtype=np.int32)
+    user = np.ascontiguousarray(perm, dtype=np.int32)
+    a = sparse_struct(n, n, ptr, idx, np.ones(idx.size), -1)
+    handle = np.array([lib.cholmod_analyze_p(a.ctypes.data, user.ctypes.data, 0, 0, common.ctypes.data)],
+                      dtype=np.int64)
+    try:
+        if not handle[0]:
+            raise CholmodError(f"cholmod_analyze_p failed on a {n}-by-{n} matrix")
+        words = _view(int(handle[0]), np.int64, _FACTOR_SUPER + 1)
+        order = _view(int(words[_FACTOR_PERM]), np.int32, n).astype(np.int64)
+        nsuper = int(words[_FACTOR_NSUPER])
+        starts = _view(int(words[_FACTOR_SUPER]), np.int32, nsuper + 1).astype(np.int64)
+    finally:
+        if handle[0]:
+            lib.cholmod_free_factor(handle.ctypes.data, common.ctypes.data)
+        lib.cholmod_finish(common.ctypes.data)
+    return order, starts
 
 
 def _view(address: int, dtype, count: int) -> np.ndarray:

@@ -22,7 +22,7 @@ import scipy.sparse as sp
 from scipy.linalg.lapack import dpotrf, dpotrs
 
 from . import factor_kernels as fk
-from .cholmod import SlotFactor, amd_order
+from .cholmod import SlotFactor, amd_order, supernodes
 from .ordering import ND_GAIN, ContactOrdering
 
 DENSE_LIMIT = 200
@@ -63,22 +63,33 @@ def spare_slots(n: int) -> int:
     return max(32, n // SPARE_EVERY)
 
 
-def interleave_spares(order: np.ndarray, spare: int) -> np.ndarray:
+def interleave_spares(order: np.ndarray, spare: int, starts: np.ndarray | None = None) -> np.ndarray:
     """Elimination order (n + spare,) of n contacts (``order``, rows 0..n-1) and
-    ``spare`` identity slots (rows n..n+spare-1), one spare after every n // spare
-    contacts: a contact that joins takes the first free slot after its neighbours in
-    the order (factor_kernels.follow), where it adds little fill."""
+    ``spare`` identity slots (rows n..n+spare-1), spread through the order: a contact
+    that joins takes the first free slot after its neighbours (factor_kernels.follow),
+    where it adds little fill. With ``starts`` (the first position of each supernode in
+    ``order``, and n) a spare goes at the first supernode boundary after every
+    n // spare contacts, so that no supernode is split; without, after every n // spare
+    contacts. Spares that do not fit go last."""
     order = np.asarray(order, dtype=np.int64)
     n = order.size
     if spare == 0:
         return order
     every = max(1, n // spare)
-    inside = min(spare, n // every)  # the others go last
+    bounds = np.arange(every, n + 1, every) if starts is None else np.asarray(starts[1:], dtype=np.int64)
+    cuts, last = [], 0
+    for bound in bounds:  # positions in order after which a spare goes, at least `every` apart
+        if bound - last >= every and len(cuts) < spare:
+            cuts.append(bound)
+            last = bound
+    cuts = np.array(cuts, dtype=np.int64)
     out = np.empty(n + spare, dtype=np.int64)
     i = np.arange(n)
-    out[i + np.minimum(i // every, inside)] = order
+    out[i + np.searchsorted(cuts, i, side="right")] = order
     s = np.arange(spare)
-    out[np.where(s < inside, (s + 1) * every + s, n + s)] = n + s
+    positions = n + s  # the spares that do not fit, last
+    positions[:cuts.size] = cuts + s[:cuts.size]
+    out[positions] = n + s
     return out
 
 
@@ -115,10 +126,14 @@ class SPDFactor:
         self.spare = int(spare)
         size = self.n + self.spare
         lower = _slot_lower(sp.csc_matrix(matrix), self.spare)
+        active = (lower.indptr[:self.n + 1], lower.indices[:lower.indptr[self.n]])
         if order is None:
-            order = amd_order(self.n, lower.indptr[:self.n + 1], lower.indices[:lower.indptr[self.n]])
-        self.order = np.asarray(order, dtype=np.int64)
-        perm = interleave_spares(self.order, self.spare)
+            order = amd_order(self.n, *active)
+        if self.spare:  # postordered (the same fill, whole supernodes), spares between supernodes
+            self.order, starts = supernodes(self.n, *active, order)
+        else:
+            self.order, starts = np.asarray(order, dtype=np.int64), None
+        perm = interleave_spares(self.order, self.spare, starts)
         fac = SlotFactor(size, lower.indptr, lower.indices, lower.data, perm=perm, supernodal=True)
         if fac.minor < size:  # not positive definite: keep a factor of M + shift for null_vector
             shift = SINGULAR_SHIFT * float(np.abs(lower.diagonal()).max())
