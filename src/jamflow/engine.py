@@ -73,9 +73,10 @@ class EngineConfig:
     below this [d] (only reached when a projection had to be relaxed).
     skin: Verlet skin of the neighbour list [d].
     lcp: tolerances of the contact-force solve.
-    reuse_factor: reuse factorisations across steps as PCG preconditioners
-    (False: a fresh factorisation for every linear solve; same results to
-    the solver tolerance).
+    reuse_factor: keep one factor across solves and steps, changed by a row
+    addition or deletion per contact change, as the CG preconditioner
+    (jamflow.factor.FactorCache; False: a fresh factorisation for every linear
+    solve; the same results to the solver tolerance).
     shear_rate: +1 (gammadot = xi0 = 1, the units) or -1 (the mirror flow
     v_x = -y). Simulation.strain counts elapsed time (it always grows); the box
     strain, which sets the Lees-Edwards offset, moves by shear_rate per unit time.
@@ -247,8 +248,8 @@ class Simulation:
         self.max_overlap = 0.0
         self.projection_fallbacks = 0
         self.step_rejections = 0
-        # one cache shared by the force LCP and the gap projection: their contact sets differ by
-        # a few contacts, which the cache absorbs as low-rank corrections
+        # one factor shared by the force LCP and the gap projection: their contact sets differ by
+        # a few contacts, which the cache follows by row additions and deletions
         self.cache = FactorCache() if config.reuse_factor else None
         self._projection_tol = replace(config.lcp, cg_rtol=PROJECTION_CG_RTOL, backward=np.inf,
                                        cg_atol=PROJECTION_CG_ATOL * PROJECTION_SETTLED * config.gap_tol)
