@@ -114,6 +114,12 @@ def test_flow_samples_have_physical_pressure():
     (["--dim", "2", "--n", "31", "--phi", "0.8"], "even"),
     (["--dim", "2", "--n", "32", "--phi", "0"], "phi"),
     (["--dim", "2", "--n", "32", "--phi", "0.95"], "above what"),
+    (["--dim", "2", "--n", "32", "--phi", "nan"], "not a finite number"),
+    (["--dim", "2", "--n", "32", "--phi", "0.8", "--max-strain", "nan"], "not a finite number"),
+    (["--dim", "2", "--n", "32", "--phi", "0.8", "--max-strain", "inf"], "not a finite number"),
+    (["--dim", "2", "--n", "32", "--phi", "0.8", "--min-strain=-inf"], "not a finite number"),
+    (["--dim", "2", "--n", "abc", "--phi", "0.8"], "invalid int value"),
+    (["--dim", "2", "--n", "32", "--phi", "0.8", "--gap-tol", "1e400"], "not a finite number"),
 ])
 def test_bad_arguments_give_one_clear_line(tmp_path, capsys, args, msg):
     out = tmp_path / "x.h5"

@@ -206,6 +206,11 @@ ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
     ({"engine": {"warp": 9}}, "warp"),
     ({"spectra": {"omega_grid": {"lo": 2.0, "hi": 1.0}}}, "omega_grid"),
     ({"fits": {"theta_window": [0.5, 0.1]}}, "theta_window"),
+    # a schema's bounds let NaN through (every comparison with it is false): refused before validation
+    ({"flow": {"ensembles": [{"dim": 2, "n": 32, "phi": float("nan"), "seeds": [1]}]}}, "not a finite number"),
+    ({"shear_jam": {"max_strain": float("inf")}}, "shear_jam.max_strain = inf"),
+    ({"engine": {"gap_tol": float("nan")}}, "engine.gap_tol = nan"),
+    ({"flow": {"sample_every": float("-inf")}}, "not a finite number"),
 ])
 def test_scene_fuzz_gives_one_line(override, needle):
     with pytest.raises(ConfigError) as exc:

@@ -102,12 +102,13 @@ def test_m_ladder():
 
 
 def test_cli_precision_bad_system_is_one_line(tmp_path, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["precision", "--system", "2,32", "--seeds", "1", "--out", str(tmp_path / "a.csv"),
-              "--md", str(tmp_path / "a.md")])
-    assert exc.value.code == 2
+    # a malformed --system is an argument error, an odd N a physical one: both one line, status 2
+    assert main(["precision", "--system", "2,32", "--seeds", "1", "--out", str(tmp_path / "a.csv"),
+                 "--md", str(tmp_path / "a.md")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("jamflow: error: precision: argument --system")
     assert main(["precision", "--system", "2,33,0.8", "--seeds", "1", "--out", str(tmp_path / "a.csv"),
                  "--md", str(tmp_path / "a.md")]) == 2
     err = capsys.readouterr().err
-    assert err.strip().splitlines()[-1].startswith("jamflow: error:") and "even" in err
+    assert err.count("\n") == 1 and err.startswith("jamflow: error:") and "even" in err
     assert list(tmp_path.iterdir()) == []

@@ -6,6 +6,7 @@ the code detects) ends with one line ``jamflow: error: ...`` and exit code 2.
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -16,6 +17,17 @@ from .engine import EngineError
 from .geometry import GeometryError
 from .io import StateFileError
 from .lcp import LCPError
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite float (NaN and infinities are refused in one line)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
 
 EXPECTED_ERRORS = (StateFileError, GeometryError, ValueError, EngineError, LCPError, CholmodUnavailable, CholmodError)
 
@@ -96,18 +108,18 @@ def _cmd_flow(args) -> int:
 def _add_run_arguments(p) -> None:
     p.add_argument("--dim", type=int, required=True, choices=(2, 3), help="dimension D")
     p.add_argument("--n", type=int, required=True, help="number of particles (even)")
-    p.add_argument("--phi", type=float, required=True, help="packing fraction")
+    p.add_argument("--phi", type=finite_float, required=True, help="packing fraction")
     p.add_argument("--seed", type=int, required=True, help="random seed of the isotropic start")
     p.add_argument("--out", required=True, help="output state file (.h5)")
     from .engine import EngineConfig as E  # defaults live in one place
 
-    p.add_argument("--max-strain-step", type=float, default=E.max_strain_step,
+    p.add_argument("--max-strain-step", type=finite_float, default=E.max_strain_step,
                    help=f"cap on one step's strain (default {E.max_strain_step:g})")
-    p.add_argument("--max-displacement", type=float, default=E.max_displacement,
+    p.add_argument("--max-displacement", type=finite_float, default=E.max_displacement,
                    help=f"cap on one step's largest relative displacement [d] (default {E.max_displacement:g})")
-    p.add_argument("--gap-tol", type=float, default=E.gap_tol,
+    p.add_argument("--gap-tol", type=finite_float, default=E.gap_tol,
                    help=f"gap below which a pair is in contact [d] (default {E.gap_tol:g})")
-    p.add_argument("--overlap-tol", type=float, default=E.overlap_tol,
+    p.add_argument("--overlap-tol", type=finite_float, default=E.overlap_tol,
                    help=f"overlap that aborts the run [d] (default {E.overlap_tol:g})")
 
 
@@ -156,8 +168,8 @@ def _add_analysis_parsers(sub) -> None:
     p.add_argument("--m", default="", help="comma-separated m grid (default: 0..m-dense, then log-spaced)")
     p.add_argument("--m-dense", type=int, default=20, help="every m up to this (default 20)")
     p.add_argument("--n-log", type=int, default=25, help="log-spaced m values above m-dense (default 25)")
-    p.add_argument("--delta-z-max", type=float, default=1.0, help="largest delta z of the grid (default 1)")
-    p.add_argument("--singular-tol", type=float, default=1e-12, help="omega_min^2 / lambda_max below which N is singular")
+    p.add_argument("--delta-z-max", type=finite_float, default=1.0, help="largest delta z of the grid (default 1)")
+    p.add_argument("--singular-tol", type=finite_float, default=1e-12, help="omega_min^2 / lambda_max below which N is singular")
     p.add_argument("--no-warm-start", action="store_true", help="do not warm-start Lanczos from the previous m")
     p.set_defaults(func=_cmd_prune)
     p = sub.add_parser("flow-analysis", help="per-snapshot p, z, delta z, omega_min of a flow file")
@@ -165,7 +177,7 @@ def _add_analysis_parsers(sub) -> None:
     p.add_argument("--out", required=True, help="CSV table, one row per sample")
     p.add_argument("--spectra-out", help="HDF5 file with full spectra every --spectra-every samples")
     p.add_argument("--spectra-every", type=int, default=0, help="full spectrum every k-th sample (0: none)")
-    p.add_argument("--force-tol", type=float, default=1e-12, help="contacts with f <= tol * max f do not bear force")
+    p.add_argument("--force-tol", type=finite_float, default=1e-12, help="contacts with f <= tol * max f do not bear force")
     p.set_defaults(func=_cmd_flow_analysis)
 
 
@@ -219,8 +231,16 @@ def _add_workflow_parsers(sub) -> None:
     add_workflow_parser(sub)
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse with its errors as one ``jamflow: error:`` line and exit status 2 (no usage)."""
+
+    def error(self, message):
+        print(f"jamflow: error: {self.prog.split()[-1]}: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="jamflow", description=__doc__.splitlines()[0])
+    parser = _OneLineParser(prog="jamflow", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("inspect", help="print N, D, phi, strain, Nc, N', z, z_c, p, mu, overlap of a state file")
     p.add_argument("file")
@@ -228,14 +248,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_inspect)
     p = sub.add_parser("shear-jam", help="shear an isotropic packing until it shear-jams (or max strain)")
     _add_run_arguments(p)
-    p.add_argument("--min-strain", type=float, default=2.0, help="jams before this strain are flagged (paper: 2)")
-    p.add_argument("--max-strain", type=float, default=20.0, help="give up (unjammed) after this strain")
+    p.add_argument("--min-strain", type=finite_float, default=2.0, help="jams before this strain are flagged (paper: 2)")
+    p.add_argument("--max-strain", type=finite_float, default=20.0, help="give up (unjammed) after this strain")
     p.set_defaults(func=_cmd_shear_jam)
     p = sub.add_parser("flow", help="steady shear flow below jamming, snapshots every --sample-every")
     _add_run_arguments(p)
-    p.add_argument("--strain", type=float, required=True, help="sampled strain after the transient")
-    p.add_argument("--transient", type=float, default=1.0, help="strain discarded first (default 1)")
-    p.add_argument("--sample-every", type=float, required=True, help="strain between snapshots")
+    p.add_argument("--strain", type=finite_float, required=True, help="sampled strain after the transient")
+    p.add_argument("--transient", type=finite_float, default=1.0, help="strain discarded first (default 1)")
+    p.add_argument("--sample-every", type=finite_float, required=True, help="strain between snapshots")
     p.set_defaults(func=_cmd_flow)
     _add_analysis_parsers(sub)
     _add_precision_parser(sub)
@@ -264,7 +284,10 @@ def _sigterm_in(exc: BaseException | None) -> bool:
 
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # a bad argument (one line printed) or --help
+        return int(exc.code or 0)
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _exit_on_sigterm) if main_thread else None
     try:

@@ -163,12 +163,26 @@ def load_scene(config: dict, root, scene: str | None = None) -> dict:
     schema_path = root / SCHEMA
     schema = yaml.safe_load(schema_path.read_text())
     source = str(path.relative_to(root)) + (" + config overrides" if overrides else "")
+    _finite_numbers(cfg, source)  # a schema's bounds let NaN through (every comparison is false)
     try:
         validate(cfg, str(schema_path), set_default=True)
     except Exception:
         raise ConfigError(_one_line(cfg, schema, source)) from None
     _physical_checks(cfg, source)
     return cfg
+
+
+def _finite_numbers(value, source: str, where: str = "") -> None:
+    """Raise ConfigError (one line) at the first float anywhere in ``value`` (nested dicts
+    and lists) that is NaN or infinite."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{source}: {where or 'value'} = {value} is not a finite number")
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _finite_numbers(item, source, f"{where}.{key}" if where else str(key))
+    elif isinstance(value, (list, tuple)):
+        for k, item in enumerate(value):
+            _finite_numbers(item, source, f"{where}[{k}]")
 
 
 def seed_list(spec) -> list[int]:
