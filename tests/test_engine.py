@@ -129,6 +129,14 @@ def test_bad_arguments_give_one_clear_line(tmp_path, capsys, args, msg):
     assert not out.exists()
 
 
+def test_a_flow_with_too_many_snapshots_is_refused_before_it_runs(tmp_path, capsys):
+    out = tmp_path / "flow.h5"
+    assert main(["flow", "--dim", "2", "--n", "16", "--phi", "0.6", "--seed", "1", "--strain", "1",
+                 "--transient", "0", "--sample-every", "1e-20", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "snapshots" in err and not out.exists()
+
+
 def test_an_unjammed_run_reports_the_strain_it_gave_up_at(tmp_path, capsys):
     out = tmp_path / "x.h5"
     assert main(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.6", "--seed", "1", "--max-strain", "0.002",

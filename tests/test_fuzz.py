@@ -211,6 +211,9 @@ ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
     ({"shear_jam": {"max_strain": float("inf")}}, "shear_jam.max_strain = inf"),
     ({"engine": {"gap_tol": float("nan")}}, "engine.gap_tol = nan"),
     ({"flow": {"sample_every": float("-inf")}}, "not a finite number"),
+    # resource bounds: refused before the DAG is built
+    ({"shear_jam": {"ensembles": [{"dim": 2, "n": 32, "phi": 0.8, "seeds": {"first": 1, "count": 1000000}}]}},
+     "more than 100000 runs"),
 ])
 def test_scene_fuzz_gives_one_line(override, needle):
     with pytest.raises(ConfigError) as exc:

@@ -90,8 +90,9 @@ def _cmd_shear_jam(args) -> int:
 
 def _cmd_flow(args) -> int:
     from .io import write_states
-    from .protocols import TIMESERIES_COLUMNS, Progress, sample_flow
+    from .protocols import TIMESERIES_COLUMNS, Progress, check_flow_request, sample_flow
 
+    check_flow_request(args.strain, args.transient, args.sample_every)  # before the packing is built
     sim, phi = _start(args)
     samples, attrs, series = sample_flow(sim, args.strain, args.transient, args.sample_every,
                                          Progress(f"flow seed {args.seed}"))

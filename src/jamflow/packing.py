@@ -48,12 +48,20 @@ def box_for(radii: np.ndarray, dim: int, phi: float) -> Box:
     return Box(np.full(dim, side), 0.0)
 
 
+MAX_PARTICLES = 200_000
+"""Largest N a run accepts (100x the largest measured, 3D N = 2000): above it the
+neighbour list and the contact operator outgrow a workstation, and a typo such as
+N = 1e9 would allocate until killed."""
+
+
 def validate_request(dim: int, n: int, phi: float) -> None:
-    """One clear error for impossible parameters."""
+    """One clear error for impossible parameters (before anything is allocated)."""
     if dim not in (2, 3):
         raise PackingError(f"dimension must be 2 or 3, got {dim}")
     if n < 2 or n % 2:
         raise PackingError(f"N must be even and >= 2 (half small, half large), got {n}")
+    if n > MAX_PARTICLES:
+        raise PackingError(f"N = {n} is above the {MAX_PARTICLES} particles a run accepts")
     if not (0.0 < phi < 1.0):
         raise PackingError(f"phi must lie in (0, 1), got {phi}")
 

@@ -128,14 +128,28 @@ def shear_to_jam(sim: Simulation, min_strain: float, max_strain: float, progress
     return state, attrs, record.table()
 
 
+MAX_SAMPLES = 100_000
+"""Most snapshots one flow run keeps (each holds positions and contact forces: ~0.1 MB
+at N = 1000); it also keeps the sampling step far above the float spacing of the strain."""
+
+
+def check_flow_request(strain: float, transient: float, sample_every: float) -> None:
+    """ValueError (one line) unless strain > 0, transient >= 0, sample_every > 0 and
+    at most MAX_SAMPLES snapshots: callers check before building the packing."""
+    if not (sample_every > 0 and strain > 0 and transient >= 0):
+        raise ValueError("flow needs strain > 0, transient >= 0 and sample_every > 0")
+    if strain / sample_every > MAX_SAMPLES:
+        raise ValueError(f"flow: strain / sample_every = {strain / sample_every:.3g} snapshots, above the "
+                         f"{MAX_SAMPLES} a run keeps; raise sample_every")
+
+
 def sample_flow(sim: Simulation, strain: float, transient: float, sample_every: float,
                 progress: Progress | None = None, record_every: int = 50) -> tuple[list[State], dict, np.ndarray]:
     """Shear for ``transient + strain``, saving a snapshot every ``sample_every``
     after the transient. Each snapshot has the LCP forces (contacts with f > 0)
     and attrs p, z, delta_z, mu, sigma, strain. Stops early, flagged, if the
     system shear-jams."""
-    if sample_every <= 0 or strain <= 0 or transient < 0:
-        raise ValueError("flow needs strain > 0, transient >= 0 and sample_every > 0")
+    check_flow_request(strain, transient, sample_every)
     record = RunRecord()
     samples = []
     start = sim.strain

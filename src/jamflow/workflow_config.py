@@ -113,6 +113,11 @@ def _one_line(cfg: dict, schema: dict, source: str) -> str:
     return f"{source}: {_where(best)}: {best.message}"
 
 
+MAX_RUNS = 100_000
+"""Most shear-jam and flow runs a scene may ask for (the paper scene has ~800): a larger
+count is refused before Snakemake builds its DAG."""
+
+
 def _physical_checks(cfg: dict, source: str) -> None:
     def fail(msg):
         raise ConfigError(f"{source}: {msg}")
@@ -136,6 +141,12 @@ def _physical_checks(cfg: dict, source: str) -> None:
             fail(f"fits/{name}: [{lo}, {hi}] is empty")
     if cfg["flow"]["sample_every"] > cfg["flow"]["strain"]:
         fail("flow: sample_every exceeds the sampled strain (no sample would be taken)")
+    runs = 0
+    for where, ens, phis in ensembles:
+        spec = ens["seeds"]
+        runs += len(phis) * (int(spec["count"]) if isinstance(spec, dict) else len(spec))
+        if runs > MAX_RUNS:
+            fail(f"{where}: the scene asks for more than {MAX_RUNS} runs")
 
 
 def load_scene(config: dict, root, scene: str | None = None) -> dict:
