@@ -135,9 +135,13 @@ at N = 1000); it also keeps the sampling step far above the float spacing of the
 
 def check_flow_request(strain: float, transient: float, sample_every: float) -> None:
     """ValueError (one line) unless strain > 0, transient >= 0, sample_every > 0 and
-    at most MAX_SAMPLES snapshots: callers check before building the packing."""
+    >= 1e-9 of the final strain, and at most MAX_SAMPLES snapshots: callers check
+    before building the packing."""
     if not (sample_every > 0 and strain > 0 and transient >= 0):
         raise ValueError("flow needs strain > 0, transient >= 0 and sample_every > 0")
+    if sample_every < 1e-9 * max(1.0, transient + strain):
+        raise ValueError(f"flow: sample_every = {sample_every:g} is below 1e-9 of the strain it samples to "
+                         "(the strain's float spacing would stall the sampling)")
     if strain / sample_every > MAX_SAMPLES:
         raise ValueError(f"flow: strain / sample_every = {strain / sample_every:.3g} snapshots, above the "
                          f"{MAX_SAMPLES} a run keeps; raise sample_every")
