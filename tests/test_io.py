@@ -79,3 +79,42 @@ def test_cli_inspect(tmp_path, capsys):
     assert main(["inspect", str(tmp_path / "bad.h5")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("jamflow: error:")
+
+
+def test_outputs_never_replace_an_input_a_device_or_each_other(tmp_path, capsys):
+    # prune X --out X used to exit 0 having replaced its own input; a FIFO stands in for a device
+    import os
+    from jamflow.cli import main
+    from jamflow.io import atomic_write, check_outputs
+    state = tmp_path / "run.h5"
+    assert main(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.84", "--seed", "1", "--min-strain", "0",
+                 "--max-strain", "1", "--out", str(state)]) == 0
+    before = state.read_bytes()
+    capsys.readouterr()
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    cases = [(["prune", str(state), "--out", str(state)], "same file as an input"),
+             (["prune", str(state), "--out", str(tmp_path / "a.csv"), "--spectra-out", str(tmp_path / "a.csv")],
+              "same file as another output"),
+             (["flow-analysis", str(state), "--out", str(tmp_path / "b.csv"), "--spectra-out", str(state)],
+              "same file as an input"),
+             (["prune", str(state), "--out", str(fifo)], "not a regular file"),
+             (["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.8", "--seed", "1", "--out", str(tmp_path)],
+              "not a regular file")]
+    for argv, needle in cases:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and needle in err, (argv, err)
+    assert state.read_bytes() == before and fifo.exists() and not fifo.is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe", "run.h5"]
+    # a hard link is the same file too
+    os.link(state, tmp_path / "link.h5")
+    with pytest.raises(ValueError, match="same file"):
+        check_outputs([tmp_path / "link.h5"], [str(state)])
+    # the mode of a written file follows the umask, not mkstemp's 0600
+    old = os.umask(0o022)
+    try:
+        out = atomic_write(tmp_path / "m.txt", lambda tmp: open(tmp, "w").write("x"))
+    finally:
+        os.umask(old)
+    assert (out.stat().st_mode & 0o777) == 0o644

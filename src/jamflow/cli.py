@@ -58,8 +58,10 @@ def _engine_config(args):
 def _start(args):
     """Isotropic start and a Simulation from the common run arguments."""
     from .engine import Simulation
+    from .io import check_outputs
     from .packing import isotropic_packing
 
+    check_outputs([args.out])  # before the run, not after it
     x, radii, box, phi = isotropic_packing(args.dim, args.n, args.phi, args.seed)
     return Simulation(x, radii, box, _engine_config(args)), phi
 
@@ -133,8 +135,9 @@ def _cmd_prune(args) -> int:
 
     from .analysis_io import provenance, write_outputs
     from .prune import default_m_grid, jammed_network, prune_file
-    from .io import read_state
+    from .io import check_outputs, read_state
 
+    check_outputs([args.out, args.spectra_out], [args.file])
     _, state = read_state(args.file)
     jn = jammed_network(state)
     grid = _int_list(args.m) or default_m_grid(jn.f0.size, jn.n_prime, args.m_dense, args.n_log, args.delta_z_max)
@@ -151,7 +154,9 @@ def _cmd_prune(args) -> int:
 
 def _cmd_flow_analysis(args) -> int:
     from .analysis_io import flow_analysis, provenance, write_outputs
+    from .io import check_outputs
 
+    check_outputs([args.out, args.spectra_out], [args.file])
     params = {"spectra_every": args.spectra_every, "force_tol": args.force_tol}
     table, spectra = flow_analysis(args.file, args.spectra_every, args.force_tol)
     meta = provenance(args.file, params)

@@ -79,22 +79,49 @@ def _write_group(group: h5py.Group, state: State) -> None:
     contacts.create_dataset("forces", data=np.asarray(state.forces, dtype=np.float64).ravel())
 
 
+def check_outputs(outputs, inputs=()) -> None:
+    """Refuse, with one ValueError line, output paths (None entries skipped) that name an
+    input file or the same file as another output, or that exist as something other
+    than a regular file (a directory, a device, a FIFO): checked before any work, so
+    that no command replaces its own input or a device node."""
+    outputs = [str(o) for o in outputs if o is not None]
+    for k, out in enumerate(outputs):
+        if os.path.lexists(out) and not os.path.isfile(out):
+            raise ValueError(f"output {out} exists and is not a regular file")
+        for other in list(inputs) + outputs[:k]:
+            same = os.path.realpath(out) == os.path.realpath(other) or (
+                os.path.exists(out) and os.path.exists(other) and os.path.samefile(out, other))
+            if same:
+                what = "an input" if other in inputs else "another output"
+                raise ValueError(f"output {out} is the same file as {what} ({other})")
+
+
 def atomic_write(path, write) -> Path:
     """Create ``path`` atomically: ``write(tmp)`` fills a temporary file in the
-    same directory, which is then renamed to ``path``. On any failure the
-    temporary file is removed and nothing appears under ``path``."""
+    same directory, which is then renamed to ``path`` with the mode a new file gets
+    under the umask. On any failure the temporary file is removed and nothing appears
+    under ``path``; an existing ``path`` that is not a regular file is refused."""
     path = Path(path)
+    check_outputs([path])
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
         write(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would survive the rename
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
     return path
+
+
+def _umask() -> int:
+    """The process umask (read by setting it and setting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def write_states(path, header: dict, state: State | None = None, samples: list[State] | None = None,
