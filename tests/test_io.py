@@ -118,3 +118,24 @@ def test_outputs_never_replace_an_input_a_device_or_each_other(tmp_path, capsys)
     finally:
         os.umask(old)
     assert (out.stat().st_mode & 0o777) == 0o644
+
+
+def test_a_write_removes_the_temporaries_of_dead_writers_only(tmp_path):
+    # a SIGKILL mid-write leaves .<name>.<host>.<pid>.*.tmp behind; the next write of the same file
+    # removes it if that process is gone, and leaves a live writer's (and other names') alone
+    import os
+    import socket
+    import subprocess
+    import sys
+    from jamflow.io import atomic_write
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    dead_pid = int(dead.stdout)
+    host = socket.gethostname()
+    orphan = tmp_path / f".out.txt.{host}.{dead_pid}.abc.tmp"
+    live = tmp_path / f".out.txt.{host}.{os.getppid()}.def.tmp"
+    other = tmp_path / f".other.txt.{host}.{dead_pid}.ghi.tmp"
+    for p in (orphan, live, other):
+        p.write_text("partial")
+    atomic_write(tmp_path / "out.txt", lambda tmp: open(tmp, "w").write("done"))
+    assert not orphan.exists() and live.exists() and other.exists()
+    assert (tmp_path / "out.txt").read_text() == "done"

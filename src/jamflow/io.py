@@ -14,7 +14,9 @@ format and the shapes and raise StateFileError with one clear line.
 """
 from __future__ import annotations
 
+import glob
 import os
+import socket
 import tempfile
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -104,7 +106,8 @@ def atomic_write(path, write) -> Path:
     path = Path(path)
     check_outputs([path])
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    _remove_orphans(path)
+    fd, tmp = tempfile.mkstemp(prefix=f"{_temporary_prefix(path)}{os.getpid()}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
         write(tmp)
@@ -115,6 +118,28 @@ def atomic_write(path, write) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def _temporary_prefix(path: Path) -> str:
+    """Start of the names of atomic_write's temporaries for ``path`` on this host; the
+    writer's PID follows, so that a later write can tell an orphan from a live one."""
+    return f".{path.name}.{socket.gethostname()}."
+
+
+def _remove_orphans(path: Path) -> None:
+    """Remove temporaries for ``path`` left by writers on this host that no longer run
+    (killed by SIGKILL mid-write); those of live processes and of other hosts stay."""
+    prefix = _temporary_prefix(path)
+    for tmp in path.parent.glob(glob.escape(prefix) + "*.tmp"):
+        pid = tmp.name[len(prefix):].split(".", 1)[0]
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            tmp.unlink(missing_ok=True)
+        except PermissionError:  # alive, another user's
+            pass
 
 
 def _umask() -> int:
