@@ -139,3 +139,28 @@ def test_a_write_removes_the_temporaries_of_dead_writers_only(tmp_path):
     atomic_write(tmp_path / "out.txt", lambda tmp: open(tmp, "w").write("done"))
     assert not orphan.exists() and live.exists() and other.exists()
     assert (tmp_path / "out.txt").read_text() == "done"
+
+
+def test_an_output_that_cannot_be_written_is_refused_before_the_run(tmp_path, capsys, monkeypatch):
+    import os
+    import jamflow.packing
+    from jamflow.cli import main
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("the run started before its output path was checked")
+
+    monkeypatch.setattr(jamflow.packing, "isotropic_packing", no_run)
+    regular = tmp_path / "plain"
+    regular.write_text("x")
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    os.chmod(locked, 0o500)
+    cases = [(regular / "run.h5", "is not a directory"), (tmp_path / ("n" * 250 + ".h5"), "name is too long")]
+    if os.geteuid() != 0:  # root writes anywhere
+        cases.append((locked / "run.h5", "not writable"))
+    for out, needle in cases:
+        assert main(["shear-jam", "--dim", "2", "--n", "32", "--phi", "0.8", "--seed", "1", "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and needle in err, err
+    os.chmod(locked, 0o700)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["locked", "plain"]

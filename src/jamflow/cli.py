@@ -29,7 +29,8 @@ def finite_float(text: str) -> float:
     return value
 
 
-EXPECTED_ERRORS = (StateFileError, GeometryError, ValueError, EngineError, LCPError, CholmodUnavailable, CholmodError)
+EXPECTED_ERRORS = (StateFileError, GeometryError, ValueError, EngineError, LCPError, CholmodUnavailable, CholmodError,
+                   OSError)  # a file that cannot be read or written (after check_outputs' checks) is one line too
 
 
 def _cmd_inspect(args) -> int:

@@ -90,12 +90,33 @@ def check_outputs(outputs, inputs=()) -> None:
     for k, out in enumerate(outputs):
         if os.path.lexists(out) and not os.path.isfile(out):
             raise ValueError(f"output {out} exists and is not a regular file")
+        _check_writable(Path(out))
         for other in list(inputs) + outputs[:k]:
             same = os.path.realpath(out) == os.path.realpath(other) or (
                 os.path.exists(out) and os.path.exists(other) and os.path.samefile(out, other))
             if same:
                 what = "an input" if other in inputs else "another output"
                 raise ValueError(f"output {out} is the same file as {what} ({other})")
+
+
+NAME_MAX = 255
+"""Longest file name most file systems take (the temporary's name is longer than the output's)."""
+
+
+def _check_writable(path: Path) -> None:
+    """ValueError (one line) unless ``path`` can be created: its nearest existing
+    ancestor is a writable directory and its temporary's name fits in NAME_MAX."""
+    temporary = f"{_temporary_prefix(path)}{os.getpid()}.xxxxxxxx.tmp"
+    if len(temporary) > NAME_MAX:
+        raise ValueError(f"output {path}: its name is too long ({len(path.name)} characters; at most "
+                         f"{len(path.name) - len(temporary) + NAME_MAX} here)")
+    ancestor = path.parent.absolute()
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ValueError(f"output {path}: {ancestor} is not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise ValueError(f"output {path}: {ancestor} is not writable")
 
 
 def atomic_write(path, write) -> Path:
