@@ -164,3 +164,20 @@ def test_an_output_that_cannot_be_written_is_refused_before_the_run(tmp_path, ca
         assert err.count("\n") == 1 and needle in err, err
     os.chmod(locked, 0o700)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["locked", "plain"]
+
+
+def test_the_outputs_of_one_command_appear_together_or_not_at_all(tmp_path):
+    # prune --spectra-out to an unwritable place used to leave the CSV at --out
+    from jamflow.io import atomic_write_all
+
+    def fails(tmp):
+        open(tmp, "w").write("half")
+        raise OSError("disk full")
+
+    with pytest.raises(OSError, match="disk full"):
+        atomic_write_all([(tmp_path / "a.csv", lambda tmp: open(tmp, "w").write("table")), (tmp_path / "b.h5", fails)])
+    assert list(tmp_path.iterdir()) == []
+    paths = atomic_write_all([(tmp_path / "a.csv", lambda tmp: open(tmp, "w").write("table")),
+                              (tmp_path / "b.h5", lambda tmp: open(tmp, "w").write("spectra"))])
+    assert [p.read_text() for p in paths] == ["table", "spectra"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv", "b.h5"]

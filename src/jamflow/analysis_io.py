@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from . import __version__
-from .io import StateFileError, atomic_write, read_header, read_samples
+from .io import StateFileError, atomic_write, atomic_write_all, read_header, read_samples
 from .network import build_network, coordination, stress
 from .prune import SINGULAR_TOL, analyze_operator
 
@@ -42,12 +42,16 @@ def provenance(inputs, params: dict) -> dict:
 
 def write_csv(path, table: pd.DataFrame, meta: dict) -> Path:
     """Atomically write ``table`` as CSV preceded by ``# key: value`` lines."""
+    return atomic_write(path, _csv_writer(table, meta))
+
+
+def _csv_writer(table: pd.DataFrame, meta: dict):
     def write(tmp):
         with open(tmp, "w") as fh:
             for key, value in meta.items():
                 fh.write(f"# {key}: {str(value).replace(chr(10), ' ')}\n")
             table.to_csv(fh, index=False, float_format="%.17g")
-    return atomic_write(path, write)
+    return write
 
 
 def read_csv_meta(path) -> tuple[pd.DataFrame, dict]:
@@ -63,9 +67,14 @@ def read_csv_meta(path) -> tuple[pd.DataFrame, dict]:
 
 
 def write_spectra(path, spectra: dict, meta: dict, table: pd.DataFrame | None = None) -> Path:
-    """Atomically write /spectra/<key> eigenvalue arrays (ascending, eigenvalues of
-    N) with root attrs ``meta``; each dataset gets the table row's p, delta_z,
-    omega_min2 as attrs when ``table`` (indexed by the same keys) is given."""
+    """Atomically write a spectra file (see _spectra_writer)."""
+    return atomic_write(path, _spectra_writer(spectra, meta, table))
+
+
+def _spectra_writer(spectra: dict, meta: dict, table: pd.DataFrame | None):
+    """The writer of a spectra file: /spectra/<key> eigenvalue arrays (ascending,
+    eigenvalues of N) with root attrs ``meta``; each dataset gets the table row's p,
+    delta_z, omega_min2 as attrs when ``table`` (indexed by the same keys) is given."""
     def write(tmp):
         with h5py.File(tmp, "w") as h5:
             h5.attrs["format"] = "jamflow-spectra/1"
@@ -78,14 +87,16 @@ def write_spectra(path, spectra: dict, meta: dict, table: pd.DataFrame | None = 
                     for col in ("p", "delta_z", "omega_min2", "singular"):
                         if col in table.columns:
                             ds.attrs[col] = table.loc[key, col]
-    return atomic_write(path, write)
+    return write
 
 
 def write_outputs(out, spectra_out, table: pd.DataFrame, spectra: dict, meta: dict, key_col: str) -> None:
-    """The CSV table, and the spectra file when ``spectra_out`` is given (keyed by ``key_col``)."""
-    write_csv(out, table, meta)
+    """The CSV table, and the spectra file when ``spectra_out`` is given (keyed by
+    ``key_col``): both appear, or neither (atomic_write_all)."""
+    items = [(out, _csv_writer(table, meta))]
     if spectra_out:
-        write_spectra(spectra_out, spectra, meta, table.set_index(key_col))
+        items.append((spectra_out, _spectra_writer(spectra, meta, table.set_index(key_col))))
+    atomic_write_all(items)
 
 
 def flow_analysis(path, spectra_every: int = 0, force_tol: float = 1e-12,

@@ -124,21 +124,38 @@ def atomic_write(path, write) -> Path:
     same directory, which is then renamed to ``path`` with the mode a new file gets
     under the umask. On any failure the temporary file is removed and nothing appears
     under ``path``; an existing ``path`` that is not a regular file is refused."""
-    path = Path(path)
-    check_outputs([path])
-    path.parent.mkdir(parents=True, exist_ok=True)
-    _remove_orphans(path)
-    fd, tmp = tempfile.mkstemp(prefix=f"{_temporary_prefix(path)}{os.getpid()}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    return atomic_write_all([(path, write)])[0]
+
+
+def atomic_write_all(items) -> list[Path]:
+    """The outputs of one command, together or not at all: ``items`` (path, write)
+    pairs are all written to temporaries first (as in atomic_write); only when every
+    write succeeded are they renamed, and if a rename fails the outputs already renamed
+    are removed again. Returns the paths."""
+    paths = [Path(path) for path, _ in items]
+    check_outputs(paths)
+    temporaries, placed = [], []
     try:
-        write(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would survive the rename
-        os.replace(tmp, path)
+        for path, (_, write) in zip(paths, items):
+            path.parent.mkdir(parents=True, exist_ok=True)
+            _remove_orphans(path)
+            fd, tmp = tempfile.mkstemp(prefix=f"{_temporary_prefix(path)}{os.getpid()}.", suffix=".tmp",
+                                       dir=path.parent)
+            os.close(fd)
+            temporaries.append(tmp)
+            write(tmp)
+            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would survive the rename
+        for path, tmp in zip(paths, temporaries):
+            os.replace(tmp, path)
+            placed.append(path)
     except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        for tmp in temporaries:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        for path in placed:
+            path.unlink(missing_ok=True)
         raise
-    return path
+    return paths
 
 
 def _temporary_prefix(path: Path) -> str:
