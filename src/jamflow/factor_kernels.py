@@ -1,9 +1,10 @@
 """Compiled kernels of ``jamflow.factor.FactorCache``: following a contact set by row
 changes of the CHOLMOD factor, and the CG solve it preconditions.
 
-The cache is passed as ``(h, state, slot_keys, sorted_keys, sorted_slots)``: h the
-factor's handle (jamflow.cholmod_kernels), state int64 (STATE_SIZE,) its flags and
-counters (indices below), slot_keys int64 (S,) the contact key of each slot (-1: an
+The cache is passed as ``(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys,
+sorted_slots)`` (FactorCache.kernel_args): h the factor's handle
+(jamflow.cholmod_kernels), state int64 (STATE_SIZE,) its flags and counters (indices
+below), fill_growth and pivot_floor the refresh bounds of ``follow``, slot_keys int64 (S,) the contact key of each slot (-1: an
 identity slot), sorted_keys / sorted_slots int64 (S,) the occupied slots' keys in
 ascending order and their slots (the first state[OCCUPIED] entries).
 """
@@ -17,14 +18,14 @@ from .pair_sets import positions_in
 
 # indices in the state array
 STALE, N_PCG, PCG_ITERATIONS, N_ROWADD, N_ROWDEL, FILL0, MAX_CHANGES, REFRESH_AFTER, OCCUPIED, N_TOO_MANY = range(10)
-STATE_SIZE = 10 + 6
-STALE_COUNTS = 10
-"""state[STALE] is 0 for a usable factor, else why it went stale (a code below);
-state[STALE_COUNTS + code] counts each reason, state[N_TOO_MANY] the sets refused
-for more than state[MAX_CHANGES] changes."""
 STALE_ITERATIONS, STALE_FILL, STALE_PIVOT, STALE_NO_SLOT, STALE_BREAKDOWN = 1, 2, 3, 4, 5
 STALE_REASONS = {STALE_ITERATIONS: "CG iterations", STALE_FILL: "fill growth", STALE_PIVOT: "small pivot",
                  STALE_NO_SLOT: "no spare slot", STALE_BREAKDOWN: "CG breakdown"}
+STALE_COUNTS = N_TOO_MANY + 1
+"""state[STALE] is 0 for a usable factor, else why it went stale (a code above);
+state[STALE_COUNTS + code] counts each reason, state[N_TOO_MANY] the sets refused
+for more than state[MAX_CHANGES] changes."""
+STATE_SIZE = STALE_COUNTS + max(STALE_REASONS) + 1
 
 SOLVED, REFUSED = 1, 0
 
