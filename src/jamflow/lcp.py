@@ -325,32 +325,18 @@ def _iterate(iteration, limit, n_ptr, n_idx, n_val, g, keys, fixed, active, excl
             for t in range(m):
                 start[idx[t]] = z[t]
                 zmax = max(zmax, abs(z[t]))
-            # ratio test towards z over the free contacts pulling (z < -force_tol max|z|): move to
-            # f + t (z - f) with the largest t keeping them >= 0; release the first blocking one (all
-            # of them at t = 0)
-            ratio = np.full(m, np.inf)
-            t_min = np.inf
+            pulling = np.zeros(m, dtype=np.bool_)
             for t in range(m):
-                a = idx[t]
-                if not fixed[a] and z[t] < -force_tol * zmax:
-                    ratio[t] = f[a] / (f[a] - z[t])
-                    t_min = min(t_min, ratio[t])
-            if t_min < np.inf:
-                for t in range(m):
-                    a = idx[t]
-                    f[a] += t_min * (z[t] - f[a])
-                for t in range(m):
-                    if ratio[t] <= t_min:
-                        a = idx[t]
-                        f[a] = 0.0
-                        active[a] = False
-                        releases[a] += 1
-                        if t_min > 0:
-                            break
+                pulling[t] = not fixed[idx[t]] and z[t] < -force_tol * zmax
+            if pulling.any():
                 iteration += 1
-                for t in range(m):
-                    if releases[idx[t]] >= CYCLE_TOGGLES:
-                        return iteration, np.empty(0)
+                cycling = False
+                for a in _step_towards(f, idx, z, pulling, False):
+                    active[a] = False
+                    releases[a] += 1
+                    cycling |= releases[a] >= CYCLE_TOGGLES
+                if cycling:
+                    return iteration, np.empty(0)
                 continue
             f[:] = 0.0
             for t in range(m):
@@ -382,22 +368,36 @@ def _check_backward(res: LCPResult, N, g: np.ndarray, fixed: np.ndarray, tol: LC
 
 
 def _step_to_first_release(f, idx, z, pulling, active, excluded, choices) -> None:
-    """Ratio test towards the solution z (|idx|,) on the active set: move the
-    feasible iterate f (Nc,) to f + t (z - f) with the largest t in [0, 1) that
-    keeps the free forces non-negative, and release the contact that blocks it
-    (the lowest-index blocking one once cycling). At t = 0 (pulling contacts
-    whose force is already zero, as in a warm start) all of those go at once."""
-    fa = f[idx]
-    ratio = np.full(idx.size, np.inf)
-    ratio[pulling] = fa[pulling] / (fa[pulling] - z[pulling])
-    t = float(ratio.min())
-    f[idx] = fa + t * (z - fa)
-    blocking = np.flatnonzero(ratio <= t)  # ascending: the first is the lowest index
-    if choices.cycling or t > 0:
+    """Ratio test towards the solution z (|idx|,) on the active set (_step_towards),
+    then release the contacts that block it (the first only once cycling, or when
+    t > 0)."""
+    for a in _step_towards(f, idx, z, pulling, choices.cycling):
+        choices.release(int(a), active, excluded)
+
+
+@nb.njit(cache=True)
+def _step_towards(f, idx, z, pulling, first_only):
+    """Move the feasible iterate f (Nc,) to f + t (z - f) with the largest t in [0, 1)
+    that keeps the pulling (free, z < 0) forces on the active set idx (|idx|,)
+    non-negative, and zero the forces of the contacts that block it: the lowest-index
+    one when ``first_only`` or t > 0, else (t = 0: pulling contacts whose force is
+    already zero, as in a warm start) all of them. Returns those contacts (indices
+    into f), ascending."""
+    m = idx.size
+    ratio = np.full(m, np.inf)
+    for t in range(m):
+        if pulling[t]:
+            ratio[t] = f[idx[t]] / (f[idx[t]] - z[t])
+    t_min = ratio.min()
+    for t in range(m):
+        f[idx[t]] += t_min * (z[t] - f[idx[t]])
+    blocking = np.flatnonzero(ratio <= t_min)
+    if first_only or t_min > 0:
         blocking = blocking[:1]
-    for k in blocking:
-        f[idx[k]] = 0.0
-        choices.release(idx[k], active, excluded)
+    released = idx[blocking]
+    for a in released:
+        f[a] = 0.0
+    return released
 
 
 def _leave_along(f, idx, s, loose, fixed, active, excluded, choices, redundant: bool) -> None:
