@@ -6,7 +6,7 @@ from pathlib import Path
 
 
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))
-from jamflow import workflow_config as wfc
+from jamflow.pipeline import scenes as wfc
 
 configfile: "config/config.yaml"
 

@@ -6,7 +6,7 @@
     [transient, transient + window] (short, so that trajectories at different
     steps stay correlated: the dynamics is chaotic and a long window would measure
     sampling noise, not discretisation error).
-The measurement is ``jamflow.benchmarking.accuracy_runs`` (also run, with gap_tol
+The measurement is ``jamflow.bench.measure.accuracy_runs`` (also run, with gap_tol
 sweeps and more seeds, by `snakemake benchmarks`).
 
 Usage: python benchmarks/convergence.py [--steps 1e-2 3e-3 1e-3 3e-4]
@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import argparse
 
-from jamflow.benchmarking import accuracy_runs, accuracy_summary, warm_engine
+from jamflow.bench.measure import accuracy_runs, accuracy_summary, warm_engine
 
 
 def main() -> None:

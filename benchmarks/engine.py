@@ -3,7 +3,7 @@ unit strain, and the share of wall time in the linear solves (LCP + projection)
 versus the collision search.
 
 Flow at phi = 0.80 (2D) and 0.62 (3D), after a warm-up from the isotropic start;
-the measurement is ``jamflow.benchmarking.scaling_point`` (also run by
+the measurement is ``jamflow.bench.measure.scaling_point`` (also run by
 `snakemake benchmarks`). Time per event is the smallest over ``--windows``
 consecutive windows: this machine's timings vary up to 2x with its load.
 
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import argparse
 
-from jamflow.benchmarking import scaling_point, warm_engine
+from jamflow.bench.measure import scaling_point, warm_engine
 
 PHI = {2: 0.80, 3: 0.62}
 COLUMNS = ["dim", "n", "phi", "strain", "events_per_strain", "ms_per_event_cpu", "ms_per_event_wall",

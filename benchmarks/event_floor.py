@@ -3,7 +3,7 @@ and factorisations the engine spends per event on a saved flow state, what each
 of those kernels costs alone, and their sum against the measured CPU time per
 event. The difference is everything else (operators, submatrices, pair
 selection, collision search, Python). The measurement is
-``jamflow.benchmarking.event_cost_floor``.
+``jamflow.bench.measure.event_cost_floor``.
 
 Usage: python benchmarks/event_floor.py [state.npz ...] [--window 0.006] [--repeats 20]
 (default: the saved 3D N = 1000 flow state in tests/data, phi = 0.62)
@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from jamflow.benchmarking import event_cost_floor
+from jamflow.bench.measure import event_cost_floor
 
 DATA = Path(__file__).resolve().parent.parent / "tests" / "data"
 

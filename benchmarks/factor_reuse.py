@@ -4,7 +4,7 @@ cache (CG preconditioned by the CHOLMOD factor kept current by row changes).
 Same seed, same strain window; prints time per event for both, the speed-up, and
 the largest position difference at the end (the two agree to the CG tolerance
 until the chaotic dynamics amplifies it). The measurement is
-``jamflow.benchmarking.solver_comparison`` (also run by `snakemake benchmarks`).
+``jamflow.bench.measure.solver_comparison`` (also run by `snakemake benchmarks`).
 
 Usage: python benchmarks/factor_reuse.py [--dim 3 --n 256 --phi 0.62 --strain 0.005]
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import argparse
 
-from jamflow.benchmarking import solver_comparison
+from jamflow.bench.measure import solver_comparison
 
 
 def main() -> None:

@@ -1,6 +1,6 @@
 """Time per jammed state of `prune_state` on the default m grid, 3D N = 1000.
 
-Input: a relaxed soft packing (jamflow.synthetic.soft_packing, phi = 0.655),
+Input: a relaxed soft packing (tests/synthetic.py.soft_packing, phi = 0.655),
 cached in /tmp; it is hyperstatic by a few hundred contacts, so the first rows
 are singular, like m = 0 of a shear-jammed state. Prints the breakdown of one
 row (build N, SuperLU factor, Lanczos, solves), warm start on/off, and
@@ -11,12 +11,19 @@ import time
 from pathlib import Path
 
 import numpy as np
-import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from jamflow.io import read_state, write_states
-from jamflow.prune import default_m_grid, factor_spd, jammed_network, lowest_mode, prune_state
-from jamflow.synthetic import soft_packing
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+from synthetic import soft_packing  # noqa: E402  (a test fixture, not part of the package)
+
+from jamflow.analysis.prune import (
+    default_m_grid,
+    factor_spd,
+    jammed_network,
+    lowest_mode,
+    prune_state,
+)
+from jamflow.core.state_file import read_state, write_states
 
 phi = float(sys.argv[1]) if len(sys.argv) > 1 else 0.655
 cache = Path(f"/tmp/jamflow_bench_soft3d_{phi}.h5")

@@ -1,4 +1,4 @@
-"""The benchmark machinery (jamflow.benchmarking, jamflow.benchmark_cli) on tiny inputs.
+"""The benchmark machinery (jamflow.bench.measure, jamflow.bench.cli) on tiny inputs.
 
 Nothing here asserts a timing: the engine runs are a few events of N = 16, and
 the statistics / scaling checks use synthetic tables with known answers.
@@ -12,9 +12,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from jamflow import benchmark_cli as bcli
-from jamflow import benchmarking as bm
-from jamflow import workflow_config as wfc
+from jamflow.bench import cli as bcli
+from jamflow.bench import measure as bm
+from jamflow.pipeline import scenes as wfc
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY_FLOW = {"dim": 2, "n": 16, "phi": 0.76, "seeds": [1, 2], "transient": 0.01, "window": 0.03, "samples": 3}
@@ -132,7 +132,7 @@ def test_shipped_config_validates_and_a_bad_key_is_one_line(tmp_path):
 
 
 def test_scaling_cli_writes_every_file_atomically(tmp_path):
-    from jamflow.analysis_io import write_csv
+    from jamflow.core.table_files import write_csv
 
     points = []
     for n in (32, 64, 128):

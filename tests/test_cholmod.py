@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from jamflow import cholmod
-from jamflow.cholmod import CholmodUnavailable, SlotFactor
+from jamflow.core.errors import CholmodUnavailable
+from jamflow.linalg import cholmod
+from jamflow.linalg.cholmod import SlotFactor
 
 
 def _spd(n: int, seed: int) -> sp.csc_matrix:
@@ -104,7 +105,7 @@ def test_missing_library_ends_a_command_with_one_error_line(tmp_path):
 
 
 def test_supernodes_postorder_the_order_and_partition_it():
-    from jamflow.cholmod import supernodes
+    from jamflow.linalg.cholmod import supernodes
     a = _spd(200, 5)
     perm = np.random.default_rng(1).permutation(200)
     order, starts = supernodes(200, *_lower(a)[:2], perm)

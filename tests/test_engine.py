@@ -5,11 +5,12 @@ import numpy as np
 import pytest
 
 from jamflow.cli import main
-from jamflow.engine import EngineConfig, Simulation, warm_sparse_solves
-from jamflow.geometry import Box, max_overlap, separations, wrap
-from jamflow.network import build_network
-from jamflow.packing import PackingError, isotropic_packing
-from jamflow.protocols import sample_flow, shear_to_jam
+from jamflow.core.errors import PackingError
+from jamflow.core.geometry import Box, max_overlap, separations, wrap
+from jamflow.core.network import build_network
+from jamflow.engine.packing import isotropic_packing
+from jamflow.engine.protocols import sample_flow, shear_to_jam
+from jamflow.engine.simulation import EngineConfig, Simulation, warm_sparse_solves
 
 
 def pair_simulation():
@@ -215,7 +216,8 @@ def test_engine_reproduces_the_reference_trajectory_of_the_saved_windows(name):
     # supernodal factors, PCG with low-rank corrections): the same 250 events, and positions within
     # 1e-9 d, are the same physics whatever the linear algebra
     from pathlib import Path
-    from jamflow.benchmarking import saved_state_simulation
+
+    from jamflow.bench.measure import saved_state_simulation
     data = Path(__file__).parent / "data"
     ref = np.load(data / f"reference_{name}.npz")
     sim = saved_state_simulation(str(data / f"{name}.npz"))
@@ -264,5 +266,6 @@ def test_numba_cache_directory_follows_the_source_tree(tmp_path):
 
     first = cache_dir()
     assert first.startswith(str(copy / "__pycache__" / "numba-")) and cache_dir() == first
-    (copy / "factor_kernels.py").write_text((copy / "factor_kernels.py").read_text() + "\n# an edit\n")
+    kernels = copy / "linalg" / "factor_kernels.py"  # a subpackage's module counts too
+    kernels.write_text(kernels.read_text() + "\n# an edit\n")
     assert cache_dir() != first

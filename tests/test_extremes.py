@@ -3,11 +3,11 @@ smaller than three diameters. Each either works (with its invariants) or refuses
 import numpy as np
 import pytest
 
+from jamflow.analysis.prune import prune_state
 from jamflow.cli import main
-from jamflow.engine import EngineConfig
-from jamflow.io import read_state
-from jamflow.network import build_network, coordination, isostatic_count
-from jamflow.prune import prune_state
+from jamflow.core.network import build_network, coordination, isostatic_count
+from jamflow.core.state_file import read_state
+from jamflow.engine.simulation import EngineConfig
 
 
 def _shear_jam(tmp_path, dim, n, phi, max_strain, seed=1):

@@ -2,7 +2,6 @@
 (SIGKILL: test_runs_robustness.py); a Snakemake run of the smoke scene killed mid-run
 finishes with --rerun-incomplete and reproduces an uninterrupted run (slow: --run-slow)."""
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -11,7 +10,6 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
-
 from test_runs_robustness import TIMING_ATTRS, _contents
 from test_workflow import SNAKEMAKE, _copy_repo, _snakemake
 
@@ -36,7 +34,8 @@ def test_sigterm_run_leaves_no_file_and_no_traceback(tmp_path):
 
 def test_sigterm_during_the_write_removes_the_temporary_file(tmp_path, monkeypatch):
     """The handler turns SIGTERM into SystemExit, which atomic_write cleans up after."""
-    from jamflow import cli, io
+    from jamflow import cli
+    from jamflow.core import state_file as io
 
     def slow_write(tmp):
         with open(tmp, "w") as fh:
@@ -58,7 +57,8 @@ def test_sigterm_wrapped_by_numba_exits_quietly(tmp_path, monkeypatch, capsys):
     """A SIGTERM landing in Python code that numba's dispatcher runs (e.g. unpickling a cached
     function) comes back as SystemError from SystemExit(143): one line and exit 143, and the
     atomic writer still removes its temporary file."""
-    from jamflow import cli, io
+    from jamflow import cli
+    from jamflow.core import state_file as io
 
     def terminated_inside_numba(tmp):
         with open(tmp, "w") as fh:

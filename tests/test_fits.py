@@ -1,7 +1,12 @@
 import numpy as np
 import pytest
 
-from jamflow.fits import power_law_fit, predicted_exponents, scaling_fits, table1
+from jamflow.analysis.fits import (
+    power_law_fit,
+    predicted_exponents,
+    scaling_fits,
+    table1,
+)
 
 
 def synthetic_runs(rng, a=-2.85, n_runs=30, per_run=12, noise=0.1, run_noise=0.1):

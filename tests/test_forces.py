@@ -1,9 +1,17 @@
 import numpy as np
 import pytest
+from synthetic import soft_packing, square_lattice
 
-from jamflow.forces import (best_collapse, flow_force_pdfs, jammed_contacts, jammed_force_statistics,
-                            log_form_fit, mu_star_stats, quantile_fstar, tail_fit)
-from jamflow.synthetic import soft_packing, square_lattice
+from jamflow.analysis.forces import (
+    best_collapse,
+    flow_force_pdfs,
+    jammed_contacts,
+    jammed_force_statistics,
+    log_form_fit,
+    mu_star_stats,
+    quantile_fstar,
+    tail_fit,
+)
 
 
 def power_samples(rng, theta, n_states=60, size=3000):

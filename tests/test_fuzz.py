@@ -12,7 +12,8 @@ import pytest
 import yaml
 
 from jamflow.cli import main
-from jamflow.workflow_config import ConfigError, load_scene
+from jamflow.core.errors import ConfigError
+from jamflow.pipeline.scenes import load_scene
 
 
 @pytest.fixture(scope="module")

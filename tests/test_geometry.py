@@ -3,7 +3,8 @@ import itertools
 import numpy as np
 import pytest
 
-from jamflow.geometry import Box, GeometryError, gaps, neighbour_pairs, separations, wrap
+from jamflow.core.errors import GeometryError
+from jamflow.core.geometry import Box, gaps, neighbour_pairs, separations, wrap
 
 
 def brute_min_image(dr, box, reach=3):

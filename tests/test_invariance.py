@@ -4,10 +4,10 @@ is the mirror of the flow (physics.md §7)."""
 import numpy as np
 import pytest
 
-from jamflow.engine import EngineConfig, Simulation
-from jamflow.geometry import Box, wrap
-from jamflow.packing import isotropic_packing
-from jamflow.protocols import shear_to_jam
+from jamflow.core.geometry import Box, wrap
+from jamflow.engine.packing import isotropic_packing
+from jamflow.engine.protocols import shear_to_jam
+from jamflow.engine.simulation import EngineConfig, Simulation
 
 
 @pytest.fixture(scope="module")

@@ -3,8 +3,9 @@ import numpy as np
 import pytest
 
 from jamflow.cli import main
-from jamflow.geometry import Box
-from jamflow.io import State, StateFileError, read_samples, read_state, write_states
+from jamflow.core.errors import StateFileError
+from jamflow.core.geometry import Box
+from jamflow.core.state_file import State, read_samples, read_state, write_states
 
 
 def example_state(n=8, dim=2):
@@ -84,8 +85,9 @@ def test_cli_inspect(tmp_path, capsys):
 def test_outputs_never_replace_an_input_a_device_or_each_other(tmp_path, capsys):
     # prune X --out X used to exit 0 having replaced its own input; a FIFO stands in for a device
     import os
+
     from jamflow.cli import main
-    from jamflow.io import atomic_write, check_outputs
+    from jamflow.core.state_file import atomic_write, check_outputs
     state = tmp_path / "run.h5"
     assert main(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.84", "--seed", "1", "--min-strain", "0",
                  "--max-strain", "1", "--out", str(state)]) == 0
@@ -127,7 +129,8 @@ def test_a_write_removes_the_temporaries_of_dead_writers_only(tmp_path):
     import socket
     import subprocess
     import sys
-    from jamflow.io import atomic_write
+
+    from jamflow.core.state_file import atomic_write
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
     dead_pid = int(dead.stdout)
     host = socket.gethostname()
@@ -143,13 +146,15 @@ def test_a_write_removes_the_temporaries_of_dead_writers_only(tmp_path):
 
 def test_an_output_that_cannot_be_written_is_refused_before_the_run(tmp_path, capsys, monkeypatch):
     import os
-    import jamflow.packing
+
+    import jamflow.engine.packing
+
     from jamflow.cli import main
 
     def no_run(*args, **kwargs):
         raise AssertionError("the run started before its output path was checked")
 
-    monkeypatch.setattr(jamflow.packing, "isotropic_packing", no_run)
+    monkeypatch.setattr(jamflow.engine.packing, "isotropic_packing", no_run)
     regular = tmp_path / "plain"
     regular.write_text("x")
     locked = tmp_path / "locked"
@@ -168,7 +173,7 @@ def test_an_output_that_cannot_be_written_is_refused_before_the_run(tmp_path, ca
 
 def test_the_outputs_of_one_command_appear_together_or_not_at_all(tmp_path):
     # prune --spectra-out to an unwritable place used to leave the CSV at --out
-    from jamflow.io import atomic_write_all
+    from jamflow.core.state_file import atomic_write_all
 
     def fails(tmp):
         open(tmp, "w").write("half")

@@ -3,14 +3,19 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from jamflow.engine import EngineConfig, Simulation
-from jamflow.geometry import Box
-from jamflow.factor import FactorCache
-from jamflow.factor_kernels import FILL0
-from jamflow.lcp import LCPError, LCPTolerances, backward_residual, restrict, solve_contact_forces
-from jamflow.network import contact_operator
-from jamflow.ordering import ContactOrdering
-from jamflow.packing import isotropic_packing
+from jamflow.core.errors import LCPError
+from jamflow.core.network import contact_operator
+from jamflow.engine.contact_forces import (
+    LCPTolerances,
+    backward_residual,
+    restrict,
+    solve_contact_forces,
+)
+from jamflow.engine.packing import isotropic_packing
+from jamflow.engine.simulation import EngineConfig, Simulation
+from jamflow.linalg.factor import FactorCache
+from jamflow.linalg.factor_kernels import FILL0
+from jamflow.linalg.ordering import ContactOrdering
 
 
 def random_operator(n_contacts=120, n=60, dim=2, seed=0):
@@ -214,7 +219,8 @@ def test_projection_lcp_that_used_to_cycle_converges():
     # free contact 437 made the set singular with a self-stress only its own release removed, so it
     # was admitted and dropped until the change limit (LCPError at strain 1.08 of the flow run)
     from pathlib import Path
-    from jamflow.lcp import CYCLE_TOGGLES
+
+    from jamflow.engine.contact_forces import CYCLE_TOGGLES
     d = np.load(Path(__file__).parent / "data" / "lcp_cycle_2d_n256.npz")
     N = sp.csc_matrix((d["data"], d["indices"], d["indptr"]), shape=tuple(d["shape"]))
     for cache in (None, FactorCache()):
@@ -250,7 +256,8 @@ def test_numerically_singular_force_set_releases_along_its_self_stress():
     # whose sign is rounding, released 101 and re-admitted it until LCPError. A numerically singular
     # set is now left along s by a ratio test from the feasible iterate.
     from pathlib import Path
-    from jamflow.network import apply_T
+
+    from jamflow.core.network import apply_T
     d = np.load(Path(__file__).parent / "data" / "lcp_singular_force_2d_n256.npz")
     pairs, normals, n = d["pairs"], d["n_vec"], int(d["n"])
     N = contact_operator(pairs, normals, n, dense=False)
@@ -273,7 +280,8 @@ def test_energy_never_increases_along_the_active_set_iteration():
     # the iterate stays feasible and 1/2 |T f|^2 + g.f is monotone (ratio test): record it at every
     # set change of a solve warm-started from a random half of the contacts
     import sys
-    import jamflow.lcp as lcp
+
+    import jamflow.engine.contact_forces as lcp
     pairs, normals = random_operator(n_contacts=110, n=60)
     N = contact_operator(pairs, normals, 60)
     rng = np.random.default_rng(5)
@@ -301,7 +309,7 @@ def test_energy_never_increases_along_the_active_set_iteration():
 
 
 def test_spare_slots_are_interleaved_and_a_joining_contact_goes_after_its_neighbours():
-    from jamflow.factor import interleave_spares, spare_slots
+    from jamflow.linalg.factor import interleave_spares, spare_slots
     order = np.random.default_rng(0).permutation(2400)
     perm = interleave_spares(order, spare_slots(2400))
     assert np.array_equal(np.sort(perm), np.arange(2400 + 150)) and np.array_equal(perm[perm < 2400], order)

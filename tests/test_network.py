@@ -1,8 +1,14 @@
 import numpy as np
 import pytest
 
-from jamflow.geometry import Box
-from jamflow.network import build_network, coordination, net_forces, remove_rattlers, stress
+from jamflow.core.geometry import Box
+from jamflow.core.network import (
+    build_network,
+    coordination,
+    net_forces,
+    remove_rattlers,
+    stress,
+)
 
 
 def random_network(dim=2, n=30, seed=0, n_pairs=60):
@@ -93,7 +99,7 @@ def test_permutation_invariance_of_z_p_mu():
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_contact_operator_is_TtT_with_sorted_rows(dim):
-    from jamflow.network import contact_operator
+    from jamflow.core.network import contact_operator
     net, x, pairs, box = random_network(dim, n_pairs=120)
     N = contact_operator(pairs, net.n, net.n_particles)
     T = net.T().toarray()

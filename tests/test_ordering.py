@@ -6,14 +6,13 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from jamflow.benchmarking import saved_state_simulation
-from jamflow.engine import Simulation
-from jamflow.factor import FactorCache, SPDFactor, spare_slots
-from jamflow.lcp import restrict
-from jamflow.network import contact_operator
-from jamflow.ordering import ContactOrdering, nested_dissection
-from jamflow.packing import isotropic_packing
-
+from jamflow.bench.measure import saved_state_simulation
+from jamflow.core.network import contact_operator
+from jamflow.engine.contact_forces import restrict
+from jamflow.engine.packing import isotropic_packing
+from jamflow.engine.simulation import Simulation
+from jamflow.linalg.factor import FactorCache, SPDFactor, spare_slots
+from jamflow.linalg.ordering import ContactOrdering, nested_dissection
 
 DATA = Path(__file__).parent / "data"
 

@@ -1,7 +1,8 @@
 """Key membership and the compiled selection of neighbour pairs, against plain NumPy."""
 import numpy as np
 
-from jamflow.pair_sets import lookup, member, select_pairs
+from jamflow.core.keys import lookup, member
+from jamflow.engine.pair_selection import select_pairs
 
 
 def test_member_and_lookup_match_numpy():

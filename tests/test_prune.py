@@ -1,10 +1,15 @@
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from synthetic import open_chain, soft_packing, square_lattice
 
-from jamflow.network import build_network
-from jamflow.prune import analyze_operator, default_m_grid, jammed_network, prune_state
-from jamflow.synthetic import open_chain, soft_packing, square_lattice
+from jamflow.analysis.prune import (
+    analyze_operator,
+    default_m_grid,
+    jammed_network,
+    prune_state,
+)
+from jamflow.core.network import build_network
 
 
 @pytest.fixture(scope="module")
@@ -117,7 +122,7 @@ def test_particle_order_does_not_matter(packing):
     perm = rng.permutation(packing.n)
     inv = np.argsort(perm)
     pairs = np.sort(inv[packing.pairs], axis=1)
-    from jamflow.io import State
+    from jamflow.core.state_file import State
     other = State(packing.positions[perm], packing.radii[perm], packing.box, pairs, packing.forces)
     grid = [0, 20, 30, 50]
     a, b = prune_state(packing, grid), prune_state(other, grid)

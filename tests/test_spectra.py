@@ -1,10 +1,18 @@
 import numpy as np
 import pytest
+from synthetic import open_chain, square_lattice
 
-from jamflow.network import build_network
-from jamflow.spectra import (binned_dos, delta_from_onsets, density_of_states, full_spectrum, log_grid,
-                             omega_min, onsets_by_bin, plateau_onset)
-from jamflow.synthetic import open_chain, square_lattice
+from jamflow.analysis.spectra import (
+    binned_dos,
+    delta_from_onsets,
+    density_of_states,
+    full_spectrum,
+    log_grid,
+    omega_min,
+    onsets_by_bin,
+    plateau_onset,
+)
+from jamflow.core.network import build_network
 
 
 def test_chain_omega_min_and_lattice_zero_modes():

@@ -62,7 +62,7 @@ def repo(tmp_path_factory):
 
 @pytest.mark.parametrize("scene", ["smoke", "default", "paper"])
 def test_dag_of_each_scene(repo, scene):
-    from jamflow import workflow_config as wfc
+    from jamflow.pipeline import scenes as wfc
 
     cfg = wfc.load_scene({"scene": scene}, ROOT)
     counts = _dry(repo, "--config", f"scene={scene}")
@@ -165,20 +165,22 @@ def test_stage_sources_cover_what_each_stage_imports(tmp_path):
     from modulefinder import ModuleFinder
     from pathlib import Path
 
-    from jamflow.workflow_config import STAGE_ENTRIES, stage_sources
+    from jamflow.pipeline.scenes import STAGE_ENTRIES, stage_sources
 
     src = Path(__file__).resolve().parents[1] / "src" / "jamflow"
     for stage, entries in STAGE_ENTRIES.items():
         script = tmp_path / f"{stage}.py"
-        script.write_text("".join(f"import jamflow.{name[:-3]}\n" for name in entries))
+        script.write_text("".join(f"import jamflow.{name[:-3].replace('/', '.')}\n" for name in entries))
         finder = ModuleFinder(path=[str(src.parent)])  # third-party modules are not followed
         finder.run_script(str(script))
-        found = {name.split(".")[1] + ".py" for name in finder.modules if name.startswith("jamflow.")}
-        listed = {Path(p).name for p in stage_sources(stage, src)}
+        found = {Path(m.__file__).relative_to(src).as_posix() for name, m in finder.modules.items()
+                 if name.startswith("jamflow") and m.__file__}
+        listed = {Path(p).relative_to(src).as_posix() for p in stage_sources(stage, src)}
         assert found <= listed, f"stage {stage} misses {sorted(found - listed)}"
     # what the hand-written lists of 33b56a5 missed: forces.py (called by the aggregation) and, for
     # the runs, a module imported as `from . import x` (sparse_ldl then, the kernels now)
-    assert "forces.py" in {Path(p).name for p in stage_sources("aggregate", src)}
-    assert {"factor_kernels.py", "cholmod_kernels.py"} <= {Path(p).name for p in stage_sources("runs", src)}
+    assert "analysis/forces.py" in {Path(p).relative_to(src).as_posix() for p in stage_sources("aggregate", src)}
+    assert {"linalg/factor_kernels.py", "linalg/cholmod_kernels.py"} <= {
+        Path(p).relative_to(src).as_posix() for p in stage_sources("runs", src)}
 
 

@@ -11,15 +11,17 @@ def _numba_cache_dir() -> str:
 
     numba checks only the file of a cached function, so a compiled caller in one module
     would keep running an edited compiled callee from another (factor_kernels called by
-    lcp, say); one directory per hash of the package's sources makes any edit recompile
+    lcp, say); one directory per hash of the package's sources (subpackages included) makes any edit recompile
     everything. Under JAMFLOW_NUMBA_CACHE_DIR when set, else the package's __pycache__."""
     here = os.path.dirname(os.path.abspath(__file__))
     digest = hashlib.sha1()
-    for name in sorted(os.listdir(here)):
-        if name.endswith(".py"):
-            digest.update(name.encode())
-            with open(os.path.join(here, name), "rb") as handle:
-                digest.update(handle.read())
+    sources = sorted(os.path.relpath(os.path.join(root, name), here)
+                     for root, dirs, files in os.walk(here) if "__pycache__" not in root
+                     for name in files if name.endswith(".py"))
+    for name in sources:
+        digest.update(name.encode())
+        with open(os.path.join(here, name), "rb") as handle:
+            digest.update(handle.read())
     base = os.environ.get("JAMFLOW_NUMBA_CACHE_DIR") or os.path.join(here, "__pycache__")
     return os.path.join(base, f"numba-{digest.hexdigest()[:16]}")
 

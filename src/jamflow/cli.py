@@ -12,11 +12,15 @@ import sys
 import threading
 from pathlib import Path
 
-from .cholmod import CholmodError, CholmodUnavailable
-from .engine import EngineError
-from .geometry import GeometryError
-from .io import StateFileError
-from .lcp import LCPError
+from jamflow.core.errors import (
+    CholmodError,
+    CholmodUnavailable,
+    EngineError,
+    GeometryError,
+    LCPError,
+    StateFileError,
+)
+
 
 def finite_float(text: str) -> float:
     """argparse type: a finite float (NaN and infinities are refused in one line)."""
@@ -34,8 +38,8 @@ EXPECTED_ERRORS = (StateFileError, GeometryError, ValueError, EngineError, LCPEr
 
 
 def _cmd_inspect(args) -> int:
-    from .io import read_header, read_state
-    from .observables import state_summary
+    from jamflow.analysis.observables import state_summary
+    from jamflow.core.state_file import read_header, read_state
 
     header = read_header(args.file)
     group = args.group
@@ -50,7 +54,7 @@ def _cmd_inspect(args) -> int:
 
 
 def _engine_config(args):
-    from .engine import EngineConfig
+    from jamflow.engine.simulation import EngineConfig
 
     return EngineConfig(max_strain_step=args.max_strain_step, max_displacement=args.max_displacement,
                         gap_tol=args.gap_tol, overlap_tol=args.overlap_tol)
@@ -58,9 +62,9 @@ def _engine_config(args):
 
 def _start(args):
     """Isotropic start and a Simulation from the common run arguments."""
-    from .engine import Simulation
-    from .io import check_outputs
-    from .packing import isotropic_packing
+    from jamflow.core.state_file import check_outputs
+    from jamflow.engine.packing import isotropic_packing
+    from jamflow.engine.simulation import Simulation
 
     check_outputs([args.out])  # before the run, not after it
     x, radii, box, phi = isotropic_packing(args.dim, args.n, args.phi, args.seed)
@@ -76,8 +80,8 @@ def _run_header(args, phi_actual) -> dict:
 
 
 def _cmd_shear_jam(args) -> int:
-    from .io import write_states
-    from .protocols import TIMESERIES_COLUMNS, Progress, shear_to_jam
+    from jamflow.core.state_file import write_states
+    from jamflow.engine.protocols import TIMESERIES_COLUMNS, Progress, shear_to_jam
 
     if args.max_strain <= 0 or args.min_strain < 0:
         raise ValueError("need max_strain > 0 and min_strain >= 0")
@@ -92,8 +96,13 @@ def _cmd_shear_jam(args) -> int:
 
 
 def _cmd_flow(args) -> int:
-    from .io import write_states
-    from .protocols import TIMESERIES_COLUMNS, Progress, check_flow_request, sample_flow
+    from jamflow.core.state_file import write_states
+    from jamflow.engine.protocols import (
+        TIMESERIES_COLUMNS,
+        Progress,
+        check_flow_request,
+        sample_flow,
+    )
 
     check_flow_request(args.strain, args.transient, args.sample_every)  # before the packing is built
     sim, phi = _start(args)
@@ -115,7 +124,9 @@ def _add_run_arguments(p) -> None:
     p.add_argument("--phi", type=finite_float, required=True, help="packing fraction")
     p.add_argument("--seed", type=int, required=True, help="random seed of the isotropic start")
     p.add_argument("--out", required=True, help="output state file (.h5)")
-    from .engine import EngineConfig as E  # defaults live in one place
+    from jamflow.engine.simulation import (
+        EngineConfig as E,  # defaults live in one place
+    )
 
     p.add_argument("--max-strain-step", type=finite_float, default=E.max_strain_step,
                    help=f"cap on one step's strain (default {E.max_strain_step:g})")
@@ -134,9 +145,9 @@ def _int_list(text: str) -> list[int]:
 def _cmd_prune(args) -> int:
     import json
 
-    from .analysis_io import provenance, write_outputs
-    from .prune import default_m_grid, jammed_network, prune_file
-    from .io import check_outputs, read_state
+    from jamflow.analysis.prune import default_m_grid, jammed_network, prune_file
+    from jamflow.core.state_file import check_outputs, read_state
+    from jamflow.core.table_files import provenance, write_outputs
 
     check_outputs([args.out, args.spectra_out], [args.file])
     _, state = read_state(args.file)
@@ -154,8 +165,9 @@ def _cmd_prune(args) -> int:
 
 
 def _cmd_flow_analysis(args) -> int:
-    from .analysis_io import flow_analysis, provenance, write_outputs
-    from .io import check_outputs
+    from jamflow.analysis.flow_snapshots import flow_analysis
+    from jamflow.core.state_file import check_outputs
+    from jamflow.core.table_files import provenance, write_outputs
 
     check_outputs([args.out, args.spectra_out], [args.file])
     params = {"spectra_every": args.spectra_every, "force_tol": args.force_tol}
@@ -200,10 +212,10 @@ def _system(text: str) -> tuple[int, int, float]:
 def _cmd_precision(args) -> int:
     import json
 
-    from .analysis_io import write_csv
-    from .io import atomic_write
-    from .packing import validate_request
-    from .precision import markdown, run, summarize
+    from jamflow.bench.precision import markdown, run, summarize
+    from jamflow.core.state_file import atomic_write
+    from jamflow.core.table_files import write_csv
+    from jamflow.engine.packing import validate_request
 
     seeds = _int_list(args.seeds)
     if not seeds:
@@ -233,7 +245,7 @@ def _add_precision_parser(sub) -> None:
 
 
 def _add_workflow_parsers(sub) -> None:
-    from .workflow_cli import add_workflow_parser
+    from jamflow.pipeline.commands import add_workflow_parser
 
     add_workflow_parser(sub)
 

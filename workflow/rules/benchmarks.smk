@@ -1,16 +1,16 @@
 # Benchmarks: run time against error (`snakemake --cores 2 benchmarks`; not part of `all`).
-# Config: config/benchmarks.yaml (or $JAMFLOW_BENCHMARKS_CONFIG), validated by jamflow.benchmark_cli.
+# Config: config/benchmarks.yaml (or $JAMFLOW_BENCHMARKS_CONFIG), validated by jamflow.bench.cli.
 # The statistics part reads the aggregated tables of the scene named by `scene` (default: default).
 # Measuring rules write CSV tables; `bench_report_*` rules draw Markdown and figures from them, so a
 # figure is redrawn without rerunning a timed benchmark. A measuring rule reruns when its config
 # section (params) or the engine / benchmarking sources change. Timed rules claim every core
 # (threads: 2) so that no other job of this workflow runs beside them, and pin numba / BLAS to one
 # thread; the machine may still be shared: every time is a minimum over repeats.
-from jamflow import benchmark_cli as bcli
+from jamflow.bench import cli as bcli
 
 BENCH = "results/benchmarks"
 BENCH_CONFIG = str(bcli.config_path(ROOT))
-BJF = f"{PY} -m jamflow.benchmark_cli --config {BENCH_CONFIG}"
+BJF = f"{PY} -m jamflow.bench.cli --config {BENCH_CONFIG}"
 ONE_THREAD = "export NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1; "
 MEASURE_SRC = [str(SRC / "benchmarking.py")] + src("runs")
 REPORT_SRC = [str(SRC / f) for f in ("benchmark_report.py", "benchmark_cli.py")]

@@ -1,0 +1,217 @@
+"""Contact-force statistics (Figs. 1b and 4, the theta and chi exponents, mu*).
+
+Jammed states: x = f0~_a / <f0~> over the non-rattler contacts of each state,
+pooled over states, log-binned; theta from a power-law fit of the small-x
+tail (default window x in [1e-3, 0.3], bins with at least ``min_count``
+pooled counts), with a bootstrap over states; the paper's alternative
+P(x) = A / log(x0 / x) is fitted on the same window (``log_form_fit``).
+Bucklers: contacts touching a particle with exactly D + 1 contacts
+(theta_l), the rest give theta_e.
+
+Flow: u = f / p per sample (LCP forces, sample pressure), P(f/p) per pressure
+bin; f* per bin by a quantile criterion and the collapse exponent kappa of
+f / (p delta z^kappa) by minimum spread of log P across bins (``best_collapse``).
+Forces in units of xi0 gammadot d, p in xi0 gammadot d^(2-D) (d = 1: numbers).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import curve_fit
+
+from jamflow.analysis.fits import PowerLawFit
+from jamflow.core.network import build_network, contact_counts, remove_rattlers, stress
+from jamflow.core.state_file import State
+
+THETA_WINDOW = (1e-3, 0.3)
+
+
+def log_edges(lo: float = 1e-5, hi: float = 20.0, n_bins: int = 50) -> np.ndarray:
+    return np.geomspace(lo, hi, n_bins + 1)
+
+
+def log_binned_pdf(values, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(centres, pdf, counts) of positive values; pdf = counts / (n_values * width),
+    so it integrates to the fraction of values inside the grid."""
+    values = np.ravel(values)
+    counts, _ = np.histogram(values, bins=edges)
+    return np.sqrt(edges[:-1] * edges[1:]), counts / (max(values.size, 1) * np.diff(edges)), counts
+
+
+def jammed_contacts(state: State) -> tuple[np.ndarray, np.ndarray]:
+    """(f0 / <f0>, buckler mask) over the non-rattler contacts of a jammed state."""
+    alive, keep = remove_rattlers(state.pairs, state.n, state.dim)
+    f = np.asarray(state.forces, dtype=np.float64)[keep]
+    counts = contact_counts(state.pairs[keep], state.n)
+    pairs = state.pairs[keep]
+    buckler = (counts[pairs[:, 0]] == state.dim + 1) | (counts[pairs[:, 1]] == state.dim + 1)
+    return f / f.mean(), buckler
+
+
+def tail_fit(samples: list, window=THETA_WINDOW, edges=None, min_count: int = 10, n_boot: int = 1000,
+             ci: float = 0.95, seed: int = 0) -> tuple[PowerLawFit, pd.DataFrame]:
+    """Power-law exponent of the small-x tail of the pooled log-binned P(x).
+
+    samples: list of 1D arrays (one per independent state or run). Bins whose
+    centre lies in ``window`` and with >= min_count pooled counts are fitted in
+    log-log, weighted by counts; the CI resamples whole samples. Returns (fit, pdf table with
+    columns x, pdf, counts).
+    """
+    edges = log_edges() if edges is None else edges
+    per = np.stack([np.histogram(np.ravel(s), bins=edges)[0] for s in samples])
+    sizes = np.array([np.size(s) for s in samples], dtype=np.float64)
+    centres = np.sqrt(edges[:-1] * edges[1:])
+    width = np.diff(edges)
+    counts = per.sum(axis=0)
+    use = (centres >= window[0]) & (centres <= window[1]) & (counts >= min_count)
+    if use.sum() < 2:
+        raise ValueError(f"tail fit: fewer than 2 bins with >= {min_count} counts in window {window}")
+    pdf = counts / (sizes.sum() * width)
+    lx, lw = np.log(centres[use]), np.log(width[use])
+    slope, intercept = _weighted_line(lx, counts[use], lw)
+    rng = np.random.default_rng(seed)
+    boot = []
+    for _ in range(n_boot):
+        c = per[rng.integers(0, len(samples), len(samples))].sum(axis=0)[use]
+        if np.count_nonzero(c) >= 2:
+            boot.append(_weighted_line(lx, c, lw)[0])
+    alpha = (1 - ci) / 2
+    lo, hi = np.quantile(boot, [alpha, 1 - alpha]) if boot else (np.nan, np.nan)
+    fit = PowerLawFit(slope, float(np.exp(intercept) / sizes.sum()), float(lo), float(hi), ci,
+                      float(centres[use].min()), float(centres[use].max()), int(use.sum()), len(samples), n_boot)
+    return fit, pd.DataFrame({"x": centres, "pdf": pdf, "counts": counts})
+
+
+def _weighted_line(lx, counts, log_width):
+    """Slope and intercept of log(counts / width) vs lx, weighted by counts (Poisson
+    variance of a log count is ~ 1 / count); empty bins drop out. The intercept is
+    that of log(counts / width), not yet divided by the sample size."""
+    ok = counts > 0
+    return tuple(float(v) for v in np.polyfit(lx[ok], np.log(counts[ok]) - log_width[ok], 1, w=np.sqrt(counts[ok])))
+
+
+def log_form_fit(x: np.ndarray, pdf: np.ndarray, window=THETA_WINDOW) -> dict:
+    """Fit P(x) = A / log(x0 / x) (the paper's theta = 0 alternative) in ``window``.
+
+    Least squares on log P. Returns A, x0 and the rms log residual, next to the
+    rms log residual of the power law on the same points (smaller is better).
+    """
+    x, pdf = np.asarray(x), np.asarray(pdf)
+    use = (x >= window[0]) & (x <= window[1]) & (pdf > 0)
+    lx, ly = np.log(x[use]), np.log(pdf[use])
+
+    (log_a, gap), _ = curve_fit(lambda t, a, g: log_a_model(t, a, g, lx.max()), lx, ly, p0=(0.0, 0.0),
+                                bounds=([-50.0, -10.0], [50.0, 5.0]))
+    pred = log_a_model(lx, log_a, gap, lx.max())
+    line = np.polyval(np.polyfit(lx, ly, 1), lx)
+    return {"A": float(np.exp(log_a)), "x0": float(np.exp(lx.max() + np.exp(gap))),
+            "rms_log_residual": float(np.sqrt(np.mean((ly - pred) ** 2))),
+            "rms_log_residual_power_law": float(np.sqrt(np.mean((ly - line) ** 2))), "n_points": int(use.sum())}
+
+
+def log_a_model(lx, log_a, gap, lx_top):
+    """log of A / log(x0 / x) with log x0 = lx_top + exp(gap) (x0 stays above the window)."""
+    return log_a - np.log(lx_top + np.exp(gap) - lx)
+
+
+def jammed_force_statistics(states: list, window=THETA_WINDOW, n_boot: int = 1000, seed: int = 0) -> dict:
+    """theta (all contacts), theta_l (bucklers), theta_e (others), the -1/log fit
+    and mu* statistics over a list of jammed States. Returns a dict of fits and
+    the pooled P(x) table under "pdf"."""
+    xs, bucklers, mus = [], [], []
+    for st in states:
+        x, b = jammed_contacts(st)
+        xs.append(x)
+        bucklers.append(b)
+        net = build_network(st.positions, st.pairs, st.box)
+        mus.append(stress(net, st.forces).mu)
+    theta, pdf = tail_fit(xs, window, n_boot=n_boot, seed=seed)
+    out = {"theta": theta, "pdf": pdf, "log_form": log_form_fit(pdf.x, pdf.pdf, window),
+           "mu_star": mu_star_stats(mus), "buckler_fraction": float(np.mean(np.concatenate(bucklers)))}
+    for name, sel in (("theta_l", True), ("theta_e", False)):
+        try:
+            out[name], _ = tail_fit([x[b == sel] for x, b in zip(xs, bucklers)], window, n_boot=n_boot, seed=seed)
+        except ValueError:
+            out[name] = None
+    return out
+
+
+def mu_star_stats(mus) -> dict:
+    """Mean, standard deviation (ddof = 0, as in the paper), standard error and count of mu*."""
+    mus = np.asarray(mus, dtype=np.float64)
+    mus = mus[np.isfinite(mus)]
+    return {"mean": float(mus.mean()), "sd": float(mus.std()), "sem": float(mus.std(ddof=1) / np.sqrt(mus.size))
+            if mus.size > 1 else float("nan"), "n": int(mus.size)}
+
+
+def flow_force_pdfs(forces: list, p: np.ndarray, p_edges: np.ndarray, edges=None) -> pd.DataFrame:
+    """P(f/p) per pressure bin (Fig. 4a). forces: list of (Nc_k,) positive LCP
+    forces per sample; p: (n_samples,). Long table: p_bin, p_mean, n_samples, x, pdf, counts."""
+    edges = log_edges(1e-6, 1e3, 60) if edges is None else edges
+    p = np.asarray(p, dtype=np.float64)
+    which = np.digitize(p, p_edges) - 1
+    rows = []
+    for b in np.unique(which[(which >= 0) & (which < len(p_edges) - 1)]):
+        members = np.flatnonzero(which == b)
+        u = np.concatenate([np.asarray(forces[k]) / p[k] for k in members])
+        x, pdf, counts = log_binned_pdf(u[u > 0], edges)
+        rows.append(pd.DataFrame({"p_bin": b, "p_mean": p[members].mean(), "n_samples": members.size,
+                                  "x": x, "pdf": pdf, "counts": counts}))
+    return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame()
+
+
+def quantile_fstar(forces: list, p, delta_z, p_edges, q: float = 0.05) -> pd.DataFrame:
+    """f* per pressure bin as the q-quantile of f/p pooled in the bin (any fixed
+    quantile scales like f* if the low tail collapses). Columns p_bin, p_mean,
+    delta_z_mean, n_samples, fstar_over_p."""
+    p, delta_z = np.asarray(p, float), np.asarray(delta_z, float)
+    which = np.digitize(p, p_edges) - 1
+    rows = []
+    for b in np.unique(which[(which >= 0) & (which < len(p_edges) - 1)]):
+        members = np.flatnonzero(which == b)
+        u = np.concatenate([np.asarray(forces[k]) / p[k] for k in members])
+        rows.append({"p_bin": b, "p_mean": p[members].mean(), "delta_z_mean": delta_z[members].mean(),
+                     "n_samples": members.size, "fstar_over_p": float(np.quantile(u, q))})
+    return pd.DataFrame(rows)
+
+
+def _collapse_cost(forces, p, dz, which, bins, kappa, q_window, n_grid, min_count):
+    u = [np.asarray(f) / (pk * dzk**kappa) for f, pk, dzk in zip(forces, p, dz)]
+    pooled = np.concatenate(u)
+    lo, hi = np.quantile(pooled, q_window)
+    edges = np.geomspace(lo, hi, n_grid + 1)
+    logs = []
+    for b in bins:
+        members = np.flatnonzero(which == b)
+        vals = np.concatenate([u[k] for k in members])
+        _, pdf, counts = log_binned_pdf(vals, edges)
+        logs.append(np.where(counts >= min_count, np.log(np.where(pdf > 0, pdf, 1.0)), np.nan))
+    logs = np.array(logs)
+    enough = np.sum(np.isfinite(logs), axis=0) >= 2
+    if not enough.any():
+        return np.inf
+    return float(np.nanmean(np.nanvar(logs[:, enough], axis=0)))
+
+
+def best_collapse(forces: list, p, delta_z, p_edges, kappas=np.linspace(0.0, 2.0, 81),
+                  q_window=(0.005, 0.3), n_grid: int = 12, min_count: int = 20, chi_n_boot: int = 500) -> dict:
+    """Best collapse of the low-force tail of P(u), u = f / (p delta_z^kappa).
+
+    Criterion: for each kappa the pooled u defines a log grid between its
+    q_window quantiles (the low tail); the cost is the mean over grid bins of
+    the variance across pressure bins of log P_b(u) (bins with >= min_count
+    counts, at least two pressure bins). kappa* minimises the cost; f* = p
+    delta_z^kappa* (paper: kappa = 1). chi: power-law exponent of the pooled
+    rescaled P(u) in the same window, CI by resampling samples.
+    """
+    p, dz = np.asarray(p, float), np.asarray(delta_z, float)
+    which = np.digitize(p, p_edges) - 1
+    bins = np.unique(which[(which >= 0) & (which < len(p_edges) - 1)])
+    costs = np.array([_collapse_cost(forces, p, dz, which, bins, k, q_window, n_grid, min_count) for k in kappas])
+    best = int(np.argmin(costs))
+    kappa = float(kappas[best])
+    u = [np.asarray(f) / (pk * dzk**kappa) for f, pk, dzk in zip(forces, p, dz)]
+    lo, hi = np.quantile(np.concatenate(u), q_window)
+    chi, _ = tail_fit(u, (lo, hi), edges=np.geomspace(lo / 2, hi * 2, n_grid + 3), min_count=min_count,
+                      n_boot=chi_n_boot)
+    return {"kappa": kappa, "kappas": np.asarray(kappas), "costs": costs, "chi": chi, "u_window": (lo, hi)}

@@ -1,0 +1,78 @@
+"""Table 1: the scaling fits of the constructed and flow tables, and the table of
+exponents (measured against the paper's predictions) in CSV, Markdown and LaTeX."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from jamflow.core.table_files import write_csv, write_text
+
+WINDOW_KEYS = {"omega_min ~ p^a": "omega_p_window", "p ~ dz^a": "p_dz_window"}
+
+
+def scaling(constructed: pd.DataFrame, flow: pd.DataFrame, cfg: dict) -> dict:
+    """``fits.scaling_fits`` of the constructed (per state) and flow (per run) tables."""
+    from jamflow.analysis.fits import scaling_fits
+
+    windows = {key: tuple(cfg["fits"][name]) for key, name in WINDOW_KEYS.items() if name in cfg["fits"]}
+    out = {"windows": windows}
+    for name, table in (("constructed", constructed), ("flow", flow)):
+        if table.empty:
+            out[name] = {"error": "no data"}
+            continue
+        try:
+            out[name] = scaling_fits(table, "state", windows, n_boot=cfg["fits"]["n_boot"])
+        except ValueError as exc:  # one scaling without data: fit the others one by one
+            out[name] = {"error": str(exc)} | _fits_one_by_one(table, windows, cfg["fits"]["n_boot"])
+    return out
+
+
+def _fits_one_by_one(table: pd.DataFrame, windows: dict, n_boot: int) -> dict:
+    """omega_min ~ p alone (needs no delta z), when the delta z scalings cannot be fitted."""
+    from jamflow.analysis.fits import power_law_fit
+
+    key = "omega_min ~ p^a"
+    ok = table[~table.get("singular", pd.Series(False, index=table.index)).astype(bool)]
+    try:
+        return {key: power_law_fit(ok.p, ok.omega_min, ok.state, windows.get(key), n_boot=n_boot)}
+    except ValueError as exc:
+        return {f"{key} error": str(exc)}
+
+
+def _fit_from(d):
+    from jamflow.analysis.fits import PowerLawFit
+
+    if not isinstance(d, dict) or "exponent" not in d:
+        return None
+    return PowerLawFit(**{k: (float("nan") if d[k] is None else d[k]) for k in PowerLawFit.__dataclass_fields__})
+
+
+def table1_frame(fits: dict, jammed: dict, flow_forces_stats: dict) -> pd.DataFrame:
+    """``fits.table1`` with theta from the jammed states (3D when present) and exponents measured in flow."""
+    from jamflow.analysis.fits import table1
+
+    dim = (jammed.get("theta_for_table") or {}).get("dim")
+    theta_fit = _fit_from(jammed.get(f"D{dim}", {}).get("theta")) if dim else None
+    theta = theta_fit.exponent if theta_fit else float("nan")
+    measured = {k: _fit_from(v) for k, v in (fits.get("flow") or {}).items()}
+    measured["f*/p ~ dz^a"] = _fit_from(flow_forces_stats.get("fstar_fit"))
+    measured = {k: v for k, v in measured.items() if v is not None}
+    ci = (theta_fit.ci_low, theta_fit.ci_high) if theta_fit and np.isfinite(theta_fit.ci_low) else None
+    df = table1(theta, measured, ci)
+    constructed = {k: _fit_from(v) for k, v in (fits.get("constructed") or {}).items()}
+    df["measured_constructed"] = [constructed[k].exponent if constructed.get(k) else np.nan for k in df.scaling]
+    df.insert(1, "theta_dim", dim if dim else np.nan)
+    if theta_fit:
+        df.insert(3, "theta_ci_low", theta_fit.ci_low)
+        df.insert(4, "theta_ci_high", theta_fit.ci_high)
+    return df
+
+
+def write_table1(df: pd.DataFrame, meta: dict, csv, md, tex) -> None:
+    write_csv(csv, df, meta)
+    show = df[[c for c in ("scaling", "theta", "predicted_theta", "predicted_theta0", "measured", "ci_low",
+                           "ci_high", "measured_constructed", "paper_observed") if c in df]]
+    foot = ", ".join(f"{k}={v}" for k, v in meta.items())
+    write_text(md, show.to_markdown(index=False, floatfmt=".3g") + f"\n\nprovenance: {foot}\n")
+    body = show.to_latex(index=False, float_format="%.3g", na_rep="--")
+    write_text(tex, f"% provenance: {foot}\n" + body)

@@ -1,0 +1,273 @@
+"""``python -m jamflow.bench.cli <step>``: the steps of the ``benchmarks`` target.
+
+Measuring steps (accuracy, solver, statistics, scaling-point) write CSV tables
+with a ``# key: value`` provenance header; ``report <part>`` turns the tables into
+``<stem>.md`` and ``<stem>.pdf`` / ``.png`` (``jamflow.bench.report``), so that
+a figure can be redrawn without rerunning a timed benchmark; ``index`` gathers the
+Markdown. Every file is written atomically. The numbers come from
+``jamflow.bench.measure``; this module reads the config and writes.
+
+The config is ``config/benchmarks.yaml`` (or the file named by the environment
+variable JAMFLOW_BENCHMARKS_CONFIG), validated against
+``workflow/schemas/benchmarks.schema.yaml``; a bad key or value is one line.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import sys
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+from jamflow import __version__
+from jamflow.pipeline import scenes as wfc
+
+SCHEMA = Path("workflow") / "schemas" / "benchmarks.schema.yaml"
+CONFIG = Path("config") / "benchmarks.yaml"
+CONFIG_ENV = "JAMFLOW_BENCHMARKS_CONFIG"
+CODE_ROOT = Path(__file__).resolve().parents[3]
+
+
+# ----------------------------------------------------------------------------- config, provenance
+
+def config_path(root=CODE_ROOT) -> Path:
+    """The benchmarks config: $JAMFLOW_BENCHMARKS_CONFIG, else config/benchmarks.yaml under root."""
+    return Path(os.environ.get(CONFIG_ENV) or Path(root) / CONFIG)
+
+
+def load_config(path, root=CODE_ROOT) -> dict:
+    """The validated benchmarks config (schema defaults filled in); ConfigError (one line) otherwise."""
+    from snakemake.utils import validate
+
+    path = Path(path)
+    if not path.is_file():
+        raise wfc.ConfigError(f"{path}: benchmarks config not found")
+    try:
+        cfg = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise wfc.ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(cfg, dict):
+        raise wfc.ConfigError(f"{path}: the benchmarks config must be a mapping")
+    schema_path = Path(root) / SCHEMA
+    try:
+        validate(cfg, str(schema_path), set_default=True)
+    except Exception:
+        raise wfc.ConfigError(wfc._one_line(cfg, yaml.safe_load(schema_path.read_text()), str(path))) from None
+    for k, ens in enumerate(cfg["scaling"]["ensembles"]):
+        if ens["phi"] >= wfc.PHI_MAX[ens["dim"]]:
+            raise wfc.ConfigError(f"{path}: scaling/ensembles/{k}: phi = {ens['phi']} is impossible in D = {ens['dim']}")
+    return cfg
+
+
+def scaling_points(cfg: dict) -> list[dict]:
+    """[{dim, n, phi}] of the scaling sweep, in the order of the config."""
+    return [{"dim": e["dim"], "n": n, "phi": e["phi"]} for e in cfg["scaling"]["ensembles"] for n in e["sizes"]]
+
+
+def provenance(cfg: dict, path) -> dict:
+    """jamflow version, git commit, config file and hash, machine, date (header of every table)."""
+    return {"jamflow_version": __version__, "git_commit": wfc.git_commit(CODE_ROOT), "benchmarks_config": str(path),
+            "config_hash": wfc.config_hash(cfg), "machine": f"{platform.machine()}, {os.cpu_count()} cores",
+            "python": platform.python_version(), "date": datetime.date.today().isoformat()}
+
+
+# ----------------------------------------------------------------------------- measuring
+
+def _csv(stem, suffix: str = "") -> Path:
+    return Path(str(stem) + suffix + ".csv")
+
+
+def _write(path, df: pd.DataFrame, meta: dict) -> None:
+    from jamflow.core.table_files import write_csv
+
+    write_csv(path, df, meta)
+
+
+def _log(msg: str) -> None:
+    print(msg, flush=True)
+
+
+def cmd_accuracy(args, cfg, meta) -> int:
+    """Accuracy sweep: <stem>.csv (per setting), <stem>.runs.csv (per run)."""
+    from jamflow.bench import measure as bm
+
+    acc = cfg["accuracy"]
+    bm.warm_engine()
+    runs = pd.concat([bm.accuracy_runs(acc["flow"], acc["sweeps"], "flow", acc["repeats"], _log),
+                      bm.accuracy_runs(acc["jam"], acc["sweeps"], "jam", acc["repeats"], _log)], ignore_index=True)
+    summary = bm.accuracy_summary(runs)
+    _write(_csv(args.out, ".runs"), runs, meta)
+    _write(_csv(args.out), summary, meta)
+    print(summary.to_string())
+    return 0
+
+
+def cmd_solver(args, cfg, meta) -> int:
+    """Factor reuse against fresh factorisations: <stem>.csv, one row per case and seed."""
+    from jamflow.bench import measure as bm
+
+    sv = cfg["solver"]
+    bm.warm_engine()
+    rows = []
+    for case in sv["cases"]:
+        for seed in case["seeds"]:
+            rows.append(bm.solver_comparison(case["dim"], case["n"], case["phi"], seed, case["warmup"],
+                                             case["strain"], sv["repeats"]))
+            _log(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in rows[-1].items()))
+    _write(_csv(args.out), pd.DataFrame(rows), meta)
+    return 0
+
+
+def _jammed_samples(paths) -> dict:
+    """{dim: {'ens/seedK': f0~ / <f0~> over the non-rattler contacts}} of jammed state files."""
+    from jamflow.analysis.forces import jammed_contacts
+    from jamflow.core.state_file import read_state
+
+    out: dict = {}
+    for path in paths:
+        _, state = read_state(path)
+        out.setdefault(state.dim, {})[f"{Path(path).parent.name}/{Path(path).stem}"] = jammed_contacts(state)[0]
+    return out
+
+
+def cmd_statistics(args, cfg, meta) -> int:
+    """CI widths against subsample size: <stem>.csv, <stem>.extrapolation.csv, <stem>.subsets.csv."""
+    from jamflow.bench import measure as bm
+    from jamflow.core.table_files import read_json as load_scene_json
+    from jamflow.core.table_files import read_table
+
+    st = cfg["statistics"]
+    scene = load_scene_json(args.scene_config)
+    if st["n_boot"]:
+        scene["fits"]["n_boot"] = st["n_boot"]
+    sources = bm.table1_sources(read_table(args.constructed), read_table(args.flow), _jammed_samples(args.jammed),
+                                scene)
+    parts, units = [], {}
+    for name, (labels, fit) in sources.items():
+        sizes = bm.size_grid(len(labels), st["n_min"], st["n_sizes"])
+        units[name] = len(labels)
+        _log(f"{name}: {len(labels)} independent units, subsample sizes {sizes}")
+        parts.append(bm.subsample_fits(labels, fit, sizes, st["subsets"], st["seed"]).assign(source=name))
+    fits = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=["quantity", "n", "width", "source"])
+    widths = bm.ci_width_table(fits) if len(fits) else pd.DataFrame(columns=["quantity", "n", "width_median"])
+    extra = bm.precision_extrapolation(widths, st["targets"], st["n_ref"])
+    meta = meta | {"scene": scene["scene"], "scene_config_hash": wfc.config_hash(scene),
+                   "n_boot": scene["fits"]["n_boot"], "units": json.dumps(units)}
+    _write(_csv(args.out, ".subsets"), fits, meta)
+    _write(_csv(args.out, ".extrapolation"), extra, meta)
+    _write(_csv(args.out), widths, meta)
+    print(widths.to_string())
+    print(extra.to_string())
+    return 0
+
+
+def cmd_scaling_point(args, cfg, meta) -> int:
+    """Cost of one (D, N) flow window: a CSV of one row."""
+    from jamflow.bench import measure as bm
+
+    sc = cfg["scaling"]
+    phi = next(e["phi"] for e in sc["ensembles"] if e["dim"] == args.dim and args.n in e["sizes"])
+    bm.warm_engine()
+    row = bm.scaling_point(args.dim, args.n, phi, sc["seed"], sc["warmup"], sc["strain"], sc["min_events"],
+                           sc["windows"], sc.get("max_seconds", float("inf")),
+                           sc.get("warmup_max_seconds", float("inf")))
+    _write(args.out, pd.DataFrame([row]), meta)
+    print(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()))
+    return 0
+
+
+# ----------------------------------------------------------------------------- reporting
+
+def cmd_report(args, cfg, meta) -> int:
+    """<stem>.md, .pdf, .png of a part from its tables (scaling also gathers its points:
+    <stem>.csv and <stem>.exponents.csv)."""
+    from jamflow.bench import measure as bm
+    from jamflow.bench import report as rep
+    from jamflow.core.table_files import read_csv_meta
+
+    tables = [read_csv_meta(p) for p in args.inputs]
+    measured = tables[0][1] if tables else meta
+    stem = Path(args.out)
+    if args.part == "accuracy":
+        rep.accuracy(tables[0][0], cfg, measured, stem)
+    elif args.part == "solver":
+        rep.solver(tables[0][0], cfg, measured, stem)
+    elif args.part == "statistics":
+        rep.statistics(tables[0][0], tables[1][0], cfg, measured, stem)
+    else:
+        table = pd.concat([t for t, _ in tables], ignore_index=True).sort_values(["dim", "n"])
+        expo = bm.growth_exponents(table)
+        measured = meta | {"git_commit": ";".join(sorted({m.get("git_commit", "?") for _, m in tables}))}
+        _write(_csv(stem), table, measured)
+        _write(_csv(stem, ".exponents"), expo, measured)
+        rep.scaling(table, expo, cfg, measured, stem)
+        print(table.to_string())
+        print(expo.to_string())
+    return 0
+
+
+def cmd_index(args, cfg, meta) -> int:
+    from jamflow.bench.report import index
+
+    index(args.md, meta["benchmarks_config"], args.out)
+    return 0
+
+
+# ----------------------------------------------------------------------------- command line
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m jamflow.bench.cli", description=__doc__.splitlines()[0])
+    parser.add_argument("--config", help=f"benchmarks config (default: ${CONFIG_ENV} or {CONFIG})")
+    sub = parser.add_subparsers(dest="step", required=True)
+    for name, func, helptext in (("accuracy", cmd_accuracy, "engine error against CPU time (step cap, gap_tol)"),
+                                 ("solver", cmd_solver, "factor reuse against fresh factorisations")):
+        p = sub.add_parser(name, help=helptext)
+        p.add_argument("--out", required=True, help="output stem: writes <stem>.csv (and more, see --help)")
+        p.set_defaults(func=func)
+    p = sub.add_parser("statistics", help="CI width of the Table 1 exponents against the number of states")
+    p.add_argument("--scene-config", required=True, help="results/<scene>/config.json")
+    p.add_argument("--constructed", required=True, help="results/<scene>/tables/constructed.csv")
+    p.add_argument("--flow", required=True, help="results/<scene>/tables/flow.csv")
+    p.add_argument("--jammed", nargs="*", default=[], help="state files of the jammed runs")
+    p.add_argument("--out", required=True, help="output stem")
+    p.set_defaults(func=cmd_statistics)
+    p = sub.add_parser("scaling-point", help="cost of one (D, N) flow window")
+    p.add_argument("--dim", type=int, required=True)
+    p.add_argument("--n", type=int, required=True)
+    p.add_argument("--out", required=True, help="CSV of one row")
+    p.set_defaults(func=cmd_scaling_point)
+    p = sub.add_parser("report", help="Markdown and figures of a part from its tables")
+    p.add_argument("part", choices=("accuracy", "solver", "statistics", "scaling"))
+    p.add_argument("--in", dest="inputs", nargs="+", required=True,
+                   help="accuracy/solver: <stem>.csv; statistics: <stem>.csv <stem>.extrapolation.csv; "
+                        "scaling: the scaling-point CSVs")
+    p.add_argument("--out", required=True, help="output stem")
+    p.set_defaults(func=cmd_report)
+    p = sub.add_parser("index", help="gather the Markdown tables into one page")
+    p.add_argument("--md", nargs="*", default=[])
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_index)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    path = Path(args.config) if args.config else config_path()
+    try:
+        cfg = load_config(path)
+        if args.step == "scaling-point" and not any(p["dim"] == args.dim and p["n"] == args.n
+                                                    for p in scaling_points(cfg)):
+            raise wfc.ConfigError(f"{path}: D = {args.dim}, N = {args.n} is not in scaling/ensembles")
+        return args.func(args, cfg, provenance(cfg, path))
+    except (wfc.ConfigError, ValueError, RuntimeError, OSError) as exc:
+        print(f"jamflow: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

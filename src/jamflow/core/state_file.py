@@ -1,0 +1,372 @@
+"""The jamflow state file (HDF5, format ``jamflow-state/1``), one file per run.
+
+Layout::
+
+    /                attrs: format, dim, n, phi, seed, jamflow_version, (more)
+    /state           datasets positions (N, D), radii (N,), box (D,);
+                     attrs strain, le_offset, (more)
+    /state/contacts  datasets pairs (Nc, 2) int64 (i < j, unique), forces (Nc,)
+    /samples/<k>     flow snapshots, same layout as /state
+
+Files are written to a temporary file in the target directory and renamed, so a
+crash never leaves a half-written file under the final name. Readers check the
+format and the shapes and raise StateFileError with one clear line.
+"""
+from __future__ import annotations
+
+import glob
+import os
+import socket
+import tempfile
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from jamflow import __version__
+from jamflow.core.errors import GeometryError, StateFileError
+from jamflow.core.geometry import Box, max_overlap, separations
+from jamflow.core.network import check_pairs
+
+FORMAT = "jamflow-state/1"
+# A file written by the engine (root attr engine_overlap_tol) is refused when its particles
+# overlap by more than this many times that tolerance (the engine aborts at 1x).
+OVERLAP_SLACK = 2.0
+
+
+@dataclass
+class State:
+    """One configuration: positions (N, D) in the primary box, radii (N,),
+    box (with strain), contact pairs (Nc, 2), forces (Nc,) and free-form attrs."""
+
+    positions: np.ndarray
+    radii: np.ndarray
+    box: Box
+    pairs: np.ndarray
+    forces: np.ndarray
+    attrs: dict = field(default_factory=dict)
+
+    @property
+    def dim(self) -> int:
+        return self.box.dim
+
+    @property
+    def n(self) -> int:
+        return int(self.positions.shape[0])
+
+
+def _to_attr(value):
+    if isinstance(value, (bool, np.bool_)):
+        return np.bool_(value)
+    if value is None:
+        return "none"
+    return value
+
+
+def _write_group(group: h5py.Group, state: State) -> None:
+    group.create_dataset("positions", data=np.asarray(state.positions, dtype=np.float64))
+    group.create_dataset("radii", data=np.asarray(state.radii, dtype=np.float64))
+    group.create_dataset("box", data=state.box.lengths)
+    group.attrs["strain"] = state.box.strain
+    group.attrs["le_offset"] = state.box.le_offset
+    for key, value in state.attrs.items():
+        group.attrs[key] = _to_attr(value)
+    contacts = group.create_group("contacts")
+    contacts.create_dataset("pairs", data=np.asarray(state.pairs, dtype=np.int64).reshape(-1, 2))
+    contacts.create_dataset("forces", data=np.asarray(state.forces, dtype=np.float64).ravel())
+
+
+def check_outputs(outputs, inputs=()) -> None:
+    """Refuse, with one ValueError line, output paths (None entries skipped) that name an
+    input file or the same file as another output, or that exist as something other
+    than a regular file (a directory, a device, a FIFO): checked before any work, so
+    that no command replaces its own input or a device node."""
+    outputs = [str(o) for o in outputs if o is not None]
+    for k, out in enumerate(outputs):
+        if os.path.lexists(out) and not os.path.isfile(out):
+            raise ValueError(f"output {out} exists and is not a regular file")
+        _check_writable(Path(out))
+        for other in list(inputs) + outputs[:k]:
+            same = os.path.realpath(out) == os.path.realpath(other) or (
+                os.path.exists(out) and os.path.exists(other) and os.path.samefile(out, other))
+            if same:
+                what = "an input" if other in inputs else "another output"
+                raise ValueError(f"output {out} is the same file as {what} ({other})")
+
+
+NAME_MAX = 255
+"""Longest file name most file systems take (the temporary's name is longer than the output's)."""
+
+
+def _check_writable(path: Path) -> None:
+    """ValueError (one line) unless ``path`` can be created: its nearest existing
+    ancestor is a writable directory and its temporary's name fits in NAME_MAX."""
+    temporary = f"{_temporary_prefix(path)}{os.getpid()}.xxxxxxxx.tmp"
+    if len(temporary) > NAME_MAX:
+        raise ValueError(f"output {path}: its name is too long ({len(path.name)} characters; at most "
+                         f"{len(path.name) - len(temporary) + NAME_MAX} here)")
+    ancestor = path.parent.absolute()
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ValueError(f"output {path}: {ancestor} is not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise ValueError(f"output {path}: {ancestor} is not writable")
+
+
+def atomic_write(path, write) -> Path:
+    """Create ``path`` atomically: ``write(tmp)`` fills a temporary file in the
+    same directory, which is then renamed to ``path`` with the mode a new file gets
+    under the umask. On any failure the temporary file is removed and nothing appears
+    under ``path``; an existing ``path`` that is not a regular file is refused."""
+    return atomic_write_all([(path, write)])[0]
+
+
+def atomic_write_all(items) -> list[Path]:
+    """The outputs of one command, together or not at all: ``items`` (path, write)
+    pairs are all written to temporaries first (as in atomic_write); only when every
+    write succeeded are they renamed, and if a rename fails the outputs already renamed
+    are removed again. Returns the paths."""
+    paths = [Path(path) for path, _ in items]
+    check_outputs(paths)
+    temporaries, placed = [], []
+    try:
+        for path, (_, write) in zip(paths, items):
+            path.parent.mkdir(parents=True, exist_ok=True)
+            _remove_orphans(path)
+            fd, tmp = tempfile.mkstemp(prefix=f"{_temporary_prefix(path)}{os.getpid()}.", suffix=".tmp",
+                                       dir=path.parent)
+            os.close(fd)
+            temporaries.append(tmp)
+            write(tmp)
+            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would survive the rename
+        for path, tmp in zip(paths, temporaries):
+            os.replace(tmp, path)
+            placed.append(path)
+    except BaseException:
+        for tmp in temporaries:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        for path in placed:
+            path.unlink(missing_ok=True)
+        raise
+    return paths
+
+
+def _temporary_prefix(path: Path) -> str:
+    """Start of the names of atomic_write's temporaries for ``path`` on this host; the
+    writer's PID follows, so that a later write can tell an orphan from a live one."""
+    return f".{path.name}.{socket.gethostname()}."
+
+
+def _remove_orphans(path: Path) -> None:
+    """Remove temporaries for ``path`` left by writers on this host that no longer run
+    (killed by SIGKILL mid-write); those of live processes and of other hosts stay."""
+    prefix = _temporary_prefix(path)
+    for tmp in path.parent.glob(glob.escape(prefix) + "*.tmp"):
+        pid = tmp.name[len(prefix):].split(".", 1)[0]
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            tmp.unlink(missing_ok=True)
+        except PermissionError:  # alive, another user's
+            pass
+
+
+def _umask() -> int:
+    """The process umask (read by setting it and setting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def write_states(path, header: dict, state: State | None = None, samples: list[State] | None = None,
+                 tables: dict | None = None) -> Path:
+    """Atomically write a state file.
+
+    header: root attrs (must include phi and seed; dim and n are taken from the
+    states). state: written to /state. samples: written to /samples/<k>.
+    tables: extra datasets {name: array} under /tables (e.g. a time series).
+    """
+    first = state if state is not None else (samples[0] if samples else None)
+    if first is None:
+        raise ValueError("nothing to write: give a state or samples")
+
+    def write(tmp):
+        with h5py.File(tmp, "w") as h5:
+            h5.attrs["format"] = FORMAT
+            h5.attrs["dim"] = first.dim
+            h5.attrs["n"] = first.n
+            h5.attrs["jamflow_version"] = __version__
+            for key, value in header.items():
+                h5.attrs[key] = _to_attr(value)
+            if state is not None:
+                _write_group(h5.create_group("state"), state)
+            if samples:
+                grp = h5.create_group("samples")
+                grp.attrs["count"] = len(samples)
+                for k, sample in enumerate(samples):
+                    _write_group(grp.create_group(str(k)), sample)
+            for name, values in (tables or {}).items():
+                h5.create_dataset(f"tables/{name}", data=np.asarray(values))
+
+    return atomic_write(path, write)
+
+
+def _decode(value):
+    if isinstance(value, bytes):
+        return value.decode()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _fail(path, why) -> StateFileError:
+    return StateFileError(f"{path}: not a valid jamflow state file ({why})")
+
+
+def _numeric(path, group, name, arr) -> np.ndarray:
+    if not isinstance(arr, np.ndarray) or arr.dtype.kind not in "fiu":
+        raise _fail(path, f"{group.name}/{name} is not a numeric array")
+    return arr
+
+
+def _read_group(path, group: h5py.Group, header: dict) -> State:
+    dim, n = header["dim"], header["n"]
+    if not isinstance(group, h5py.Group):
+        raise _fail(path, f"{group.name} is not a group")
+    try:
+        arrays = {name: group[key][()] for name, key in (("positions", "positions"), ("radii", "radii"),
+                                                          ("box", "box"), ("pairs", "contacts/pairs"),
+                                                          ("forces", "contacts/forces"))}
+        strain = group.attrs["strain"]
+    except KeyError as exc:
+        raise _fail(path, f"missing {exc.args[0] if exc.args else 'entry'} in {group.name}") from None
+    except (TypeError, AttributeError):  # a group where a dataset belongs
+        raise _fail(path, f"{group.name} holds a group where a dataset belongs") from None
+    positions, radii, lengths, pairs, forces = (_numeric(path, group, k, v) for k, v in arrays.items())
+    try:
+        strain = float(strain)
+    except (TypeError, ValueError):
+        raise _fail(path, f"{group.name} attribute strain = {strain!r} is not a number") from None
+    if positions.shape != (n, dim) or radii.shape != (n,) or lengths.shape != (dim,):
+        raise _fail(path, f"shapes in {group.name} do not match n={n}, dim={dim}")
+    for name, arr in (("positions", positions), ("radii", radii), ("box", lengths), ("forces", forces)):
+        if not np.all(np.isfinite(arr)):
+            raise _fail(path, f"non-finite values in {group.name}/{name}")
+    if np.any(radii <= 0):
+        raise _fail(path, f"non-positive radii in {group.name}")
+    try:
+        pairs = check_pairs(pairs, n)
+    except ValueError as exc:
+        raise _fail(path, f"{group.name}/contacts: {exc}") from None
+    if forces.shape != (pairs.shape[0],):
+        raise _fail(path, f"{group.name}/contacts/forces has shape {forces.shape}, expected ({pairs.shape[0]},)")
+    try:
+        box = Box(lengths, strain)
+    except ValueError as exc:
+        raise _fail(path, str(exc)) from None
+    if np.any(positions < 0) or np.any(positions >= lengths):
+        raise _fail(path, f"positions in {group.name} lie outside the primary box")
+    _check_overlaps(path, group.name, positions.astype(np.float64), radii.astype(np.float64), box, pairs, header)
+    attrs = {k: _decode(v) for k, v in group.attrs.items() if k not in ("strain", "le_offset")}
+    return State(positions=positions, radii=radii, box=box, pairs=pairs, forces=forces, attrs=attrs)
+
+
+def _check_overlaps(path, where, positions, radii, box, pairs, header) -> None:
+    """Contacts of zero length are refused in every file; a file written by the engine
+    (root attr engine_overlap_tol) must also respect its own overlap tolerance."""
+    if pairs.shape[0]:
+        r = separations(positions, pairs, box)
+        zero = np.flatnonzero(np.einsum("ij,ij->i", r, r) == 0.0)
+        if zero.size:
+            i, j = pairs[zero[0]]
+            raise _fail(path, f"particles {i} and {j} of contact {zero[0]} in {where} coincide")
+    tol = header.get("engine_overlap_tol")
+    if isinstance(tol, (int, float)) and not isinstance(tol, bool) and tol > 0:
+        try:
+            overlap = max_overlap(positions, radii, box)
+        except GeometryError as exc:
+            raise _fail(path, f"{where}: {exc}") from None
+        if overlap > OVERLAP_SLACK * tol:
+            raise _fail(path, f"particles in {where} overlap by {overlap:.3g} d, beyond the engine's "
+                              f"overlap_tol {tol:g}")
+
+
+def _open(path):
+    path = Path(path)
+    if not path.is_file():
+        raise StateFileError(f"{path}: no such file" if not path.exists() else f"{path}: not a regular file")
+    try:
+        return h5py.File(path, "r")
+    except OSError:
+        raise _fail(path, "not readable as HDF5, truncated or foreign") from None
+
+
+@contextmanager
+def _reading(path):
+    """Open ``path``; HDF5 errors while reading (corrupt metadata or chunks) become StateFileError."""
+    try:
+        with _open(path) as h5:
+            yield h5
+    except (OSError, RuntimeError, KeyError) as exc:
+        raise _fail(path, f"corrupt HDF5 content: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") \
+            from None
+
+
+def read_header(path) -> dict:
+    """Root attributes of a state file, validated."""
+    with _reading(path) as h5:
+        return _header(path, h5)
+
+
+def _header(path, h5) -> dict:
+    header = {k: _decode(v) for k, v in h5.attrs.items()}
+    if header.get("format") != FORMAT:
+        raise _fail(path, f"format is {header.get('format')!r}, expected {FORMAT!r}")
+    for key in ("dim", "n", "phi", "seed"):
+        if key not in header:
+            raise _fail(path, f"root attribute {key!r} missing")
+    if not isinstance(header["dim"], int) or header["dim"] not in (2, 3):
+        raise _fail(path, f"dim = {header['dim']!r}")
+    if not isinstance(header["n"], int) or isinstance(header["n"], bool) or header["n"] < 1:
+        raise _fail(path, f"n = {header['n']!r} is not a positive integer")
+    if not isinstance(header["phi"], (int, float)) or not np.isfinite(header["phi"]):
+        raise _fail(path, f"phi = {header['phi']!r} is not a finite number")
+    return header
+
+
+def read_state(path, group: str = "state") -> tuple[dict, State]:
+    """(header, State) of the group ``state`` or ``samples/<k>``."""
+    with _reading(path) as h5:
+        header = _header(path, h5)
+        if group not in h5:
+            raise _fail(path, f"no group /{group}")
+        return header, _read_group(path, h5[group], header)
+
+
+def read_samples(path) -> tuple[dict, list[State]]:
+    """(header, [State, ...]) of all /samples/<k>, in order."""
+    with _reading(path) as h5:
+        header = _header(path, h5)
+        if "samples" not in h5:
+            return header, []
+        grp = h5["samples"]
+        if not isinstance(grp, h5py.Group):
+            raise _fail(path, "/samples is not a group")
+        if not all(k.isdigit() for k in grp.keys()):
+            raise _fail(path, f"/samples holds non-numeric keys {sorted(k for k in grp.keys() if not k.isdigit())}")
+        keys = sorted(grp.keys(), key=int)
+        return header, [_read_group(path, grp[k], header) for k in keys]
+
+
+def read_table(path, name: str) -> np.ndarray | None:
+    """Dataset /tables/<name>, or None when absent."""
+    with _reading(path) as h5:
+        _header(path, h5)
+        key = f"tables/{name}"
+        return h5[key][()] if key in h5 else None

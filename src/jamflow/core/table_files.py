@@ -1,0 +1,140 @@
+"""Outputs of the analysis layer: CSV tables with a commented provenance header
+and HDF5 spectra files, both written atomically (temporary file + rename), and
+the per-snapshot record of flow files (``flow_analysis``).
+
+CSV header lines start with ``# `` (read back with ``pandas.read_csv(path,
+comment="#")`` or ``read_csv_meta``); they hold the jamflow version, the input
+file and its sha256, the parameters, and the units of the columns.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pandas as pd
+
+from jamflow import __version__
+from jamflow.core.state_file import (
+    atomic_write,
+    atomic_write_all,
+)
+
+UNITS = ("d = 1 (small diameter), xi0 = 1, gammadot = 1; p = p_p d^(D-2)/(gammadot xi0), "
+         "sigma = eta = -<gamma|f>/Omega, mu = sigma/p; omega_min2 = lowest eigenvalue of N = T^t T "
+         "(dimensionless); f0~ normalised to ||f0~|| = 1; delta_z = z_c - z with z_c = 2(D(N'-1)+1)/N'")
+
+
+def provenance(inputs, params: dict) -> dict:
+    """jamflow version, input paths with sha256, parameters (JSON) and units."""
+    inputs = [inputs] if isinstance(inputs, (str, Path)) else list(inputs)
+    sums = {}
+    for path in inputs:
+        h = hashlib.sha256()
+        with open(path, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+        sums[str(path)] = h.hexdigest()
+    return {"jamflow_version": __version__, "inputs": json.dumps(sums), "params": json.dumps(params, default=str),
+            "units": UNITS}
+
+
+def write_csv(path, table: pd.DataFrame, meta: dict) -> Path:
+    """Atomically write ``table`` as CSV preceded by ``# key: value`` lines."""
+    return atomic_write(path, _csv_writer(table, meta))
+
+
+def _csv_writer(table: pd.DataFrame, meta: dict):
+    def write(tmp):
+        with open(tmp, "w") as fh:
+            for key, value in meta.items():
+                fh.write(f"# {key}: {str(value).replace(chr(10), ' ')}\n")
+            table.to_csv(fh, index=False, float_format="%.17g")
+    return write
+
+
+def read_csv_meta(path) -> tuple[pd.DataFrame, dict]:
+    """(table, header dict) of a file written by ``write_csv``."""
+    meta = {}
+    with open(path) as fh:
+        for line in fh:
+            if not line.startswith("# "):
+                break
+            key, _, value = line[2:].partition(": ")
+            meta[key] = value.rstrip("\n")
+    return pd.read_csv(path, comment="#"), meta
+
+
+def write_spectra(path, spectra: dict, meta: dict, table: pd.DataFrame | None = None) -> Path:
+    """Atomically write a spectra file (see _spectra_writer)."""
+    return atomic_write(path, _spectra_writer(spectra, meta, table))
+
+
+def _spectra_writer(spectra: dict, meta: dict, table: pd.DataFrame | None):
+    """The writer of a spectra file: /spectra/<key> eigenvalue arrays (ascending,
+    eigenvalues of N) with root attrs ``meta``; each dataset gets the table row's p,
+    delta_z, omega_min2 as attrs when ``table`` (indexed by the same keys) is given."""
+    def write(tmp):
+        with h5py.File(tmp, "w") as h5:
+            h5.attrs["format"] = "jamflow-spectra/1"
+            for key, value in meta.items():
+                h5.attrs[key] = value
+            grp = h5.create_group("spectra")
+            for key, lam in spectra.items():
+                ds = grp.create_dataset(str(key), data=np.asarray(lam, dtype=np.float64))
+                if table is not None and key in table.index:
+                    for col in ("p", "delta_z", "omega_min2", "singular"):
+                        if col in table.columns:
+                            ds.attrs[col] = table.loc[key, col]
+    return write
+
+
+def write_outputs(out, spectra_out, table: pd.DataFrame, spectra: dict, meta: dict, key_col: str) -> None:
+    """The CSV table, and the spectra file when ``spectra_out`` is given (keyed by
+    ``key_col``): both appear, or neither (atomic_write_all)."""
+    items = [(out, _csv_writer(table, meta))]
+    if spectra_out:
+        items.append((spectra_out, _spectra_writer(spectra, meta, table.set_index(key_col))))
+    atomic_write_all(items)
+
+
+def read_json(path) -> dict:
+    """The object stored in a JSON file."""
+    return json.loads(Path(path).read_text())
+
+
+def write_text(path, text: str) -> Path:
+    """Atomic text write."""
+    from jamflow.core.state_file import atomic_write
+
+    return atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+
+
+def write_json(path, data) -> Path:
+    """Atomic JSON write (NaN written as null)."""
+    return write_text(path, json.dumps(_clean(data), indent=2, sort_keys=True))
+
+
+def _clean(obj):
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, np.ndarray)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, (np.generic,)):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if hasattr(obj, "as_dict"):
+        return _clean(obj.as_dict())
+    return obj
+
+
+def read_table(path) -> pd.DataFrame:
+    """A CSV written by write_csv; empty DataFrame for an empty table."""
+    try:
+        return read_csv_meta(path)[0]
+    except pd.errors.EmptyDataError:
+        return pd.DataFrame()

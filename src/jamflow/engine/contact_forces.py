@@ -1,0 +1,481 @@
+"""Contact forces of hard frictionless particles: the linear complementarity problem
+
+    f >= 0,   w = N f + g >= 0,   f_a w_a = 0   for every closed contact a,
+
+with N = T^t T on the closed contacts and g the affine gap rate |gamma> (units
+xi0 = gammadot = 1; w is then the gap opening rate dh/dt). Equivalently
+f = argmin_{f >= 0} 1/2 |T f|^2 + g.f; the velocities V = T f are unique even when
+N is singular (redundant contacts), the forces need not be.
+
+Method: primal active set, warm-started. On the active set A (contacts held
+closed with f > 0) solve N_AA f_A = -g_A with a Cholesky (L D L^t) factor,
+jamflow.linalg.factor (the pivots of an SPD matrix are bounded below by its smallest
+eigenvalue, so a tiny pivot flags an exactly singular N_AA). Then drop the most
+negative force, or admit the most violated gap rate, until the KKT conditions hold.
+
+A singular N_AA has a self-stress s (T_A s = 0):
+* <s|g> = 0 (a redundant, finite cluster): V does not depend on it, one contact of
+  its support leaves A (its gap is then held closed by the others);
+* <s|g> < 0 and s >= 0: the self-stress resists shear with a diverging
+  amplitude: the system is shear-jammed, s is returned as the jammed force f0;
+* otherwise the most negative component of s would be driven to -infinity: that
+  contact leaves A.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+import scipy.sparse as sp
+
+from jamflow.core.errors import LCPError
+from jamflow.linalg import factor_kernels as fk
+from jamflow.linalg.factor import DENSE_LIMIT, FactorCache, SPDFactor
+
+
+@dataclass(frozen=True)
+class LCPTolerances:
+    """Relative tolerances of the contact-force solve.
+
+    force: f_a >= -force * max(f) counts as non-negative.
+    rate: w_a >= -rate * max|g| counts as non-negative.
+    pivot: an LU pivot below pivot * max pivot flags a singular N_AA.
+    null: |T s| / |s| below null confirms a self-stress s.
+    redundant: |<s|g>| <= redundant * |g_A| makes a self-stress redundant (no work).
+    max_iter: active-set changes allowed in one solve beyond 2 Nc (a warm start
+    may have to shed or admit every contact once).
+    cg_rtol: relative residual of a CG solve with a reused factor.
+    cg_atol: absolute 2-norm residual (units of g) at which a CG solve also
+    stops; 0 for none (a gap projection sets it: its residual is the gap left).
+    backward: largest normwise backward error of the rates on the contacts
+    carrying force (see backward_residual); a solution beyond it raises
+    LCPError (inf: unchecked; a gap projection checks its gaps instead).
+    """
+
+    force: float = 1e-10
+    rate: float = 1e-10
+    pivot: float = 1e-12
+    null: float = 1e-9
+    redundant: float = 1e-8
+    max_iter: int = 500
+    cg_rtol: float = 1e-11
+    cg_atol: float = 0.0
+    backward: float = 1e-8
+
+
+@dataclass
+class LCPResult:
+    """Solution on the closed set (Nc contacts).
+
+    forces (Nc,), active (Nc,) bool, rates w (Nc,) = N f + g (the velocities
+    V = T f follow with ``jamflow.core.network.apply_T``).
+    jammed: a feasible self-stress resisting shear was found; then null_vector
+    (Nc,) is it, unit norm and non-negative (forces are then undefined: zeros).
+    kkt: min_f, min_w (relative), max_fw (relative), iterations, n_redundant,
+    n_excluded (contacts left out by the anti-cycling rule, CYCLE_TOGGLES),
+    backward (backward_residual of the forces; NaN where not checked).
+    """
+
+    forces: np.ndarray
+    active: np.ndarray
+    rates: np.ndarray
+    jammed: bool
+    null_vector: np.ndarray | None
+    kkt: dict
+
+
+@nb.njit(cache=True)
+def _principal_csc(indptr, indices, data, idx, n):
+    """CSC arrays of the principal submatrix on the sorted indices idx (rows
+    stay sorted: the renumbering is monotone), in one branch-free pass; int32
+    indices, which scipy.sparse keeps without a copy (59 against 93 us for two
+    passes and int64 at Nc = 2289)."""
+    new = np.full(n, -1, dtype=np.int64)
+    for k in range(idx.size):
+        new[idx[k]] = k
+    bound = 0
+    for k in range(idx.size):
+        bound += indptr[idx[k] + 1] - indptr[idx[k]]
+    out_ptr = np.empty(idx.size + 1, dtype=np.int32)
+    out_idx = np.empty(bound, dtype=np.int32)
+    out_val = np.empty(bound)
+    u = 0
+    out_ptr[0] = 0
+    for k in range(idx.size):
+        for t in range(indptr[idx[k]], indptr[idx[k] + 1]):
+            row = new[indices[t]]
+            out_idx[u] = row  # overwritten by the next entry when row < 0 (not in idx)
+            out_val[u] = data[t]
+            u += row >= 0
+        out_ptr[k + 1] = u
+    return out_ptr, out_idx[:u], out_val[:u]
+
+
+CYCLE_TOGGLES = 3
+"""Anti-cycling. Once a contact has been released this many times in one solve
+(re-admitted in between) the active set is cycling: with CG solutions the sign
+decisions are only as good as cg_rtol, and in a degenerate (singular) set the
+most-violated rule itself can cycle. The rest of the solve then uses exact
+factorisations and least-index choices (Bland's rule). In a problem with
+equalities (a gap projection) a contact released twice as often is left out of
+the rest of the solve: admitting it creates a self-stress with the held contacts
+that only its own release removes. Its w < 0 stays in the result (kkt min_w,
+n_excluded); the force solve never excludes and raises LCPError instead."""
+
+
+class _ActiveSetChoices:
+    """Which contact enters or leaves the active set, with the anti-cycling rule."""
+
+    def __init__(self, nc: int, may_exclude: bool):
+        self.releases = np.zeros(nc, dtype=np.int64)
+        self.may_exclude = may_exclude
+        self.cycling = False
+        self.n_excluded = 0
+
+    def pick(self, candidates: np.ndarray, score: np.ndarray) -> int:
+        """Among sorted contact indices, the one of lowest score (lowest index once cycling)."""
+        return int(candidates[0] if self.cycling else candidates[np.argmin(score)])
+
+    def release(self, a: int, active: np.ndarray, excluded: np.ndarray) -> None:
+        active[a] = False
+        self.releases[a] += 1
+        self.cycling |= bool(self.releases[a] >= CYCLE_TOGGLES)
+        if self.may_exclude and self.releases[a] >= 2 * CYCLE_TOGGLES:
+            excluded[a] = True
+            self.n_excluded += 1
+
+
+def _covers_all(idx: np.ndarray, n: int) -> bool:
+    """Whether idx (unique indices) is 0..n-1 in order."""
+    return idx.size == n and (n == 0 or (idx[0] == 0 and idx[-1] == n - 1 and bool((np.diff(idx) == 1).all())))
+
+
+def restrict(matrix, idx: np.ndarray):
+    """Principal submatrix matrix[idx][:, idx] for unique idx (sorted idx keep the
+    rows of a sparse result sorted); dense below DENSE_LIMIT. Sorted idx covering
+    every row (most active sets: every closed contact) return the matrix itself,
+    not a copy (a sparse one as CSC with sorted rows)."""
+    if isinstance(matrix, np.ndarray):
+        if _covers_all(idx, matrix.shape[0]):
+            return matrix
+        return matrix.take(idx, axis=0).take(idx, axis=1)
+    csc = matrix if sp.isspmatrix_csc(matrix) else sp.csc_matrix(matrix)
+    csc.sort_indices()
+    if _covers_all(idx, csc.shape[0]) and idx.size > DENSE_LIMIT:
+        return csc
+    ptr, rows, vals = _principal_csc(csc.indptr, csc.indices, csc.data, np.asarray(idx, dtype=np.int64), csc.shape[0])
+    sub = sp.csc_matrix((vals, rows, ptr), shape=(idx.size, idx.size))
+    return sub.toarray() if idx.size <= DENSE_LIMIT else sub
+
+
+def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
+                         tol: LCPTolerances = LCPTolerances(), fixed: np.ndarray | None = None,
+                         apply_T=None, keys: np.ndarray | None = None, cache: FactorCache | None = None,
+                         guess: np.ndarray | None = None) -> LCPResult:
+    """Solve the LCP on the closed contacts.
+
+    N: (Nc, Nc) operator T^t T of the closed contacts, dense or sparse. g: (Nc,)
+    affine gap rates (or gaps, for a position projection). warm: (Nc,) bool
+    initial active set. fixed: (Nc,) bool contacts held as equalities (w_a = 0,
+    f_a of any sign); they stay active unless they are redundant. apply_T:
+    optional callable f (Nc,) -> T f, used to confirm a self-stress by |T s|
+    directly (sqrt(s.N s) loses half the digits). keys (Nc,) and cache: reuse
+    a factorisation from earlier solves (see FactorCache); a fresh one, with
+    the exact singularity analysis, is made whenever the cached one fails.
+    guess: (Nc,) forces of the last step: the first feasible iterate (clipped
+    to f >= 0 on the warm set) and the start of the first CG solve.
+
+    The iterate f stays feasible (f >= 0 on the free contacts, zero off the
+    active set) and the energy 1/2 |T f|^2 + g.f never increases: a contact
+    leaves the active set only where the step towards the solution on the set
+    (or along a self-stress) first drives its force to zero (ratio test).
+    """
+    nc = N.shape[0]
+    fixed = np.zeros(nc, dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool).copy()
+    active = np.zeros(nc, dtype=bool) if warm is None else np.asarray(warm, dtype=bool).copy()
+    active |= fixed
+    excluded = np.zeros(nc, dtype=bool)
+    gscale = float(np.abs(g).max()) if nc and np.abs(g).max() > 0 else 1.0
+    f = np.zeros(nc)
+    if guess is not None:
+        guess = np.asarray(guess, dtype=np.float64)
+        f[active] = np.where(fixed, guess, np.clip(guess, 0.0, None))[active]
+    start = f.copy()  # CG start: the last solution on a nearby set
+    n_redundant = 0
+    choices = _ActiveSetChoices(nc, may_exclude=bool(fixed.any()))
+    limit = tol.max_iter + 2 * nc
+    compiled = cache is not None and not isinstance(N, np.ndarray)
+    if compiled:
+        N = N if sp.isspmatrix_csc(N) else sp.csc_matrix(N)
+        N.sort_indices()
+        keys = np.ascontiguousarray(keys, dtype=np.int64)
+    iteration = -1
+    while True:
+        iteration += 1
+        if compiled and not choices.cycling and cache.usable():
+            # the iterations that need no new factorisation run compiled (_iterate); the others,
+            # and all once the set cycles, take the general path below
+            iteration, w = _iterate(iteration, limit, N.indptr, N.indices, N.data, g, keys, fixed, active, excluded,
+                                    f, start, choices.releases, tol.force, tol.rate * gscale, tol.cg_rtol,
+                                    tol.cg_atol, *cache.kernel_args())
+            choices.cycling = bool((choices.releases >= CYCLE_TOGGLES).any())
+            if w.size:
+                res = _result(N, g, f, active, False, None, iteration, n_redundant, fixed, choices.n_excluded, w)
+                _check_backward(res, N, g, fixed, tol)
+                return res
+        if iteration >= limit:
+            break
+        idx = np.flatnonzero(active)
+        free = ~fixed[idx]
+        if choices.cycling:
+            cache, compiled = None, False  # exact solves from now on
+        if idx.size:
+            sub = restrict(N, idx)
+            z = (cache.solve(sub, -g[idx], keys[idx], tol.cg_rtol, start[idx], tol.cg_atol)
+                 if cache is not None else None)
+            if z is None:
+                fac = cache.factorise(sub, keys[idx]) if cache is not None else SPDFactor(sub)
+                if cache is not None and fac.pivot_ratio >= tol.pivot:
+                    cache.store(keys[idx], fac)
+            if z is None and fac.pivot_ratio < tol.pivot:
+                s, resid = fac.null_vector()
+                if apply_T is not None:
+                    full = np.zeros(nc)
+                    full[idx] = s
+                    resid = float(np.linalg.norm(apply_T(full)))
+                # a tiny pivot makes the solve meaningless (the sign of the lowest eigenvalue is
+                # rounding), so s decides what leaves; only a jammed verdict needs |T s| < null
+                confirmed = resid < tol.null or fac.pivot_ratio == 0.0  # a broken-down Cholesky is singular
+                work = float(s @ g[idx])
+                if work > 0:
+                    s, work = -s, -work
+                if abs(work) <= tol.redundant * np.linalg.norm(g[idx]):
+                    # no work along s: T f and the energy do not change on it, one contact goes
+                    if not (free & (s < 0)).any():
+                        s = -s
+                    _leave_along(f, idx, s, free & (s < 0), fixed, active, excluded, choices, redundant=True)
+                    n_redundant += 1
+                    continue
+                loose = free & (s < -tol.force * np.abs(s).max())
+                if loose.any():
+                    # the energy falls without bound along s until a free force reaches zero
+                    _leave_along(f, idx, s, loose, fixed, active, excluded, choices, redundant=False)
+                    continue
+                if confirmed:
+                    f0 = np.zeros(nc)
+                    f0[idx] = np.clip(s, 0.0, None)
+                    norm = np.linalg.norm(f0)
+                    f0 = f0 / norm if norm > 0 else f0  # zero only for an inconsistent set of equalities
+                    return _result(N, g, np.zeros(nc), active, True, f0, iteration, n_redundant, fixed,
+                                   choices.n_excluded)
+            if z is None:
+                z = fac.solve(-g[idx])
+            start[idx] = z
+            pulling = free & (z < -tol.force * np.abs(z).max())
+            if pulling.any():
+                _step_to_first_release(f, idx, z, pulling, active, excluded, choices)
+                continue
+            f[:] = 0.0
+            f[idx] = z
+        w = N @ f + g
+        cand = np.flatnonzero(~active & ~excluded & (w < -tol.rate * gscale))
+        if cand.size == 0:
+            res = _result(N, g, f, active, False, None, iteration, n_redundant, fixed, choices.n_excluded, w)
+            _check_backward(res, N, g, fixed, tol)
+            return res
+        active[choices.pick(cand, w[cand])] = True
+    raise LCPError(f"contact-force active set did not converge in {limit} changes (Nc = {nc})")
+
+
+@nb.njit(cache=True)
+def _iterate(iteration, limit, n_ptr, n_idx, n_val, g, keys, fixed, active, excluded, f, start, releases,
+             force_tol, rate_floor, rtol, atol, h, state, fill_growth, pivot_floor, slot_keys, sorted_keys,
+             sorted_slots):
+    """Active-set iterations of solve_contact_forces from ``iteration`` on, with the
+    factor cache's compiled solves, as long as no factorisation is needed and the set
+    does not cycle. Updates active, f, start and releases in place and returns
+    (iteration, w): w (Nc,) = N f + g once the KKT conditions hold at that
+    iteration, else an empty w and the iteration that needs the general path (the
+    cache refused, a contact reached CYCLE_TOGGLES releases, or limit was reached).
+    N: CSC arrays of the closed set (rows sorted); rate_floor: tol.rate * max|g|."""
+    nc = g.size
+    w = np.empty(nc)
+    while iteration < limit:
+        idx = np.flatnonzero(active)
+        m = idx.size
+        if m:
+            if m == nc:
+                s_ptr, s_idx, s_val = n_ptr, n_idx, n_val
+            else:
+                s_ptr, s_idx, s_val = _principal_csc(n_ptr, n_idx, n_val, idx, nc)
+            rhs = np.empty(m)
+            x0 = np.empty(m)
+            for t in range(m):
+                rhs[t] = -g[idx[t]]
+                x0[t] = start[idx[t]]
+            z = np.empty(m)
+            if fk.cache_solve(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, s_ptr,
+                              s_idx, s_val, rhs, keys[idx], rtol, atol, x0, z) != fk.SOLVED:
+                return iteration, np.empty(0)
+            zmax = 0.0
+            for t in range(m):
+                start[idx[t]] = z[t]
+                zmax = max(zmax, abs(z[t]))
+            pulling = np.zeros(m, dtype=np.bool_)
+            for t in range(m):
+                pulling[t] = not fixed[idx[t]] and z[t] < -force_tol * zmax
+            if pulling.any():
+                iteration += 1
+                cycling = False
+                for a in _step_towards(f, idx, z, pulling, False):
+                    active[a] = False
+                    releases[a] += 1
+                    cycling |= releases[a] >= CYCLE_TOGGLES
+                if cycling:
+                    return iteration, np.empty(0)
+                continue
+            f[:] = 0.0
+            for t in range(m):
+                f[idx[t]] = z[t]
+        fk.csc_product(n_ptr, n_idx, n_val, f, w)
+        best = -1
+        for a in range(nc):
+            w[a] += g[a]
+            if not active[a] and not excluded[a] and w[a] < -rate_floor and (best < 0 or w[a] < w[best]):
+                best = a
+        if best < 0:
+            return iteration, w
+        active[best] = True
+        iteration += 1
+    return iteration, np.empty(0)
+
+
+def _check_backward(res: LCPResult, N, g: np.ndarray, fixed: np.ndarray, tol: LCPTolerances) -> None:
+    """Store the backward error of the forces in res.kkt (unless tol.backward is
+    infinite) and raise LCPError beyond tol.backward: fail loudly, never return
+    wrong forces."""
+    if not np.isfinite(tol.backward):
+        return
+    on = (res.forces > 0) | fixed
+    res.kkt["backward"] = backward_residual(N, g, res.forces, res.rates, on)
+    if not res.kkt["backward"] <= tol.backward:
+        raise LCPError(f"contact forces leave a backward error {res.kkt['backward']:.2e} above the tolerance "
+                       f"{tol.backward:.0e} ({g.size} closed contacts, {int(on.sum())} carrying force)")
+
+
+def _step_to_first_release(f, idx, z, pulling, active, excluded, choices) -> None:
+    """Ratio test towards the solution z (|idx|,) on the active set (_step_towards),
+    then release the contacts that block it (the first only once cycling, or when
+    t > 0)."""
+    for a in _step_towards(f, idx, z, pulling, choices.cycling):
+        choices.release(int(a), active, excluded)
+
+
+@nb.njit(cache=True)
+def _step_towards(f, idx, z, pulling, first_only):
+    """Move the feasible iterate f (Nc,) to f + t (z - f) with the largest t in [0, 1)
+    that keeps the pulling (free, z < 0) forces on the active set idx (|idx|,)
+    non-negative, and zero the forces of the contacts that block it: the lowest-index
+    one when ``first_only`` or t > 0, else (t = 0: pulling contacts whose force is
+    already zero, as in a warm start) all of them. Returns those contacts (indices
+    into f), ascending."""
+    m = idx.size
+    ratio = np.full(m, np.inf)
+    for t in range(m):
+        if pulling[t]:
+            ratio[t] = f[idx[t]] / (f[idx[t]] - z[t])
+    t_min = ratio.min()
+    for t in range(m):
+        f[idx[t]] += t_min * (z[t] - f[idx[t]])
+    blocking = np.flatnonzero(ratio <= t_min)
+    if first_only or t_min > 0:
+        blocking = blocking[:1]
+    released = idx[blocking]
+    for a in released:
+        f[a] = 0.0
+    return released
+
+
+def _leave_along(f, idx, s, loose, fixed, active, excluded, choices, redundant: bool) -> None:
+    """Move the iterate f (Nc,) along the self-stress s (|idx|,), which changes
+    neither T f nor, when redundant, the energy, until the first loose (free,
+    negative) component reaches zero force, and release that contact. A
+    redundant contact leaves for good (its gap is held by the others); with no
+    loose component, the contact of largest |s| (an equality) is dropped."""
+    if loose.any():
+        ratio = np.where(loose, f[idx] / np.where(loose, -s, 1.0), np.inf)
+        blocking = np.flatnonzero(ratio <= ratio.min())
+        k = int(blocking[0] if choices.cycling else blocking[np.argmin(s[blocking])])
+    else:
+        k = int(np.argmax(np.abs(s)))
+    f[idx] -= (f[idx[k]] / s[k]) * s
+    drop = idx[k]
+    f[drop] = 0.0
+    if redundant:
+        active[drop] = fixed[drop] = False
+        excluded[drop] = True
+    else:
+        choices.release(drop, active, excluded)
+
+
+@nb.njit(cache=True)
+def _abs_product_csc(indptr, indices, data, x):
+    """|M| |x| (n,) for a symmetric matrix M in CSC arrays (a column's sum is its row's)."""
+    n = indptr.size - 1
+    out = np.zeros(n)
+    for c in range(n):
+        acc = 0.0
+        for t in range(indptr[c], indptr[c + 1]):
+            acc += abs(data[t]) * abs(x[indices[t]])
+        out[c] = acc
+    return out
+
+
+def backward_residual(N, g: np.ndarray, f: np.ndarray, w: np.ndarray, on: np.ndarray) -> float:
+    """Normwise backward error max_a |w_a| / (max_b (|N| |f|)_b + max_b |g_b|) of
+    w = N f + g over the contacts ``on`` (bool (Nc,)): the relative change of N
+    and g that would make the residual exact. Independent of the conditioning of
+    N: a backward-stable solve in double precision leaves ~1e-16 however close
+    to jamming, where max |f_a w_a| / (max f max |g|) grows as eps cond(N) (the
+    representation floor of f); a CG solve to relative 2-norm residual rtol
+    leaves at most rtol sqrt(Nc)."""
+    if not on.any():
+        return 0.0
+    if isinstance(N, np.ndarray):
+        scale = np.abs(N) @ np.abs(f)
+    else:
+        csc = N if N.format in ("csc", "csr") else sp.csc_matrix(N)  # symmetric: CSR arrays are CSC ones
+        scale = _abs_product_csc(csc.indptr, csc.indices, csc.data, f)
+    resid = float(np.abs(w[on]).max())
+    denom = float(scale.max() + np.abs(g).max())
+    return resid / denom if denom > 0 else (np.inf if resid > 0 else 0.0)
+
+
+def _result(N, g, f, active, jammed, f0, iterations, n_redundant, fixed, n_excluded,
+            w: np.ndarray | None = None) -> LCPResult:
+    """The LCPResult of forces f (Nc,), with the tolerated small negative free
+    forces zeroed; w: N f + g when already computed (reused if nothing was zeroed)."""
+    min_f_raw = float(f[~fixed].min()) if (~fixed).any() else 0.0  # before the tolerated negatives are zeroed
+    keep = (f > 0) | fixed
+    changed = bool(f[~keep].any())
+    f = np.where(keep, f, 0.0)
+    if w is None or changed:
+        w = N @ f + g
+    gmax = float(np.abs(g).max()) if g.size else 0.0
+    fmax = float(f.max()) if f.size else 0.0
+    gscale = gmax if gmax > 0 else 1.0
+    fscale = fmax if fmax > 0 else 1.0
+    free = ~fixed
+    f_free = f[free]
+    kkt = {
+        "min_f": min_f_raw / fscale,
+        "min_w": float(w.min()) / gscale if w.size else 0.0,
+        "max_fw": float(np.abs(f_free * w[free]).max()) / (fscale * gscale) if f_free.size else 0.0,
+        "iterations": iterations,
+        "n_redundant": n_redundant,
+        "n_excluded": n_excluded,
+        "backward": float("nan"),  # set where the solve is checked (LCPTolerances.backward finite)
+    }
+    return LCPResult(forces=f, active=active & ((f > 0) | fixed) if not jammed else active,
+                     rates=w, jammed=jammed, null_vector=f0, kkt=kkt)

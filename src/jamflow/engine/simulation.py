@@ -1,0 +1,560 @@
+"""Event-driven overdamped dynamics of hard frictionless particles in the Affine
+Solvent Model under Lees–Edwards simple shear (units xi0 = gammadot = d = 1, so
+time = strain).
+
+One step (physics.md §8):
+1. closed set C = neighbour pairs with gap below ``gap_tol``;
+2. contact forces f on C from the LCP (``jamflow.engine.contact_forces``), warm-started from the
+   previous active set; V = T f;
+3. dt = min(next collision among open pairs, ``max_strain_step``,
+   ``max_displacement`` / max|V|); every particle moves by
+   (shear_rate y_i e_x + V_i) dt and the strain (elapsed time) grows by dt;
+4. gap projection on the active contacts plus the colliding pair:
+   dX = -T N^-1 h (minimum-norm displacement zeroing the gaps to first order).
+Shear jamming is detected by the LCP: a non-negative self-stress resisting the
+shear (``LCPResult.jammed``).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numba as nb
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from jamflow.core.errors import EngineError
+from jamflow.core.geometry import Box, neighbour_pairs, separations, wrap
+from jamflow.core.keys import lookup, member, positions_in
+from jamflow.core.network import apply_T, contact_operator
+from jamflow.engine.contact_forces import LCPResult, LCPTolerances, solve_contact_forces
+from jamflow.engine.pair_selection import select_pairs
+from jamflow.linalg.cholmod import library
+from jamflow.linalg.factor import DENSE_LIMIT, FactorCache, SPDFactor
+
+PROJECTION_PASSES = 5
+STEP_RETRIES = 12
+"""A step whose gap projection does not converge is redone with a quarter of its
+strain increment, at most this many times before the run fails."""
+PROJECTION_SETTLED = 0.1
+"""The projection stops once every held gap and every overlap is below this
+fraction of gap_tol. With an exact solve one pass reaches it (the nonlinear
+residual of a drift of <~5e-6 d is ~1e-10 d, measured at 2D N = 32); a CG
+solve leaves its residual on top, so sparse sets often take a second pass."""
+PROJECTION_CG_RTOL = 1e-4
+"""Relative 2-norm CG residual of a projection solve: the gaps it zeroes are
+<~5e-6 d each, so the gaps it leaves are ~1e-10-1e-9 d, removed by the next
+pass (measured: fewer solves per event than 1e-5 or 1e-6, 3D N = 1000)."""
+PROJECTION_CG_ATOL = 0.5
+"""A projection solve also stops once its 2-norm residual is below this
+fraction of the settled threshold (PROJECTION_SETTLED gap_tol): to first order
+the residual is the gap it leaves, so no pass is spent on drifts smaller than that."""
+JAM_CLOSE_PASSES = 4
+"""Newton passes of Simulation.close_jam (each squares the gaps' residual)."""
+PROJECTION_AMPLIFICATION = 1e3
+"""A projection moving particles by more than this many times the largest gap it
+corrects is ill-conditioned (nearly redundant held contacts) and is not applied."""
+
+
+@dataclass(frozen=True)
+class EngineConfig:
+    """Numerical parameters of the dynamics (lengths in d, times in strain units).
+
+    max_strain_step: cap on one step's strain increment.
+    max_displacement: cap on one step's largest non-affine displacement [d].
+    gap_tol: a pair with gap below this is a closed contact [d].
+    overlap_tol: an overlap beyond this aborts the run [d].
+    hold_tol: a contact active in the last step stays closed while its gap is
+    below this [d] (only reached when a projection had to be relaxed).
+    skin: Verlet skin of the neighbour list [d].
+    lcp: tolerances of the contact-force solve.
+    reuse_factor: keep one factor across solves and steps, changed by a row
+    addition or deletion per contact change, as the CG preconditioner
+    (jamflow.linalg.factor.FactorCache; False: a fresh factorisation for every linear
+    solve; the same results to the solver tolerance).
+    shear_rate: +1 (gammadot = xi0 = 1, the units) or -1 (the mirror flow
+    v_x = -y). Simulation.strain counts elapsed time (it always grows); the box
+    strain, which sets the Lees-Edwards offset, moves by shear_rate per unit time.
+    """
+
+    max_strain_step: float = 1e-2
+    max_displacement: float = 3e-3
+    gap_tol: float = 1e-9
+    overlap_tol: float = 1e-7
+    hold_tol: float = 1e-6
+    skin: float = 0.3
+    lcp: LCPTolerances = field(default_factory=LCPTolerances)
+    reuse_factor: bool = True
+    shear_rate: float = 1.0
+
+    def __post_init__(self):
+        if self.shear_rate not in (1.0, -1.0) or isinstance(self.shear_rate, bool):
+            raise ValueError(f"engine setting shear_rate must be +1 or -1 (units gammadot = 1), got {self.shear_rate!r}")
+        for name in ("max_strain_step", "max_displacement", "gap_tol", "overlap_tol", "hold_tol", "skin"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"engine setting {name} must be a positive number, got {value!r}")
+
+
+@dataclass
+class StepInfo:
+    """What one step did: strain increment, whether it ended in a collision,
+    the LCP result, the pressure p and the KKT residuals."""
+
+    dt: float
+    collision: bool
+    jammed: bool
+    p: float
+    n_closed: int
+    n_active: int
+    kkt: dict
+
+
+@nb.njit(cache=True)
+def _collision_time(r, vel, pairs, sigma, skip, t_max, rate):
+    """Smallest t in (0, t_max] with |r_a + u_a t| = sigma_a over pairs not skipped.
+
+    r: (P, D) separations, vel: (N, D) non-affine velocities, rate: the shear
+    rate (+1 or -1), u_a = rate r_a,y e_x + V_j - V_i.
+    Returns (t, index) with index -1 when no collision happens before t_max.
+    """
+    best = t_max
+    which = -1
+    dim = r.shape[1]
+    for a in range(r.shape[0]):
+        if skip[a]:
+            continue
+        i, j = pairs[a, 0], pairs[a, 1]
+        aa = 0.0
+        bb = 0.0
+        cc = -sigma[a] * sigma[a]
+        for k in range(dim):
+            u = vel[j, k] - vel[i, k]
+            if k == 0:
+                u += rate * r[a, 1]
+            aa += u * u
+            bb += r[a, k] * u
+            cc += r[a, k] * r[a, k]
+        if bb >= 0.0 or aa == 0.0:
+            continue
+        disc = bb * bb - aa * cc
+        if disc <= 0.0:
+            continue
+        t = cc / (-bb + np.sqrt(disc))  # smaller root, cancellation-free
+        if t < 0.0:
+            t = 0.0
+        if t <= best:  # a collision exactly at the cap still counts as an event
+            best = t
+            which = a
+    return best, which
+
+
+@dataclass
+class ForceSolve:
+    """The contact-force solve at the current positions.
+
+    pairs (Nc, 2), r (Nc, D), dist (Nc,): the closed contacts; result: the LCP
+    solution on them; closed (P,) bool: which neighbour pairs are closed;
+    r_all (P, D): separations of all neighbour pairs; velocities (N, D) = T f;
+    keys (Nc,): the contacts' keys; idx (Nc,): their neighbour-pair indices;
+    at: (positions, strain, neighbour list) it was solved for (identities).
+    """
+
+    pairs: np.ndarray
+    r: np.ndarray
+    dist: np.ndarray
+    result: LCPResult
+    closed: np.ndarray
+    r_all: np.ndarray
+    velocities: np.ndarray
+    keys: np.ndarray
+    idx: np.ndarray
+    at: tuple
+
+
+@nb.njit(cache=True)
+def _max_speeds(vel, r, pairs, rate):
+    """(largest |V_i| over particles, largest relative speed |rate r_y e_x + V_j - V_i|
+    over contacts): vel (N, D) velocities, r (Nc, D) and pairs (Nc, 2) the contacts."""
+    vmax2 = 0.0
+    for i in range(vel.shape[0]):
+        v2 = 0.0
+        for k in range(vel.shape[1]):
+            v2 += vel[i, k] * vel[i, k]
+        vmax2 = max(vmax2, v2)
+    umax2 = 0.0
+    for a in range(pairs.shape[0]):
+        i, j = pairs[a, 0], pairs[a, 1]
+        u2 = 0.0
+        for k in range(vel.shape[1]):
+            u = vel[j, k] - vel[i, k]
+            if k == 0:
+                u += rate * r[a, 1]
+            u2 += u * u
+        umax2 = max(umax2, u2)
+    return np.sqrt(vmax2), np.sqrt(umax2)
+
+
+def _row_norms(a: np.ndarray) -> np.ndarray:
+    """Euclidean norm of each row of a (M, D), shape (M,)."""
+    return np.sqrt(np.einsum("ij,ij->i", a, a))
+
+
+def _bordered_solve(N, gamma: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """lambda with (N + gamma gamma^t) lambda = rhs, through the sparse bordered system
+    [[N, gamma], [gamma^t, -1]] [lambda; mu] = [rhs; 0] (no dense rank-one term);
+    N (S, S) dense or sparse, positive semi-definite with a null vector s, gamma.s != 0."""
+    n = gamma.size
+    if isinstance(N, np.ndarray):
+        return np.linalg.solve(N + np.outer(gamma, gamma), rhs)
+    border = sp.bmat([[sp.csc_matrix(N), sp.csc_matrix(gamma[:, None])],
+                      [sp.csc_matrix(gamma[None, :]), sp.csc_matrix(np.array([[-1.0]]))]], format="csc")
+    return spla.spsolve(border, np.append(rhs, 0.0))[:n]
+
+
+def _keys(pairs: np.ndarray, n: int) -> np.ndarray:
+    return pairs[:, 0] * n + pairs[:, 1]
+
+
+class Simulation:
+    """Hard-sphere ASM shear flow from a given overlap-free configuration.
+
+    positions (N, D) [d], radii (N,) [d], box (with its initial strain). Raises
+    jamflow.linalg.cholmod.CholmodUnavailable before any work when the sparse factor's
+    library cannot be loaded.
+    """
+
+    def __init__(self, positions: np.ndarray, radii: np.ndarray, box: Box, config: EngineConfig = EngineConfig()):
+        library()  # fail now, not at the first sparse contact set
+        self.config = config
+        self.radii = np.ascontiguousarray(radii, dtype=np.float64)
+        self.lengths = box.lengths.copy()
+        self.strain = box.strain
+        self._strain0 = box.strain  # box strain = _strain0 + shear_rate * (strain - _strain0)
+        self._box = box
+        self.x = wrap(positions, box)
+        self.n, self.dim = self.x.shape
+        self.active_keys = np.zeros(0, dtype=np.int64)
+        self.pending_key = -1  # the pair that collided at the end of the last step
+        self.events = 0
+        self.steps = 0
+        self.max_kkt = {"min_f": 0.0, "min_w": 0.0, "max_fw": 0.0, "backward": 0.0}
+        self.max_gap_closed = 0.0
+        self.max_overlap = 0.0
+        self.projection_fallbacks = 0
+        self.step_rejections = 0
+        # one factor shared by the force LCP and the gap projection: their contact sets differ by
+        # a few contacts, which the cache follows by row additions and deletions
+        self.cache = FactorCache() if config.reuse_factor else None
+        self._projection_tol = replace(config.lcp, cg_rtol=PROJECTION_CG_RTOL, backward=np.inf,
+                                       cg_atol=PROJECTION_CG_ATOL * PROJECTION_SETTLED * config.gap_tol)
+        self.projection_passes = 0
+        self.jam_close: dict = {}  # what close_jam did (after a shear jam)
+        self.time_solve = 0.0
+        self.time_search = 0.0
+        self.last: ForceSolve | None = None  # the last contact-force solve
+        self._separation_memo = None
+        self._last_projection = (np.zeros(0, dtype=np.int64), np.zeros(0))  # (keys, multipliers)
+        self._rebuild_neighbours()
+
+    # -- geometry -------------------------------------------------------------------------
+    @property
+    def box(self) -> Box:
+        """The box now (see box_at)."""
+        return self.box_at(self.strain)
+
+    def box_at(self, strain: float) -> Box:
+        """The box at elapsed strain ``strain``: its own strain (the Lees-Edwards
+        offset) is the same for shear_rate = +1 and mirrored about the start for
+        -1 (rebuilt only when it changed)."""
+        box_strain = strain if self.config.shear_rate > 0 else 2.0 * self._strain0 - strain
+        if self._box.strain != box_strain:
+            self._box = Box(self.lengths, box_strain)
+        return self._box
+
+    def _rebuild_neighbours(self):
+        t0 = time.perf_counter()
+        self.nbr = neighbour_pairs(self.x, self.radii, self.box, self.config.skin)
+        self.nbr_sigma = self.radii[self.nbr[:, 0]] + self.radii[self.nbr[:, 1]]
+        self.nbr_keys = _keys(self.nbr, self.n)
+        self._strain_at_build = self.strain
+        self._disp_since_build = 0.0
+        self.time_search += time.perf_counter() - t0
+
+    def _maybe_rebuild(self):
+        reach = 2.0 * self.radii.max() + self.config.skin
+        drift = reach * abs(self.strain - self._strain_at_build) + 2.0 * self._disp_since_build
+        if drift > 0.9 * self.config.skin:
+            self._rebuild_neighbours()
+
+    def _neighbour_separations(self):
+        """(r (P, D), |r| (P,)) of the neighbour pairs at the current positions,
+        computed once per (positions, strain, neighbour list): positions are
+        never modified in place, so the identity of self.x tells them apart."""
+        memo = self._separation_memo
+        if memo is None or memo[0] is not self.x or memo[1] != self.strain or memo[2] is not self.nbr:
+            r = separations(self.x, self.nbr, self.box)
+            memo = self._separation_memo = (self.x, self.strain, self.nbr, r, _row_norms(r))
+        return memo[3], memo[4]
+
+    # -- one step --------------------------------------------------------------------------
+    def forces(self):
+        """Solve the LCP on the closed set at the current positions.
+
+        Returns (closed pairs (Nc, 2), r (Nc, D), LCPResult). A second call at the
+        same state returns the first solve, so that sampling a run (which asks for
+        the forces) does not change its trajectory through the factor cache."""
+        last = self.last
+        if last is not None and last.at[0] is self.x and last.at[1] == self.strain and last.at[2] is self.nbr:
+            return last.pairs, last.r, last.result
+        r_all, dist_all = self._neighbour_separations()
+        # contacts that carried force in the last step, and the pair that just collided, stay
+        # closed while their gap is below hold_tol (hysteresis: a projection that could not
+        # zero their drift does not open them)
+        active = member(self.nbr_keys, self.active_keys)
+        sel = select_pairs(r_all, dist_all, self.nbr_sigma, self.nbr, self.nbr_keys,
+                           active | (self.nbr_keys == self.pending_key), self.config.hold_tol, self.config.gap_tol,
+                           self.config.shear_rate)
+        hmin = sel.h_min if self.nbr.size else 0.0
+        self.max_overlap = max(self.max_overlap, -hmin)
+        if -hmin > self.config.overlap_tol:
+            raise EngineError(f"overlap {-hmin:.3e} d exceeds overlap_tol at strain {self.strain:.6f}")
+        pairs, r, n_vec, gamma, keys = sel.pairs, sel.r, sel.normals, sel.gamma, sel.keys  # gamma: affine gap rate
+        self.max_gap_closed = max(self.max_gap_closed, float(np.abs(sel.h).max()) if sel.h.size else 0.0)
+        warm = active[sel.idx]
+        guess = None
+        if self.last is not None and not self.last.result.jammed:
+            guess = lookup(keys, self.last.keys, self.last.result.forces)
+        t0 = time.perf_counter()
+        N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
+        res = solve_contact_forces(N, gamma, warm, self.config.lcp,
+                                   apply_T=lambda f: apply_T(pairs, n_vec, f, self.n),
+                                   keys=keys, cache=self.cache, guess=guess)
+        vel = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
+        self.time_solve += time.perf_counter() - t0
+        self.last = ForceSolve(pairs, r, sel.dist, res, sel.mask, r_all, vel, keys, sel.idx,
+                               (self.x, self.strain, self.nbr))
+        return pairs, r, res
+
+    def step(self, strain_limit: float = np.inf) -> StepInfo:
+        """Advance by one step (to the next collision, a cap, or strain_limit)."""
+        cfg = self.config
+        pairs, r_closed, res = self.forces()
+        dist_closed = self.last.dist
+        p = float(dist_closed @ res.forces) / (self.dim * np.prod(self.lengths))
+        info = StepInfo(0.0, False, res.jammed, p, pairs.shape[0], int(res.active.sum()), res.kkt)
+        if res.jammed:
+            return info
+        for key in ("min_f", "min_w"):
+            self.max_kkt[key] = min(self.max_kkt[key], res.kkt[key])
+        self.max_kkt["max_fw"] = max(self.max_kkt["max_fw"], res.kkt["max_fw"])
+        if np.isfinite(res.kkt["backward"]):  # unchecked with LCPTolerances(backward=inf)
+            self.max_kkt["backward"] = max(self.max_kkt["backward"], res.kkt["backward"])
+        vel = self.last.velocities
+        vmax, urel = _max_speeds(vel, r_closed, pairs, cfg.shear_rate)  # fastest particle, fastest contact
+        t_cap = min(cfg.max_strain_step, strain_limit - self.strain)
+        umax = max(vmax, urel)
+        if umax > 0:
+            t_cap = min(t_cap, cfg.max_displacement / umax)
+        closed, r_all = self.last.closed, self.last.r_all
+        held_keys = self.last.keys[res.active]
+        held = np.zeros(self.nbr_keys.size, dtype=bool)  # the neighbour list is rebuilt only after the step
+        held[self.last.idx[res.active]] = True
+        start = (self.x, self.strain, self._disp_since_build, self.pending_key)
+        for _ in range(STEP_RETRIES):
+            t0 = time.perf_counter()
+            dt, which = _collision_time(r_all, vel, self.nbr, self.nbr_sigma, closed, t_cap, cfg.shear_rate)
+            self.time_search += time.perf_counter() - t0
+            # move: affine flow from the start-of-step y, plus the non-affine velocity
+            disp = vel * dt
+            disp[:, 0] += cfg.shear_rate * self.x[:, 1] * dt
+            self.x = wrap(self.x + disp, self.box_at(self.strain + dt))
+            self.strain += dt
+            self._disp_since_build += vmax * dt
+            self.pending_key = int(self.nbr_keys[which]) if which >= 0 else -1
+            if self._project(held.copy()):
+                break
+            # the gap projection did not converge (ill-conditioned near jamming): retry shorter
+            self.x, self.strain, self._disp_since_build, self.pending_key = start
+            t_cap = dt / 4
+            self.step_rejections += 1
+        else:
+            raise EngineError(f"gap projection failed after {STEP_RETRIES} step reductions at strain {self.strain:.6f}")
+        self.events += which >= 0
+        self.active_keys = np.append(held_keys, self.pending_key) if which >= 0 else held_keys
+        self.steps += 1
+        self._maybe_rebuild()
+        info.dt = dt
+        info.collision = which >= 0
+        return info
+
+    def _project(self, held: np.ndarray):
+        """Remove the gap drift of constant-velocity moves.
+
+        Minimum-norm displacement dX = T lambda with h + T^t dX = 0 on the held
+        contacts (the previous active set) and h + T^t dX >= 0 on every other
+        pair within gap_tol (the colliding pair included): the same LCP as the
+        forces, with the gaps h in place of |gamma>. Up to ``PROJECTION_PASSES``
+        passes (each a Newton step, so the residual squares). When held
+        contacts and an overlap cannot be reconciled (a self-stress among them,
+        or an overlap left after two passes) the held contacts are released to
+        inequalities: they may then keep a small positive gap. If the passes end
+        with an overlap beyond overlap_tol / 10 (a nearly jammed, overconstrained
+        set) the unprojected positions are kept when they have none. Returns
+        whether the result is acceptable. held (P,) bool: the neighbour pairs
+        active in the force solve (modified)."""
+        t0 = time.perf_counter()
+        held |= self.nbr_keys == self.pending_key
+        settled = PROJECTION_SETTLED * self.config.gap_tol
+
+        def select_near():  # every pair within gap_tol, the held ones and the colliding pair
+            r_all, dist_all = self._neighbour_separations()
+            return select_pairs(r_all, dist_all, self.nbr_sigma, self.nbr, self.nbr_keys, held, np.inf,
+                                self.config.gap_tol, self.config.shear_rate, always_key=self.pending_key)
+
+        converged = False
+        for attempt in range(PROJECTION_PASSES + 1):
+            near = select_near()
+            if near.held_gap_max < settled and near.h_min > -settled:
+                converged = True
+                break
+            if attempt == 0:
+                x_before, hmin_before = self.x, near.h_min
+            if attempt == PROJECTION_PASSES:
+                # accepted if no overlap is left beyond a tenth of overlap_tol (held gaps below hold_tol);
+                # otherwise the unprojected positions are kept if they have no such overlap
+                converged = near.h_min > -0.1 * self.config.overlap_tol
+                if not converged and hmin_before > -0.1 * self.config.overlap_tol:
+                    self.x = x_before
+                    converged = True
+                    self.projection_fallbacks += 1
+                break
+            if attempt >= 2 and held.any():
+                held[:] = False
+                near = select_near()
+            pairs, n_vec, fixed, keys, h = near.pairs, near.normals, near.held, near.keys, near.h
+            N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
+            # the drift pattern changes little from step to step: the last multipliers (rescaled
+            # by the solver) start the CG
+            guess = lookup(keys, *self._last_projection) if attempt == 0 else None
+            res = solve_contact_forces(N, h, fixed | (h < 0), self._projection_tol, fixed=fixed,
+                                       keys=keys, cache=self.cache, guess=guess)
+            if attempt == 0:
+                self._last_projection = (keys, res.forces)
+            if res.jammed:
+                # the held contacts carry a self-stress: release them and only remove overlaps
+                res = solve_contact_forces(N, h, h < 0, self._projection_tol, keys=keys, cache=self.cache)
+                fixed = np.zeros_like(fixed)
+                self.projection_fallbacks += 1
+            dx = apply_T(pairs, n_vec, res.forces, self.n).reshape(self.n, self.dim)
+            if fixed.any() and np.abs(dx).max() > PROJECTION_AMPLIFICATION * np.abs(h).max():
+                # nearly redundant held contacts: zeroing their gaps would need a displacement far
+                # larger than the gaps themselves; release them and only remove overlaps
+                held[:] = False
+                self.projection_fallbacks += 1
+                continue
+            self.x = wrap(self.x + dx, self.box)
+            self._disp_since_build += float(_row_norms(dx).max())
+            self.projection_passes += 1
+        self.time_solve += time.perf_counter() - t0
+        return converged
+
+    # -- outputs ---------------------------------------------------------------------------
+    def jammed_forces(self):
+        """(pairs (Nc, 2), f0 (Nc,)) of the jammed state found by the last solve, with
+        every contact of it closed (close_jam): the support of the self-stress, f0 the
+        unit-norm self-stress of the closed geometry."""
+        pairs, res = self.last.pairs, self.last.result
+        support = res.null_vector > self.config.lcp.force * res.null_vector.max()
+        return pairs[support], self.close_jam(self.last.keys[support], pairs[support])
+
+    def close_jam(self, keys: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+        """Close every contact of a jammed support (keys (S,), pairs (S, 2)) and return
+        its self-stress f0 (S,), unit norm, non-negative.
+
+        The support has one contact more than the degrees of freedom it constrains, so
+        its gaps h cannot all be zeroed by moving particles: their component along the
+        self-stress s is invariant to first order. The strain is not (<s|gamma> < 0
+        resists the shear), so each pass is a Newton step on positions and strain,
+        minimum-norm: (N + gamma gamma^t) lambda = -h, dX = T lambda, d(strain) =
+        gamma.lambda, the particles moved by dX plus the affine shear of d(strain):
+        shearing on until the last gap closes. Closed pairs (gap < gap_tol) that reach
+        a particle outside the support are closed with it (their particles follow).
+        Up to JAM_CLOSE_PASSES passes, until every support gap and every overlap is
+        below PROJECTION_SETTLED gap_tol; what is left is kept in ``jam_close``
+        (max_gap on the support, strain added, passes, overlap) and an overlap beyond
+        overlap_tol raises EngineError."""
+        cfg = self.config
+        where = positions_in(keys, self.nbr_keys)
+        if (where < 0).any():
+            raise EngineError("a contact of the jammed support is not a neighbour pair")
+        in_support = np.zeros(self.nbr_keys.size, dtype=bool)
+        in_support[where] = True
+        on_support = np.zeros(self.n, dtype=bool)
+        on_support[pairs.ravel()] = True
+        # closed pairs that reach a particle outside the support bring their own degrees of
+        # freedom: they are closed with it (their particles follow), the others must open
+        outside = ~(on_support[self.nbr[:, 0]] & on_support[self.nbr[:, 1]])
+        settled = PROJECTION_SETTLED * cfg.gap_tol
+        added, passes = 0.0, 0
+        for passes in range(JAM_CLOSE_PASSES + 1):
+            r_all, dist_all = self._neighbour_separations()
+            gaps = dist_all - self.nbr_sigma
+            closed = in_support | (outside & (gaps < cfg.gap_tol))
+            if (np.abs(gaps[in_support]).max() <= settled and gaps.min() >= -settled) or passes == JAM_CLOSE_PASSES:
+                break
+            r, d, h = r_all[closed], dist_all[closed], gaps[closed]
+            normals = r / d[:, None]
+            gamma = cfg.shear_rate * r[:, 0] * r[:, 1] / d
+            near = self.nbr[closed]
+            N = contact_operator(near, normals, self.n, dense=near.shape[0] <= DENSE_LIMIT)
+            lam = _bordered_solve(N, gamma, -h)
+            dstrain = float(gamma @ lam)
+            dx = apply_T(near, normals, lam, self.n).reshape(self.n, self.dim)
+            dx[:, 0] += cfg.shear_rate * self.x[:, 1] * dstrain
+            self.x = wrap(self.x + dx, self.box_at(self.strain + dstrain))
+            self.strain += dstrain
+            added += dstrain
+        overlap = float(max(0.0, -gaps.min())) if gaps.size else 0.0
+        self.jam_close = {"max_gap": float(np.abs(gaps[in_support]).max()), "strain_added": added, "passes": passes,
+                          "overlap": overlap}
+        self.max_overlap = max(self.max_overlap, overlap)
+        if overlap > cfg.overlap_tol:
+            raise EngineError(f"closing the jammed contacts made an overlap of {overlap:.3e} d")
+        normals = r_all[where] / dist_all[where][:, None]
+        N = contact_operator(pairs, normals, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
+        f0, _ = SPDFactor(N).null_vector()
+        f0 = f0 if f0.sum() > 0 else -f0
+        return f0 / np.linalg.norm(f0)
+
+    def snapshot_forces(self):
+        """(pairs (Nc, 2), f (Nc,)) of the contacts carrying force in the last solve."""
+        pairs, res = self.last.pairs, self.last.result
+        keep = res.forces > 0
+        return pairs[keep], res.forces[keep]
+
+
+def warm_sparse_solves(n_particles: int = 300, seed: int = 0) -> int:
+    """Compile (or load from numba's cache) the kernels of the sparse force
+    solves, which small runs never reach. Two factor-cache LCP solves on a 2D
+    chain network: contacts (i, i+1), and (i, i+2) for even i (~1.5 N of them,
+    above DENSE_LIMIT) with random unit normals (N is then well conditioned:
+    eigenvalues 5e-3 to 5 at N = 300), forces set to be positive so that each
+    solve is one linear solve; the second has 4 contacts removed and the
+    normals turned by ~1e-3, which the cache solves by CG. Returns the number
+    of CG solves run (> 0 unless the cost model stops choosing CG there)."""
+    rng = np.random.default_rng(seed)
+    i = np.arange(n_particles)
+    pairs = np.concatenate([np.stack([i[:-1], i[1:]], 1), np.stack([i[:-2:2], i[2::2]], 1)])
+    pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    angles = rng.uniform(0.0, 2.0 * np.pi, pairs.shape[0])
+    keys = _keys(pairs, n_particles)
+    cache = FactorCache()
+    for turn, keep in ((0.0, np.arange(pairs.shape[0])), (1e-3, np.arange(4, pairs.shape[0]))):
+        a = angles[keep] + turn * rng.standard_normal(keep.size)
+        N = contact_operator(pairs[keep], np.stack([np.cos(a), np.sin(a)], 1), n_particles)
+        g = -(N @ rng.uniform(1.0, 2.0, keep.size))  # solved by positive forces: one linear solve
+        solve_contact_forces(N, g, np.ones(keep.size, dtype=bool), keys=keys[keep], cache=cache)
+    return cache.n_pcg

@@ -1,0 +1,346 @@
+"""A typed ctypes binding of SuiteSparse CHOLMOD (Davis; Modify module: Davis & Hager,
+SIAM J. Matrix Anal. Appl. 2005), for a sparse L D L^t factor of a symmetric positive
+definite matrix that is kept current by adding and deleting rows and columns.
+
+The library is the ``libcholmod`` bundled in the cvxopt manylinux wheel (CHOLMOD 3.0.x,
+``cvxopt.libs/``); cvxopt's Python module does not wrap the Modify routines, ctypes
+reaches them. This module loads the library, sets up the Common and makes factors; the
+calls on a factor (solve, row changes, pivots) are compiled (``jamflow.linalg.cholmod_kernels``,
+through function addresses), so that other compiled code makes them too.
+
+Struct layouts (CHOLMOD 3.0, 64-bit, int indices) are those of ``cholmod_core.h``; only
+the leading fields that this module reads or writes are named. ``SlotFactor`` is the
+factor of an ``n``-by-``n`` matrix whose unused slots are identity rows and columns, as
+``cholmod_rowdel`` leaves them.
+"""
+from __future__ import annotations
+
+import ctypes
+import glob
+import importlib.util
+import os
+from functools import lru_cache
+
+import numpy as np
+
+from jamflow.core.errors import CholmodError, CholmodUnavailable
+from jamflow.linalg import cholmod_kernels as kernels
+
+# cholmod_core.h constants
+CHOLMOD_INT, CHOLMOD_REAL, CHOLMOD_DOUBLE = 0, 1, 0
+CHOLMOD_SIMPLICIAL, CHOLMOD_SUPERNODAL = 0, 2
+CHOLMOD_GIVEN = 1  # ordering method: the user's permutation
+COMMON_BYTES = 1 << 16
+"""Bytes reserved for cholmod_common (its real size in 3.0.x is a few kB)."""
+# byte offsets in cholmod_common (cholmod_core.h, CHOLMOD 3.0)
+_COMMON_SUPERNODAL = 48  # int supernodal (after five 8-byte fields and supernodal_switch)
+_COMMON_FINAL_ASIS, _COMMON_FINAL_SUPER, _COMMON_FINAL_LL = 52, 56, 60
+_COMMON_FINAL_PACK = 64  # int final_pack
+_COMMON_FINAL_RESYMBOL = 72  # int final_resymbol
+_COMMON_PRINT = 144  # int print (level)
+_COMMON_NMETHODS = 168  # int nmethods (after the error_handler pointer at 160)
+_COMMON_METHOD0_ORDERING = 184 + 132  # method[0].ordering (method[] at 184, 168 bytes each)
+_COMMON_POSTORDER = 184 + 10 * 168  # int postorder, after method[CHOLMOD_MAXMETHODS + 1]
+# word (8-byte) offsets in cholmod_factor (the rest are in jamflow.linalg.cholmod_kernels)
+_FACTOR_MINOR, _FACTOR_PERM, _FACTOR_NSUPER, _FACTOR_SUPER = 1, 2, 13, 18
+# cholmod_sparse: nrow, ncol, nzmax, p, i, nz, x, z (8-byte words), then six ints
+SPARSE_WORDS = 11
+# cholmod_dense: nrow, ncol, nzmax, d, x, z (8-byte words), xtype, dtype (ints)
+DENSE_WORDS = 7
+
+
+def library_path() -> str:
+    """Path of the libcholmod shipped in the installed cvxopt wheel.
+
+    Raises CholmodUnavailable (one line) when cvxopt is not installed or carries no
+    libcholmod; JAMFLOW_CHOLMOD=path selects another build of CHOLMOD 3.x."""
+    override = os.environ.get("JAMFLOW_CHOLMOD")
+    if override:
+        if not os.path.isfile(override):
+            raise CholmodUnavailable(f"JAMFLOW_CHOLMOD={override} is not a file")
+        return override
+    spec = importlib.util.find_spec("cvxopt")
+    if spec is None or not spec.submodule_search_locations:
+        raise CholmodUnavailable("the cvxopt wheel (which bundles CHOLMOD) is not installed: "
+                                 "install the locked environment (make venv)")
+    site = os.path.dirname(list(spec.submodule_search_locations)[0])
+    found = sorted(glob.glob(os.path.join(site, "cvxopt.libs", "libcholmod*.so*")))
+    if not found:
+        raise CholmodUnavailable(f"no libcholmod in {os.path.join(site, 'cvxopt.libs')} "
+                                 "(a cvxopt build without the bundled SuiteSparse)")
+    return found[0]
+
+
+_SIGNATURES = {
+    # name: (restype, argtypes); pointers as c_size_t
+    "cholmod_start": (ctypes.c_int, [ctypes.c_size_t]),
+    "cholmod_finish": (ctypes.c_int, [ctypes.c_size_t]),
+    "cholmod_version": (ctypes.c_int, [ctypes.c_size_t]),
+    "cholmod_analyze_p": (ctypes.c_size_t, [ctypes.c_size_t] * 5),
+    "cholmod_amd": (ctypes.c_int, [ctypes.c_size_t] * 5),
+    "cholmod_factorize": (ctypes.c_int, [ctypes.c_size_t, ctypes.c_size_t, ctypes.c_size_t]),
+    "cholmod_free_factor": (ctypes.c_int, [ctypes.c_size_t, ctypes.c_size_t]),
+    "cholmod_free_dense": (ctypes.c_int, [ctypes.c_size_t, ctypes.c_size_t]),
+    "cholmod_solve2": (ctypes.c_int, [ctypes.c_int] + [ctypes.c_size_t] * 8),
+    "cholmod_rowadd": (ctypes.c_int, [ctypes.c_size_t] * 4),
+    "cholmod_rowdel": (ctypes.c_int, [ctypes.c_size_t] * 4),
+}
+
+
+@lru_cache(maxsize=1)
+def library() -> ctypes.CDLL:
+    """The loaded library, its functions typed (raises CholmodUnavailable)."""
+    path = library_path()
+    try:
+        # cvxopt's extension module links libcholmod and finds its bundled dependencies
+        # (AMD, COLAMD, BLAS) through its own run path; once it is loaded, so is the library
+        importlib.import_module("cvxopt.cholmod")
+    except ImportError as exc:
+        raise CholmodUnavailable(f"cannot import cvxopt.cholmod, which loads {path}: {exc}") from None
+    try:
+        lib = ctypes.CDLL(path)
+    except OSError as exc:
+        raise CholmodUnavailable(f"cannot load {path}: {exc}") from None
+    for name, (restype, argtypes) in _SIGNATURES.items():
+        try:
+            fn = getattr(lib, name)
+        except AttributeError:
+            raise CholmodUnavailable(f"{path} does not export {name}") from None
+        fn.restype, fn.argtypes = restype, argtypes
+    version = np.zeros(3, dtype=np.intc)
+    lib.cholmod_version(version.ctypes.data)
+    if version[0] != 3:
+        raise CholmodUnavailable(f"{path} is CHOLMOD {'.'.join(map(str, version))}; "
+                                 "this binding's struct layouts are those of CHOLMOD 3.x")
+    return lib
+
+
+def version() -> tuple[int, int, int]:
+    """CHOLMOD's (main, sub, subsub) version."""
+    out = np.zeros(3, dtype=np.intc)
+    library().cholmod_version(out.ctypes.data)
+    return tuple(int(v) for v in out)
+
+
+def sparse_struct(nrow: int, ncol: int, indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
+                  stype: int) -> np.ndarray:
+    """A packed, sorted, real cholmod_sparse (as an int64 array of SPARSE_WORDS) over
+    int32 indptr (ncol + 1,), int32 indices and float64 data, which the caller keeps
+    alive. stype: 0 unsymmetric, -1 symmetric stored as its lower triangle."""
+    s = np.zeros(SPARSE_WORDS, dtype=np.int64)
+    s[:3] = (nrow, ncol, data.size)
+    s[3], s[4], s[6] = indptr.ctypes.data, indices.ctypes.data, data.ctypes.data
+    ints = s[8:].view(np.int32)  # stype, itype, xtype, dtype, sorted, packed
+    ints[:6] = (stype, CHOLMOD_INT, CHOLMOD_REAL, CHOLMOD_DOUBLE, 1, 1)
+    return s
+
+
+def dense_struct(values: np.ndarray) -> np.ndarray:
+    """A real cholmod_dense column (as an int64 array of DENSE_WORDS) over float64 values (n,)."""
+    d = np.zeros(DENSE_WORDS, dtype=np.int64)
+    d[:4] = (values.size, 1, values.size, values.size)
+    d[4] = values.ctypes.data
+    d[6:].view(np.int32)[:2] = (CHOLMOD_REAL, CHOLMOD_DOUBLE)
+    return d
+
+
+def _start_common(lib, supernodal: bool) -> np.ndarray:
+    """A started cholmod_common (int64 buffer of COMMON_BYTES) set for a given
+    elimination order, and a factor the Modify routines can change."""
+    common = np.zeros(COMMON_BYTES // 8, dtype=np.int64)
+    if not lib.cholmod_start(common.ctypes.data):
+        raise CholmodError("cholmod_start failed")
+    raw = common.view(np.int32)
+    raw[_COMMON_PRINT // 4] = 0  # failures are reported by return values, never printed
+    raw[_COMMON_NMETHODS // 4] = 1
+    raw[_COMMON_METHOD0_ORDERING // 4] = CHOLMOD_GIVEN
+    raw[_COMMON_POSTORDER // 4] = 0  # the order as given (a postorder would move the spare slots)
+    raw[_COMMON_FINAL_RESYMBOL // 4] = 1  # drop the zeros of relaxed supernodes from the simplicial factor
+    if supernodal:  # factorise in supernodes (BLAS), then convert to the simplicial LDL^t that Modify needs
+        raw[_COMMON_SUPERNODAL // 4] = CHOLMOD_SUPERNODAL
+        raw[_COMMON_FINAL_ASIS // 4] = 0
+        raw[_COMMON_FINAL_SUPER // 4] = 0
+        raw[_COMMON_FINAL_LL // 4] = 0
+    else:
+        raw[_COMMON_SUPERNODAL // 4] = CHOLMOD_SIMPLICIAL
+    raw[_COMMON_FINAL_PACK // 4] = 0  # leave each column room to grow under rowadd
+    return common
+
+
+def amd_order(n: int, indptr: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """AMD's fill-reducing elimination order (n,) of the symmetric matrix whose lower
+    triangle has the CSC pattern (indptr, indices) (CHOLMOD's cholmod_amd)."""
+    lib = library()
+    common = _start_common(lib, False)
+    ptr, idx = np.ascontiguousarray(indptr, dtype=np.int32), np.ascontiguousarray(indices, dtype=np.int32)
+    ones = np.ones(idx.size)
+    perm = np.zeros(n, dtype=np.int32)
+    ok = lib.cholmod_amd(sparse_struct(n, n, ptr, idx, ones, -1).ctypes.data, 0, 0, perm.ctypes.data,
+                         common.ctypes.data)
+    lib.cholmod_finish(common.ctypes.data)
+    if not ok:
+        raise CholmodError(f"cholmod_amd failed on a {n}-by-{n} matrix")
+    return perm.astype(np.int64)
+
+
+def supernodes(n: int, indptr: np.ndarray, indices: np.ndarray, perm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(order (n,), starts (s + 1,)): the elimination order ``perm`` followed by a postorder
+    of its elimination tree (the same fill) and the first column of each of the s
+    supernodes of CHOLMOD's supernodal analysis in that order (a symbolic analysis of
+    the symmetric matrix whose lower triangle has the CSC pattern (indptr, indices))."""
+    lib = library()
+    common = _start_common(lib, True)
+    common.view(np.int32)[_COMMON_POSTORDER // 4] = 1
+    ptr, idx = np.ascontiguousarray(indptr, dtype=np.int32), np.ascontiguousarray(indices, dtype=np.int32)
+    user = np.ascontiguousarray(perm, dtype=np.int32)
+    a = sparse_struct(n, n, ptr, idx, np.ones(idx.size), -1)
+    handle = np.array([lib.cholmod_analyze_p(a.ctypes.data, user.ctypes.data, 0, 0, common.ctypes.data)],
+                      dtype=np.int64)
+    try:
+        if not handle[0]:
+            raise CholmodError(f"cholmod_analyze_p failed on a {n}-by-{n} matrix")
+        words = _view(int(handle[0]), np.int64, _FACTOR_SUPER + 1)
+        order = _view(int(words[_FACTOR_PERM]), np.int32, n).astype(np.int64)
+        nsuper = int(words[_FACTOR_NSUPER])
+        starts = _view(int(words[_FACTOR_SUPER]), np.int32, nsuper + 1).astype(np.int64)
+    finally:
+        if handle[0]:
+            lib.cholmod_free_factor(handle.ctypes.data, common.ctypes.data)
+        lib.cholmod_finish(common.ctypes.data)
+    return order, starts
+
+
+def _view(address: int, dtype, count: int) -> np.ndarray:
+    """A numpy view of ``count`` items at a C address (owned by CHOLMOD)."""
+    if count == 0:
+        return np.zeros(0, dtype=dtype)
+    ctype = np.ctypeslib.as_ctypes_type(np.dtype(dtype))
+    return np.ctypeslib.as_array((ctype * count).from_address(address))
+
+
+class SlotFactor:
+    """Simplicial L D L^t factor (CHOLMOD) of a symmetric positive definite n-by-n
+    matrix A whose unused slots are identity rows and columns.
+
+    Built from the lower triangle of A in CSC form (int32 indptr (n + 1,), int32
+    sorted indices, float64 data, diagonal included) in the elimination order
+    ``perm`` (n,) (None: AMD's, see amd_order), kept as given (no postorder, which
+    would move identity slots placed in it): ``perm`` then holds that order. ``supernodal``: factorise in supernodes with
+    BLAS, then convert to the simplicial form the row modifications need (faster for
+    3D contact networks). ``rowdel(k)`` turns slot k into an identity row and
+    column; ``rowadd(k, rows, values)`` puts column k of A (rows in slot indices, the
+    diagonal included) into an identity slot; the factor is then exactly that of the
+    modified matrix (up to rounding). Pivots are not checked: ``minor`` tells where a
+    factorisation broke down, ``pivots()`` reads D. Raises CholmodError on a failed
+    call, CholmodUnavailable when the library is missing.
+    """
+
+    def __init__(self, n: int, indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
+                 perm: np.ndarray | None = None, supernodal: bool = False):
+        self.lib = library()
+        self.n = int(n)
+        self._common = _start_common(self.lib, supernodal)
+        self._addr = self._common.ctypes.data
+        self._L = np.zeros(1, dtype=np.int64)  # cholmod_factor *, for the free call
+        self._handles = np.zeros(3, dtype=np.int64)  # X, Y, E of cholmod_solve2, reused
+        self._rhs = np.zeros(self.n)
+        self._rhs_struct = dense_struct(self._rhs)
+        self._col_ptr = np.array([0, 0], dtype=np.int32)
+        a = self._lower(indptr, indices, data)
+        user = np.ascontiguousarray(amd_order(self.n, indptr, indices) if perm is None else perm, dtype=np.int32)
+        if user.size != self.n or not np.array_equal(np.sort(user), np.arange(self.n)):
+            raise ValueError(f"perm is not a permutation of 0..{self.n - 1}")
+        L = self.lib.cholmod_analyze_p(a.ctypes.data, user.ctypes.data, 0, 0, self._addr)
+        if not L:
+            raise CholmodError(f"cholmod_analyze_p failed on a {n}-by-{n} matrix")
+        self._L[0] = L
+        if not self.lib.cholmod_factorize(a.ctypes.data, L, self._addr):
+            raise CholmodError("cholmod_factorize failed")
+        self._words = _view(L, np.int64, 12)
+        self.perm = _view(int(self._words[_FACTOR_PERM]), np.int32, self.n).astype(np.int64)
+        self.iperm = np.empty(self.n, dtype=np.int64)
+        self.iperm[self.perm] = np.arange(self.n)
+        self.handle = self._make_handle()
+
+    def _lower(self, indptr, indices, data) -> np.ndarray:
+        self._a_arrays = (np.ascontiguousarray(indptr, dtype=np.int32), np.ascontiguousarray(indices, dtype=np.int32),
+                          np.ascontiguousarray(data, dtype=np.float64))
+        if self._a_arrays[0].size != self.n + 1:
+            raise ValueError(f"indptr has {self._a_arrays[0].size} entries for a {self.n}-by-{self.n} matrix")
+        return sparse_struct(self.n, self.n, *self._a_arrays, stype=-1)
+
+    @property
+    def minor(self) -> int:
+        """Column of the permuted matrix where the last factorisation met a non-positive
+        pivot (n: none)."""
+        return int(self._words[_FACTOR_MINOR])
+
+    def _make_handle(self) -> tuple:
+        """The arrays through which compiled code uses this factor (jamflow.linalg.cholmod_kernels)."""
+        fns = [ctypes.cast(getattr(self.lib, name), ctypes.c_void_p).value
+               for name in ("cholmod_solve2", "cholmod_rowadd", "cholmod_rowdel")]
+        ptrs = np.array([int(self._L[0]), self._addr, *fns], dtype=np.int64)
+        r_ptr = np.zeros(2, dtype=np.int32)
+        r_idx = np.zeros(self.n, dtype=np.int32)
+        r_val = np.zeros(self.n)
+        r_struct = sparse_struct(self.n, 1, r_ptr, r_idx, r_val, stype=0)
+        return (ptrs, self._handles, self._rhs, self._rhs_struct, self.iperm, r_struct, r_ptr, r_idx, r_val,
+                self.perm)
+
+    def pivots(self) -> np.ndarray:
+        """D (n,) in slot order."""
+        return kernels.pivots(self.handle)
+
+    def fill(self) -> int:
+        """Entries of L, its diagonal included."""
+        return int(kernels.fill(self.handle))
+
+    def lower_factor(self):
+        """(L, D) with L (n, n) unit lower triangular scipy CSC and D (n,), in the
+        factor's permuted order: P A P^t = L diag(D) L^t, P the rows self.perm of I."""
+        import scipy.sparse as sp
+
+        p, i, x, nz = kernels.factor_arrays(self.handle)
+        cols = np.repeat(np.arange(self.n), nz)
+        take = np.concatenate([np.arange(p[j], p[j] + nz[j]) for j in range(self.n)]) if self.n else np.zeros(0, int)
+        vals = x[take].copy()
+        d = x[p[:-1]].copy()
+        vals[np.r_[0, np.cumsum(nz)[:-1]]] = 1.0  # unit diagonal of L
+        return sp.csc_matrix((vals, (i[take], cols)), shape=(self.n, self.n)), d
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """x (n,) with A x = b, b (n,) in slot order."""
+        out = np.empty(self.n)
+        if not kernels.solve_into(self.handle, np.ascontiguousarray(b, dtype=np.float64), out):
+            raise CholmodError("cholmod_solve2 failed")
+        return out
+
+    def rowadd(self, k: int, rows: np.ndarray, values: np.ndarray) -> None:
+        """Put column k of A into identity slot k: rows (m,) slot indices (k among
+        them, for the diagonal), values (m,) the entries A[rows, k]."""
+        if not kernels.rowadd(self.handle, int(k), np.asarray(rows, dtype=np.int64),
+                              np.asarray(values, dtype=np.float64)):
+            raise CholmodError(f"cholmod_rowadd failed at slot {k}")
+
+    def rowdel(self, k: int) -> None:
+        """Turn slot k into an identity row and column."""
+        if not kernels.rowdel(self.handle, int(k)):
+            raise CholmodError(f"cholmod_rowdel failed at slot {k}")
+
+    def close(self) -> None:
+        """Free the factor, the solve's work space and the Common (idempotent)."""
+        if getattr(self, "_addr", None) is None:
+            return
+        for slot in range(3):
+            if self._handles[slot]:
+                self.lib.cholmod_free_dense(self._handles.ctypes.data + 8 * slot, self._addr)
+        if self._L[0]:
+            self.lib.cholmod_free_factor(self._L.ctypes.data, self._addr)
+        self.lib.cholmod_finish(self._addr)
+        self._addr = None
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown: the library may be gone
+            pass

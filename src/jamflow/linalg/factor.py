@@ -1,0 +1,285 @@
+"""Factorisations of the contact operator N on a set of contacts, and the factor that
+the engine keeps current from one solve to the next.
+
+``SPDFactor``: a dense set (at most ``DENSE_LIMIT`` contacts) by LAPACK Cholesky; a
+sparse one by CHOLMOD (``jamflow.linalg.cholmod``) in a fill-reducing order, as L D L^t with
+spare identity slots for contacts that join later.
+
+``FactorCache``: one CHOLMOD factor of N on the current set, changed by one row
+addition or deletion per contact that joins or leaves it (the active-set changes of
+the force solve and the gap projection). Its rows hold N's entries at the positions
+where each was added or last factorised, so each solve is a CG on the current N with
+that factor as preconditioner, started from the last solution; the factor is
+refreshed when a solve needs more than ``REFRESH_AFTER`` iterations, when the fill has
+grown by ``FILL_GROWTH``, or when a set changes by more than ``MAX_CHANGES`` contacts.
+Every decision counts iterations and entries, never time, so a seed gives the same
+trajectory on every run.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.linalg.lapack import dpotrf, dpotrs
+
+from jamflow.linalg import factor_kernels as fk
+from jamflow.linalg.cholmod import SlotFactor, amd_order, supernodes
+from jamflow.linalg.ordering import ND_GAIN, ContactOrdering
+
+DENSE_LIMIT = 200
+"""Sets up to this size are factorised densely (LAPACK Cholesky), larger ones by
+CHOLMOD. At 2D N = 256 (377 active contacts) the sparse path (then SuperLU) cost 5.4
+CPU ms per event against 14.3 dense; not remeasured with CHOLMOD."""
+
+SINGULAR_SHIFT = 1e-10
+"""A sparse matrix whose Cholesky factorisation breaks down (an exactly singular or
+indefinite set) is refactorised with this multiple of its largest diagonal entry
+added to the diagonal; inverse iteration with that factor still converges to its
+null vector."""
+
+MAX_CHANGES = 12
+"""A set that differs from the factor's by more than this many contacts is
+refactorised rather than followed by row changes."""
+
+REFRESH_AFTER = 5
+"""A CG solve that needs more iterations marks the factor stale (see docs/measurements.md)."""
+
+FILL_GROWTH = 1.25
+"""The factor is refreshed once row changes have grown its entries by this factor
+(a deleted row leaves its structure behind)."""
+
+ROWADD_PIVOT = 1e-8
+"""After row additions, a pivot below this fraction of the largest (a new contact
+nearly a combination of the set's rows: a self-stress) stops the cache from
+following the set: the caller then factorises it afresh and analyses it exactly."""
+
+
+SPARE_EVERY = 16
+"""A factor keeps one spare identity slot per this many contacts, interleaved with them
+in the elimination order (see interleave_spares)."""
+
+
+def spare_slots(n: int) -> int:
+    """Identity slots a factor of n contacts keeps for contacts that join later."""
+    return max(32, n // SPARE_EVERY)
+
+
+def interleave_spares(order: np.ndarray, spare: int, starts: np.ndarray | None = None) -> np.ndarray:
+    """Elimination order (n + spare,) of n contacts (``order``, rows 0..n-1) and
+    ``spare`` identity slots (rows n..n+spare-1), spread through the order: a contact
+    that joins takes the first free slot after its neighbours (factor_kernels.follow),
+    where it adds little fill. With ``starts`` (the first position of each supernode in
+    ``order``, and n) a spare goes at the first supernode boundary after every
+    n // spare contacts, so that no supernode is split; without, after every n // spare
+    contacts. Spares that do not fit go last."""
+    order = np.asarray(order, dtype=np.int64)
+    n = order.size
+    if spare == 0:
+        return order
+    every = max(1, n // spare)
+    bounds = np.arange(every, n + 1, every) if starts is None else np.asarray(starts[1:], dtype=np.int64)
+    cuts, last = [], 0
+    for bound in bounds:  # positions in order after which a spare goes, at least `every` apart
+        if bound - last >= every and len(cuts) < spare:
+            cuts.append(bound)
+            last = bound
+    cuts = np.array(cuts, dtype=np.int64)
+    out = np.empty(n + spare, dtype=np.int64)
+    i = np.arange(n)
+    out[i + np.searchsorted(cuts, i, side="right")] = order
+    s = np.arange(spare)
+    positions = n + s  # the spares that do not fit, last
+    positions[:cuts.size] = cuts + s[:cuts.size]
+    out[positions] = n + s
+    return out
+
+
+class SPDFactor:
+    """Factorisation of a symmetric positive (semi-)definite matrix (dense ndarray or
+    sparse), with ``pivot_ratio`` = smallest / largest pivot (0 when the Cholesky
+    factorisation broke down): the pivots of an SPD matrix are bounded below by its
+    smallest eigenvalue, so a tiny ratio flags an (exactly) singular matrix; ``solve``
+    is then meaningless, ``null_vector`` is not.
+
+    Sparse: ``order`` (n,) an elimination order (jamflow.linalg.ordering), None for CHOLMOD's
+    own (AMD), which ``order`` then holds; ``spare`` identity slots after the n rows
+    (FactorCache adds contacts there); ``slots`` the CHOLMOD factor, ``fill`` its
+    entries on the n rows.
+    ``method``: "lapack" or "cholmod"."""
+
+    def __init__(self, matrix, order: np.ndarray | None = None, spare: int = 0):
+        self.matrix = matrix
+        self.dense = isinstance(matrix, np.ndarray)
+        self.n = matrix.shape[0]
+        self.slots = None
+        if self.dense:
+            self.method = "lapack"
+            # LAPACK directly: the scipy.linalg wrappers cost more than the factorisation at small n
+            self._chol, info = dpotrf(matrix, lower=1, clean=0)
+            if info == 0:
+                piv = np.diag(self._chol) ** 2
+                self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
+            else:  # not positive definite: the factorisation broke down
+                self._chol = None
+                self.pivot_ratio = 0.0
+            return
+        self.method = "cholmod"
+        self.spare = int(spare)
+        size = self.n + self.spare
+        lower = _slot_lower(sp.csc_matrix(matrix), self.spare)
+        active = (lower.indptr[:self.n + 1], lower.indices[:lower.indptr[self.n]])
+        if order is None:
+            order = amd_order(self.n, *active)
+        if self.spare:  # postordered (the same fill, whole supernodes), spares between supernodes
+            self.order, starts = supernodes(self.n, *active, order)
+        else:
+            self.order, starts = np.asarray(order, dtype=np.int64), None
+        perm = interleave_spares(self.order, self.spare, starts)
+        fac = SlotFactor(size, lower.indptr, lower.indices, lower.data, perm=perm, supernodal=True)
+        if fac.minor < size:  # not positive definite: keep a factor of M + shift for null_vector
+            shift = SINGULAR_SHIFT * float(np.abs(lower.diagonal()).max())
+            lower = (lower + shift * sp.identity(size, format="csc")).tocsc()
+            fac = SlotFactor(size, lower.indptr, lower.indices, lower.data, perm=perm, supernodal=True)
+            self.pivot_ratio = 0.0
+        else:
+            piv = fac.pivots()[:self.n]
+            self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
+        self.slots = fac
+        self.fill = fac.fill() - self.spare
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """x (n,) with matrix x = rhs."""
+        if self.dense:
+            return dpotrs(self._chol, rhs, lower=1)[0]
+        b = np.zeros(self.n + self.spare)
+        b[:self.n] = rhs
+        return self.slots.solve(b)[:self.n]
+
+    def null_vector(self) -> tuple[np.ndarray, float]:
+        """Lowest eigenvector s of the matrix and sqrt(s^t M s) = |T s| for |s| = 1
+        (dense: eigh; sparse: three steps of inverse iteration with the factor)."""
+        if self.dense:
+            vals, vecs = np.linalg.eigh(self.matrix)
+            s = vecs[:, 0]
+        else:
+            s = 1.0 + 0.5 * np.cos(np.arange(self.n) * 1.2345)  # fixed start: runs are reproducible
+            for _ in range(3):
+                s = self.solve(s)
+                s /= np.linalg.norm(s)
+        return s, float(np.sqrt(max(s @ (self.matrix @ s), 0.0)))
+
+
+def _slot_lower(csc: sp.csc_matrix, spare: int) -> sp.csc_matrix:
+    """Lower triangle (diagonal included, rows sorted) of the matrix followed by
+    ``spare`` identity rows and columns. Stored zeros (N_ab = 0 for orthogonal
+    normals, as on a lattice) are dropped: the factor's structure is that of the
+    nonzero pattern."""
+    low = sp.tril(csc, format="csc")
+    low.eliminate_zeros()
+    if spare:
+        low = sp.block_diag([low, sp.identity(spare)], format="csc")
+    low.sort_indices()
+    return low
+
+
+class FactorCache:
+    """A CHOLMOD factor of N kept current by row changes (see the module docstring; the
+    compiled work is jamflow.linalg.factor_kernels).
+
+    Contacts carry integer keys, stable from step to step; slot s of the factor holds
+    the contact ``slot_keys[s]`` (-1: an identity slot). Counters: n_factor (factors
+    stored), n_pcg and pcg_iterations (CG solves and their iterations = factor
+    solves), n_rowadd, n_rowdel."""
+
+    def __init__(self, max_changes: int = MAX_CHANGES, refresh_after: int = REFRESH_AFTER,
+                 fill_growth: float = FILL_GROWTH):
+        self.fill_growth = fill_growth
+        self.state = np.zeros(fk.STATE_SIZE, dtype=np.int64)
+        self.state[fk.MAX_CHANGES], self.state[fk.REFRESH_AFTER] = max_changes, refresh_after
+        self.factor: SPDFactor | None = None
+        self.ordering = ContactOrdering()
+        self.n_factor = 0
+
+    max_changes = property(lambda self: int(self.state[fk.MAX_CHANGES]))
+    refresh_after = property(lambda self: int(self.state[fk.REFRESH_AFTER]))
+    n_pcg = property(lambda self: int(self.state[fk.N_PCG]))
+    pcg_iterations = property(lambda self: int(self.state[fk.PCG_ITERATIONS]))
+    n_rowadd = property(lambda self: int(self.state[fk.N_ROWADD]))
+    n_rowdel = property(lambda self: int(self.state[fk.N_ROWDEL]))
+
+    @property
+    def stale(self) -> bool:
+        """The factor must be replaced before the next solve."""
+        return bool(self.state[fk.STALE])
+
+    @stale.setter
+    def stale(self, value: bool) -> None:
+        self.state[fk.STALE] = int(bool(value))
+
+    def refusals(self) -> dict:
+        """How often the factor went stale, by reason, and how many sets were refused for
+        too many changes."""
+        out = {name: int(self.state[fk.STALE_COUNTS + code]) for code, name in fk.STALE_REASONS.items()}
+        out["too many changes"] = int(self.state[fk.N_TOO_MANY])
+        return out
+
+    def factorise(self, matrix, keys: np.ndarray) -> SPDFactor:
+        """Factor of ``matrix`` (N on the contacts ``keys``), with spare slots when
+        sparse, in the nested-dissection order of ``self.ordering`` when that pays. On
+        the first set large enough for it both orders are factorised, and nested
+        dissection is kept for the run only if it leaves less than ND_GAIN of AMD's
+        fill (it does in 3D, not in 2D)."""
+        if isinstance(matrix, np.ndarray):
+            return SPDFactor(matrix)
+        spare = spare_slots(matrix.shape[0])
+        order = self.ordering.order(matrix, keys)
+        if order is None:
+            return SPDFactor(matrix, spare=spare)
+        fac = SPDFactor(matrix, order, spare=spare)
+        if self.ordering.pays is None:
+            amd = SPDFactor(matrix, spare=spare)
+            self.ordering.pays = fac.fill < ND_GAIN * amd.fill
+            return fac if self.ordering.pays else amd
+        return fac
+
+    def store(self, keys: np.ndarray, factor: SPDFactor) -> None:
+        """Make ``factor`` (of N on contacts ``keys``, in that order) the current one."""
+        self.factor = factor
+        self.stale = False
+        self.n_factor += 1
+        if factor.dense:
+            return
+        size = factor.n + factor.spare
+        self.slot_keys = np.full(size, -1, dtype=np.int64)
+        self.slot_keys[:factor.n] = keys
+        self._sorted_keys = np.zeros(size, dtype=np.int64)
+        self._sorted_slots = np.zeros(size, dtype=np.int64)
+        fk.index_slots(self.slot_keys, self._sorted_keys, self._sorted_slots, self.state)
+        self.state[fk.FILL0] = factor.slots.fill()
+
+    def usable(self) -> bool:
+        """Whether the next sparse solve can try the current factor (a sparse one, not stale)."""
+        return self.factor is not None and not self.factor.dense and not self.stale
+
+    def kernel_args(self) -> tuple:
+        """(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots): the
+        cache as jamflow.linalg.factor_kernels takes it (valid until the next store)."""
+        return (self.factor.slots.handle, self.state, self.fill_growth, ROWADD_PIVOT, self.slot_keys,
+                self._sorted_keys, self._sorted_slots)
+
+    def solve(self, matrix, rhs: np.ndarray, keys: np.ndarray, rtol: float,
+              x0: np.ndarray | None = None, atol: float = 0.0) -> np.ndarray | None:
+        """CG solution of matrix x = rhs (matrix: N on the contacts ``keys``, sparse
+        CSC, rows sorted) to relative residual rtol (or absolute 2-norm residual atol,
+        whichever is larger), started from x0 (default 0), preconditioned by the
+        current factor after row changes to this set; or None when the cache does not
+        fit (the caller then factorises). Dense sets (at most DENSE_LIMIT contacts) are
+        always refactorised."""
+        if not self.usable() or isinstance(matrix, np.ndarray):
+            return None
+        csc = matrix if sp.isspmatrix_csc(matrix) else sp.csc_matrix(matrix)
+        out = np.empty(rhs.size)
+        start = np.zeros(rhs.size) if x0 is None else np.ascontiguousarray(x0, dtype=np.float64)
+        status = fk.cache_solve(*self.kernel_args(), csc.indptr, csc.indices, csc.data,
+                                np.ascontiguousarray(rhs, dtype=np.float64), np.ascontiguousarray(keys, dtype=np.int64),
+                                float(rtol), float(atol), start, out)
+        return out if status == fk.SOLVED else None

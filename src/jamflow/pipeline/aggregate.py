@@ -1,0 +1,312 @@
+"""Workflow glue: run outcomes, aggregation tables, fits, Table 1 and summary.json.
+
+Everything here reads per-run files written by the engine (``jamflow.core.state_file``) and
+the analysis CLI (``jamflow.core.table_files``) and writes tables with a provenance
+header (jamflow version, git commit, config hash, scene; seeds in summary.json).
+The science (pruning, spectra, force statistics, fits) lives in ``prune``,
+``spectra``, ``forces`` and ``fits``; this module only collects and calls it.
+
+A run that could not even start (an isotropic packing the protocol cannot build)
+leaves a marker file (HDF5, format ``jamflow-failed-run/1``) and an outcome
+'failed', so that it is counted, never silently dropped.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pandas as pd
+
+from jamflow.core.table_files import read_table
+from jamflow.pipeline import scenes as wfc
+
+FAILED_FORMAT = "jamflow-failed-run/1"
+CODE_ROOT = Path(__file__).resolve().parents[3]
+OUTCOMES = ("jammed", "jammed_early", "unjammed", "failed")
+
+
+# ----------------------------------------------------------------------------- small I/O
+
+def provenance_meta(cfg: dict) -> dict:
+    """Header lines of every table: version, commit, config hash, scene."""
+    prov = wfc.provenance(cfg, CODE_ROOT)
+    return {k: prov[k] for k in ("jamflow_version", "git_commit", "scene", "config_hash")}
+
+
+def write_failed_run(path, error: str, header: dict) -> None:
+    """Marker for a run that raised an expected error (the outcome JSON says why)."""
+    from jamflow.core.state_file import atomic_write
+
+    def write(tmp):
+        with h5py.File(tmp, "w") as h5:
+            h5.attrs["format"] = FAILED_FORMAT
+            h5.attrs["error"] = error
+            for key, value in header.items():
+                h5.attrs[key] = value
+
+    atomic_write(path, write)
+
+
+NUMERICS = ("max_overlap", "kkt_max_fw", "kkt_backward")
+"""Run attributes of the numerics whose worst value over a scene is in summary.json."""
+
+
+def worst_numerics(records: pd.DataFrame) -> dict:
+    """Largest value of each NUMERICS attribute over run records (None where no run has it)."""
+    out = {}
+    for key in NUMERICS:
+        values = pd.to_numeric(records[key], errors="coerce") if key in records else pd.Series(dtype=float)
+        out[key] = float(values.max()) if values.notna().any() else None
+    return out
+
+
+def run_record(path, kind: str, error: str | None = None, request: dict | None = None) -> dict:
+    """Outcome record of one run file (shear-jam: /state attrs; flow: root attrs)."""
+    from jamflow.core.state_file import read_header, read_state
+
+    rec = dict(request or {})
+    if error is not None:
+        return rec | {"outcome": "failed", "error": error}
+    header = read_header(path)
+    rec.update(dim=header["dim"], n=header["n"], phi=header["phi"], seed=header["seed"], error="")
+    if kind == "shear-jam":
+        _, state = read_state(path)
+        for key in ("outcome", "jammed", "jam_strain", "long_enough", "mu_star", "isostatic", "force_balance",
+                    "events", "wall_seconds") + NUMERICS:
+            rec[key] = state.attrs.get(key)
+    else:
+        for key in ("jammed", "n_samples", "events", "wall_seconds") + NUMERICS:
+            rec[key] = header.get(key)
+        rec["outcome"] = "jammed" if header.get("jammed") else "flowing"
+    return rec
+
+
+def is_failed(path) -> bool:
+    with h5py.File(path, "r") as h5:
+        return h5.attrs.get("format") == FAILED_FORMAT
+
+
+# ----------------------------------------------------------------------------- outcomes
+
+def outcomes_table(paths) -> pd.DataFrame:
+    """One row per shear-jam run from its outcome JSON, with ens/dim/n/phi/seed."""
+    rows = []
+    for path in paths:
+        rec = json.loads(Path(path).read_text())
+        rec["ens"] = Path(path).parent.name
+        rows.append(rec)
+    cols = ["ens", "dim", "n", "phi", "seed", "outcome", "jam_strain", "long_enough", "mu_star", "isostatic",
+            "force_balance", "events", "wall_seconds", "error"]
+    df = pd.DataFrame(rows)
+    for col in cols:
+        if col not in df:
+            df[col] = np.nan
+    return df[cols + [c for c in df.columns if c not in cols]]
+
+
+def outcome_counts(df: pd.DataFrame) -> dict:
+    counts = {k: int((df.outcome == k).sum()) for k in OUTCOMES}
+    counts["total"] = int(len(df))
+    return counts
+
+
+# ----------------------------------------------------------------------------- aggregation
+
+def _run_labels(path) -> dict:
+    path = Path(path)
+    seed = int(path.stem.split(".")[0].removeprefix("seed"))
+    ens = path.parent.name
+    return {"ens": ens, "seed": seed, "run": f"{ens}/seed{seed}"} | wfc.parse_ensemble(ens)
+
+
+def concat_runs(paths, label: str = "state") -> pd.DataFrame:
+    """Concatenate per-run CSV tables, adding ens, seed, dim, n, phi and a run label column."""
+    parts = []
+    for path in paths:
+        df = read_table(path)
+        if df.empty:
+            continue
+        labels = _run_labels(path)
+        for key, value in labels.items():
+            df[label if key == "run" else key] = value
+        parts.append(df)
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+
+
+def jammed_forces(paths, cfg: dict) -> tuple[pd.DataFrame, dict]:
+    """P(f0~/<f0~>) and theta per dimension (``forces.jammed_force_statistics``)."""
+    from jamflow.analysis.forces import jammed_force_statistics
+    from jamflow.core.state_file import read_state
+
+    by_dim: dict = {}
+    for path in paths:
+        _, state = read_state(path)
+        by_dim.setdefault(state.dim, []).append(state)
+    window = tuple(cfg["fits"].get("theta_window") or (1e-3, 0.3))
+    tables, stats = [], {}
+    for dim, states in sorted(by_dim.items()):
+        try:
+            res = jammed_force_statistics(states, window, n_boot=cfg["fits"]["n_boot"])
+        except (ValueError, RuntimeError) as exc:
+            stats[f"D{dim}"] = {"n_states": len(states), "error": str(exc)}
+            continue
+        tables.append(res.pop("pdf").assign(dim=dim))
+        stats[f"D{dim}"] = {"n_states": len(states)} | res
+    theta_dim = 3 if "theta" in stats.get("D3", {}) else (2 if "theta" in stats.get("D2", {}) else None)
+    stats["theta_for_table"] = {"dim": theta_dim}
+    return (pd.concat(tables, ignore_index=True) if tables else pd.DataFrame(columns=["x", "pdf", "counts", "dim"])), stats
+
+
+def pressure_edges(p, n_bins: int) -> np.ndarray:
+    """Log-spaced bin edges covering the finite positive pressures."""
+    p = np.asarray(p, dtype=np.float64)
+    p = p[np.isfinite(p) & (p > 0)]
+    if p.size == 0:
+        return np.array([1.0, 2.0])
+    lo, hi = p.min(), p.max()
+    if hi <= lo:
+        hi = lo * 1.001
+    edges = np.geomspace(lo, hi, n_bins + 1)
+    edges[-1] *= 1.0 + 1e-9
+    return edges
+
+
+def flow_forces(paths, table: pd.DataFrame, cfg: dict) -> tuple[pd.DataFrame, dict]:
+    """P(f/p) per pressure bin, best collapse f/(p dz^kappa), chi and f*/p ~ dz (Fig. 4, Table 1)."""
+    from jamflow.analysis.fits import power_law_fit
+    from jamflow.analysis.forces import (
+        best_collapse,
+        flow_force_pdfs,
+        log_binned_pdf,
+        quantile_fstar,
+    )
+    from jamflow.core.state_file import read_samples
+
+    forces, p, dz = [], [], []
+    for path in paths:
+        if is_failed(path):
+            continue
+        labels = _run_labels(path)
+        _, samples = read_samples(path)
+        rows = table[(table.ens == labels["ens"]) & (table.seed == labels["seed"])].set_index("sample") \
+            if not table.empty else pd.DataFrame()
+        for k, st in enumerate(samples):
+            if k not in rows.index:
+                continue
+            f = np.asarray(st.forces)
+            pk, dzk = float(rows.loc[k, "p"]), float(rows.loc[k, "delta_z"])
+            if f[f > 0].size and pk > 0:  # delta z (NaN when rattler removal empties the network) only for 4b
+                forces.append(f[f > 0])
+                p.append(pk)
+                dz.append(dzk)
+    stats: dict = {"n_samples": len(forces)}
+    if not forces:
+        return pd.DataFrame(columns=["kind", "p_bin", "p_mean", "x", "pdf", "counts"]), stats | {"error": "no samples"}
+    p, dz = np.array(p), np.array(dz)
+    edges = pressure_edges(p, cfg["spectra"]["p_bins"])
+    pdfs = flow_force_pdfs(forces, p, edges).assign(kind="f/p")
+    parts = [pdfs]
+    has_dz = np.isfinite(dz) & (dz > 0)
+    stats["n_samples_with_delta_z"] = int(has_dz.sum())
+    forces = [f for f, ok in zip(forces, has_dz) if ok]
+    p, dz = p[has_dz], dz[has_dz]
+    try:
+        col = best_collapse(forces, p, dz, edges, chi_n_boot=min(cfg["fits"]["n_boot"], 500))
+        kappa = col["kappa"]
+        stats.update(kappa=kappa, chi=col["chi"], u_window=col["u_window"])
+        which = np.digitize(p, edges) - 1
+        u_edges = np.geomspace(1e-6, 1e4, 61)
+        for b in np.unique(which[(which >= 0) & (which < len(edges) - 1)]):
+            members = np.flatnonzero(which == b)
+            u = np.concatenate([forces[k] / (p[k] * dz[k] ** kappa) for k in members])
+            x, pdf, counts = log_binned_pdf(u, u_edges)
+            parts.append(pd.DataFrame({"kind": "rescaled", "p_bin": b, "p_mean": p[members].mean(),
+                                       "n_samples": members.size, "x": x, "pdf": pdf, "counts": counts}))
+    except (ValueError, RuntimeError) as exc:
+        stats["collapse_error"] = str(exc)
+    if not forces:
+        stats["fstar_fit_error"] = "no sample with a finite delta z"
+        return pd.concat(parts, ignore_index=True), stats
+    fstar = quantile_fstar(forces, p, dz, edges)
+    stats["fstar"] = fstar.to_dict(orient="list")
+    try:
+        stats["fstar_fit"] = power_law_fit(fstar.delta_z_mean, fstar.fstar_over_p, n_boot=cfg["fits"]["n_boot"])
+    except ValueError as exc:
+        stats["fstar_fit_error"] = str(exc)
+    return pd.concat(parts, ignore_index=True), stats
+
+
+def dos_table(paths, cfg: dict) -> tuple[pd.DataFrame, dict]:
+    """D(omega) per pressure bin of the spectra files, omega* per bin and delta (Fig. 2)."""
+    from jamflow.analysis.spectra import (
+        binned_dos,
+        delta_from_onsets,
+        log_grid,
+        onsets_by_bin,
+    )
+
+    spectra, p = [], []
+    for path in paths:
+        with h5py.File(path, "r") as h5:
+            for key, ds in h5.get("spectra", {}).items():
+                pk = float(ds.attrs.get("p", np.nan))
+                if bool(ds.attrs.get("singular", False)) or not np.isfinite(pk) or pk <= 0:
+                    continue
+                spectra.append(ds[()])
+                p.append(pk)
+    sc = cfg["spectra"]
+    stats: dict = {"n_configs": len(spectra), "delta_used": sc["delta"]}
+    if not spectra:
+        return pd.DataFrame(columns=["p_bin", "p_mean", "omega", "dos", "omega_rescaled"]), stats | {"error": "no spectra"}
+    grid = sc["omega_grid"]
+    table = binned_dos(spectra, np.array(p), pressure_edges(p, sc["p_bins"]),
+                       log_grid(grid["lo"], grid["hi"], grid["n_bins"]), delta=sc["delta"])
+    onsets = onsets_by_bin(table)
+    stats["onsets"] = onsets.to_dict(orient="list")
+    try:
+        delta, fit = delta_from_onsets(onsets, n_boot=cfg["fits"]["n_boot"])
+        stats.update(delta=delta, delta_fit=fit)
+    except ValueError as exc:
+        stats["delta_error"] = str(exc)
+    return table, stats
+
+
+# ----------------------------------------------------------------------------- summary
+
+def summary(outcomes: pd.DataFrame, jammed: dict, fits: dict, flow_forces_stats: dict, dos: dict,
+            flow_runs: list, cfg: dict) -> dict:
+    """summary.json: counts, mu*, theta, fit windows and exponents, run times, provenance."""
+    counts = outcome_counts(outcomes)
+    target = cfg["shear_jam"].get("target_jammed", 0)
+    per_ens = {ens: outcome_counts(g) for ens, g in outcomes.groupby("ens")}
+    frac = counts["jammed"] / counts["total"] if counts["total"] else 0.0
+    needed = math.ceil(target / frac) if frac > 0 else None
+    flow_df = pd.DataFrame(flow_runs)
+    jam_wall = pd.to_numeric(outcomes.wall_seconds, errors="coerce")
+    out = {
+        "provenance": wfc.provenance(cfg, CODE_ROOT),
+        "counts": counts | {"per_ensemble": per_ens, "target_jammed": target,
+                            "target_met": counts["jammed"] >= target,
+                            "seeds_needed_estimate": needed},
+        "mu_star": {k: v.get("mu_star") for k, v in jammed.items() if k.startswith("D") and "mu_star" in v},
+        "theta": {k: v.get("theta") for k, v in jammed.items() if k.startswith("D") and "theta" in v},
+        "force_fit_errors": {k: v["error"] for k, v in jammed.items() if isinstance(v, dict) and "error" in v},
+        "fits": fits,
+        "flow_forces": {k: flow_forces_stats.get(k) for k in ("kappa", "chi", "fstar_fit", "n_samples", "u_window")},
+        "spectra": {k: {kk: v.get(kk) for kk in ("delta", "delta_fit", "n_configs", "delta_error")}
+                    for k, v in dos.items()},
+        "fit_windows": {"theta": cfg["fits"].get("theta_window"), **fits.get("windows", {})},
+        "numerics": {"shear_jam": worst_numerics(outcomes), "flow": worst_numerics(flow_df)},
+        "run_times": {
+            "shear_jam_seconds_total": float(jam_wall.sum()),
+            "shear_jam_seconds_mean": float(jam_wall.mean()) if len(jam_wall) else None,
+            "flow_seconds_total": float(pd.to_numeric(flow_df.get("wall_seconds"), errors="coerce").sum())
+            if not flow_df.empty else 0.0,
+            "flow_runs": int(len(flow_df)),
+            "flow_failed": int((flow_df.get("outcome") == "failed").sum()) if not flow_df.empty else 0,
+        },
+    }
+    return out

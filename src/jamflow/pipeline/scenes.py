@@ -1,0 +1,273 @@
+"""Scenes of the Snakemake workflow: loading, validation, run lists, provenance.
+
+A scene is ``config/scenes/<scene>.yaml``; top-level keys of the Snakemake config
+other than ``scene`` override the scene's (a deep merge). The merged dict is
+validated against ``workflow/schemas/scene.schema.yaml`` (``snakemake.utils.validate``,
+which also fills defaults) and a few physical checks; any problem is one line,
+raised as ``ConfigError``.
+"""
+from __future__ import annotations
+
+import ast
+import copy
+import hashlib
+import json
+import math
+import subprocess
+from pathlib import Path
+
+import yaml
+
+from jamflow import __version__
+from jamflow.core.errors import ConfigError
+
+SCHEMA = Path("workflow") / "schemas" / "scene.schema.yaml"
+SCENES = Path("config") / "scenes"
+
+# Densest packings (hexagonal / FCC): a phi above these is impossible for hard particles.
+PHI_MAX = {2: math.pi / (2 * math.sqrt(3)), 3: math.pi / (3 * math.sqrt(2))}
+
+# The modules whose functions each stage's command calls (paths in the package); the stage's
+# sources (rule inputs: editing one reruns that stage) are their import closure within the package
+# (stage_sources), found by reading every import statement, those inside functions included.
+STAGE_ENTRIES = {
+    "runs": ["engine/protocols.py", "engine/packing.py", "engine/simulation.py"],
+    "prune": ["analysis/prune.py", "pipeline/aggregate.py", "core/table_files.py"],
+    "spectra": ["analysis/prune.py", "analysis/spectra.py", "pipeline/aggregate.py", "core/table_files.py",
+                "analysis/fits.py"],
+    "flow_analysis": ["analysis/flow_snapshots.py", "analysis/spectra.py", "pipeline/aggregate.py",
+                      "core/table_files.py", "analysis/fits.py"],
+    "aggregate": ["pipeline/aggregate.py", "analysis/table1.py", "analysis/spectra.py", "core/table_files.py",
+                  "analysis/prune.py"],
+    "figures": ["pipeline/figures.py", "pipeline/aggregate.py", "core/table_files.py", "analysis/prune.py"],
+}
+
+
+def _module_file(module: str, src_dir: Path) -> str | None:
+    """Path (relative to src_dir, the package folder) of the module ``jamflow.a.b``:
+    ``a/b.py`` or ``a/b/__init__.py``; None when it is not a module of the package."""
+    parts = module.split(".")[1:]
+    for rel in ("/".join(parts) + ".py", "/".join(parts + ["__init__.py"])):
+        if rel and (src_dir / rel).is_file():
+            return rel
+    return None
+
+
+def _module_name(rel: str) -> str:
+    """``a/b.py`` or ``a/b/__init__.py`` -> ``jamflow.a.b``."""
+    parts = rel[:-3].split("/")
+    return ".".join(["jamflow"] + (parts[:-1] if parts[-1] == "__init__" else parts))
+
+
+def _package_imports(rel: str, src_dir: Path) -> set[str]:
+    """Paths of the package modules that the module at ``rel`` imports anywhere in it
+    (absolute or relative, ``from pkg import module`` included), with the ``__init__.py``
+    of every package on the way."""
+    name = _module_name(rel)
+    package = name if rel.endswith("__init__.py") else name.rpartition(".")[0]
+    modules = set()
+    for node in ast.walk(ast.parse((src_dir / rel).read_text(), filename=rel)):
+        if isinstance(node, ast.ImportFrom):
+            base = package.split(".")[:len(package.split(".")) - node.level + 1] if node.level else []
+            module = ".".join(base + ([node.module] if node.module else []))
+            if module.split(".")[0] != "jamflow":
+                continue
+            modules.add(module)
+            modules.update(f"{module}.{alias.name}" for alias in node.names)  # from pkg import module
+        elif isinstance(node, ast.Import):
+            modules.update(alias.name for alias in node.names if alias.name.split(".")[0] == "jamflow")
+    found = set()
+    for module in modules:
+        parts = module.split(".")
+        for k in range(1, len(parts) + 1):  # the packages on the way, then the module itself
+            path = _module_file(".".join(parts[:k]), src_dir)
+            if path:
+                found.add(path)
+    return found
+
+
+def import_closure(names, src_dir) -> list[str]:
+    """The package modules ``names`` (paths relative to src_dir, the package folder) and
+    all they import, directly or not, with the package's ``__init__.py``; sorted paths of
+    the files that exist."""
+    src_dir = Path(src_dir)
+    todo, seen = list(names) + ["__init__.py"], set()
+    while todo:
+        rel = todo.pop()
+        if rel in seen or not (src_dir / rel).is_file():
+            continue
+        seen.add(rel)
+        todo.extend(_package_imports(rel, src_dir) - seen)
+    return sorted(seen)
+
+
+def stage_sources(stage: str, src_dir) -> list[str]:
+    """Paths of the source files of a stage: the import closure of its STAGE_ENTRIES."""
+    return [str(Path(src_dir) / name) for name in import_closure(STAGE_ENTRIES[stage], src_dir)]
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def _where(error) -> str:
+    path = "/".join(str(p) for p in error.absolute_path)
+    return path or "(top level)"
+
+
+def _one_line(cfg: dict, schema: dict, source: str) -> str:
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(schema)
+    best = jsonschema.exceptions.best_match(validator.iter_errors(cfg))
+    if best is None:
+        return f"{source}: invalid scene"
+    if best.validator == "additionalProperties":
+        allowed = sorted(best.schema.get("properties", {}))
+        return f"{source}: {best.message} at {_where(best)} (allowed: {', '.join(allowed)})"
+    return f"{source}: {_where(best)}: {best.message}"
+
+
+MAX_RUNS = 100_000
+"""Most shear-jam and flow runs a scene may ask for (the paper scene has ~800): a larger
+count is refused before Snakemake builds its DAG."""
+
+
+def _physical_checks(cfg: dict, source: str) -> None:
+    def fail(msg):
+        raise ConfigError(f"{source}: {msg}")
+
+    sj = cfg["shear_jam"]
+    if sj["min_strain"] >= sj["max_strain"]:
+        fail(f"shear_jam: min_strain ({sj['min_strain']}) must be below max_strain ({sj['max_strain']})")
+    ensembles = [(f"shear_jam/ensembles/{k}", e, [e["phi"]]) for k, e in enumerate(sj["ensembles"])]
+    ensembles += [(f"flow/ensembles/{k}", e, e["phi"]) for k, e in enumerate(cfg["flow"]["ensembles"])]
+    for where, ens, phis in ensembles:
+        for phi in phis:
+            if phi >= PHI_MAX[ens["dim"]]:
+                fail(f"{where}: phi = {phi} is impossible in D = {ens['dim']} "
+                     f"(densest packing {PHI_MAX[ens['dim']]:.4f})")
+    grid = cfg["spectra"]["omega_grid"]
+    if grid["lo"] >= grid["hi"]:
+        fail(f"spectra/omega_grid: lo ({grid['lo']}) must be below hi ({grid['hi']})")
+    for name in ("theta_window", "omega_p_window", "p_dz_window"):
+        lo, hi = cfg["fits"].get(name, [None, None])
+        if lo is not None and hi is not None and lo >= hi:
+            fail(f"fits/{name}: [{lo}, {hi}] is empty")
+    if cfg["flow"]["sample_every"] > cfg["flow"]["strain"]:
+        fail("flow: sample_every exceeds the sampled strain (no sample would be taken)")
+    runs = 0
+    for where, ens, phis in ensembles:
+        spec = ens["seeds"]
+        runs += len(phis) * (int(spec["count"]) if isinstance(spec, dict) else len(spec))
+        if runs > MAX_RUNS:
+            fail(f"{where}: the scene asks for more than {MAX_RUNS} runs")
+
+
+def load_scene(config: dict, root, scene: str | None = None) -> dict:
+    """The validated scene ``scene`` (default: config['scene']) with config overrides applied."""
+    from snakemake.utils import validate
+
+    root = Path(root)
+    name = scene or config.get("scene")
+    if not name:
+        raise ConfigError("config: no scene given (set scene: smoke|default|paper)")
+    path = root / SCENES / f"{name}.yaml"
+    if not path.is_file():
+        known = sorted(p.stem for p in (root / SCENES).glob("*.yaml"))
+        raise ConfigError(f"config: unknown scene {name!r} (known: {', '.join(known)})")
+    try:
+        base = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(base, dict):
+        raise ConfigError(f"{path}: a scene must be a mapping")
+    overrides = {k: v for k, v in config.items() if k != "scene"} if scene is None or scene == config.get("scene") \
+        else {}
+    cfg = _merge(base, overrides)
+    cfg["scene"] = name
+    schema_path = root / SCHEMA
+    schema = yaml.safe_load(schema_path.read_text())
+    source = str(path.relative_to(root)) + (" + config overrides" if overrides else "")
+    _finite_numbers(cfg, source)  # a schema's bounds let NaN through (every comparison is false)
+    try:
+        validate(cfg, str(schema_path), set_default=True)
+    except Exception:
+        raise ConfigError(_one_line(cfg, schema, source)) from None
+    _physical_checks(cfg, source)
+    return cfg
+
+
+def _finite_numbers(value, source: str, where: str = "") -> None:
+    """Raise ConfigError (one line) at the first float anywhere in ``value`` (nested dicts
+    and lists) that is NaN or infinite."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{source}: {where or 'value'} = {value} is not a finite number")
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _finite_numbers(item, source, f"{where}.{key}" if where else str(key))
+    elif isinstance(value, (list, tuple)):
+        for k, item in enumerate(value):
+            _finite_numbers(item, source, f"{where}[{k}]")
+
+
+def seed_list(spec) -> list[int]:
+    """Seeds of an ensemble: {first, count} or a list."""
+    if isinstance(spec, dict):
+        return list(range(int(spec["first"]), int(spec["first"]) + int(spec["count"])))
+    return [int(s) for s in spec]
+
+
+def ensemble_name(dim: int, n: int, phi: float) -> str:
+    """Directory name of an ensemble, e.g. D2_N32_phi0.82."""
+    return f"D{int(dim)}_N{int(n)}_phi{float(phi):g}"
+
+
+def parse_ensemble(name: str) -> dict:
+    """Inverse of ``ensemble_name``."""
+    d, n, phi = name.split("_")
+    return {"dim": int(d[1:]), "n": int(n[1:]), "phi": float(phi[3:])}
+
+
+def shear_jam_runs(cfg: dict) -> list[dict]:
+    """[{ens, dim, n, phi, seed}, ...] of the scene's shear-jam runs."""
+    return [{"ens": ensemble_name(e["dim"], e["n"], e["phi"]), "dim": e["dim"], "n": e["n"], "phi": e["phi"],
+             "seed": s} for e in cfg["shear_jam"]["ensembles"] for s in seed_list(e["seeds"])]
+
+
+def flow_runs(cfg: dict) -> list[dict]:
+    """[{ens, dim, n, phi, seed}, ...] of the scene's flow runs (one ensemble per phi)."""
+    return [{"ens": ensemble_name(e["dim"], e["n"], phi), "dim": e["dim"], "n": e["n"], "phi": phi, "seed": s}
+            for e in cfg["flow"]["ensembles"] for phi in e["phi"] for s in seed_list(e["seeds"])]
+
+
+def config_hash(cfg: dict) -> str:
+    """sha256 (first 16 hex digits) of the canonical JSON of the scene."""
+    return hashlib.sha256(json.dumps(cfg, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def git_commit(root) -> str:
+    """HEAD of the checkout at root, with '-dirty' when tracked files changed; 'unknown' outside git."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
+                              check=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+        return head + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def provenance(cfg: dict, root) -> dict:
+    """jamflow version, git commit, config hash, scene and seeds of every ensemble."""
+    seeds = {ensemble_name(e["dim"], e["n"], e["phi"]): seed_list(e["seeds"]) for e in cfg["shear_jam"]["ensembles"]}
+    flow = {ensemble_name(e["dim"], e["n"], phi): seed_list(e["seeds"])
+            for e in cfg["flow"]["ensembles"] for phi in e["phi"]}
+    return {"jamflow_version": __version__, "git_commit": git_commit(root), "scene": cfg["scene"],
+            "config_hash": config_hash(cfg), "seeds": {"shear_jam": seeds, "flow": flow}}
