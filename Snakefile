@@ -6,6 +6,7 @@ from pathlib import Path
 
 
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))
+from jamflow.core.provenance import config_hash
 from jamflow.pipeline import scenes as wfc
 
 configfile: "config/config.yaml"

@@ -141,8 +141,10 @@ def test_scaling_cli_writes_every_file_atomically(tmp_path):
                "solve_share": 0.9, "window_cut": False}
         points.append(str(write_csv(tmp_path / f"D2_N{n}.csv", pd.DataFrame([row]), {})))
     stem = tmp_path / "out" / "scaling"
-    rc = bcli.main(["--config", str(ROOT / "config" / "benchmarks.yaml"), "report", "scaling", "--in", *points,
-                    "--out", str(stem)])
+    from jamflow.cli import main
+
+    rc = main(["bench", "--config", str(ROOT / "config" / "benchmarks.yaml"), "report", "scaling", "--in", *points,
+               "--out", str(stem)])
     assert rc == 0
     names = sorted(p.name for p in stem.parent.iterdir())
     assert names == ["scaling.csv", "scaling.exponents.csv", "scaling.md", "scaling.pdf", "scaling.png"]

@@ -156,6 +156,19 @@ def test_smoke_scene_end_to_end(tmp_path):
     counts = _dry(repo, "results/smoke/fig3.pdf")
     assert set(counts) == {"fits", "fig3"}, counts
 
+    # an edit (new content: Snakemake compares checksums, a bare touch reruns nothing) reruns the
+    # stages that import the module, and only those: forces.py -> the force aggregations and their
+    # figures, not the runs; the factor -> the runs and everything after them
+    forces = repo / "src" / "jamflow" / "analysis" / "forces.py"
+    forces.write_text(forces.read_text() + "\n# an edit\n")
+    counts = _dry(repo, "--config", "scene=smoke")
+    assert {"agg_jammed_forces", "agg_flow_forces", "fig1", "fig4"} <= set(counts), counts
+    assert "shear_jam" not in counts and "flow_run" not in counts, counts
+    factor = repo / "src" / "jamflow" / "linalg" / "factor.py"
+    factor.write_text(factor.read_text() + "\n# an edit\n")
+    counts = _dry(repo, "--config", "scene=smoke")
+    assert counts["shear_jam"] == 4 and counts["flow_run"] == 2, counts
+
 
 
 def test_stage_sources_cover_what_each_stage_imports(tmp_path):
@@ -182,5 +195,3 @@ def test_stage_sources_cover_what_each_stage_imports(tmp_path):
     assert "analysis/forces.py" in {Path(p).relative_to(src).as_posix() for p in stage_sources("aggregate", src)}
     assert {"linalg/factor_kernels.py", "linalg/cholmod_kernels.py"} <= {
         Path(p).relative_to(src).as_posix() for p in stage_sources("runs", src)}
-
-

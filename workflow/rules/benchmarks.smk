@@ -10,7 +10,7 @@ from jamflow.bench import cli as bcli
 
 BENCH = "results/benchmarks"
 BENCH_CONFIG = str(bcli.config_path(ROOT))
-BJF = f"{PY} -m jamflow.bench.cli --config {BENCH_CONFIG}"
+BJF = f"{PY} -m jamflow bench --config {BENCH_CONFIG}"
 ONE_THREAD = "export NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1; "
 MEASURE_SRC = [str(SRC / "benchmarking.py")] + src("runs")
 REPORT_SRC = [str(SRC / f) for f in ("benchmark_report.py", "benchmark_cli.py")]

@@ -48,7 +48,7 @@ NUMBA_ENV = ("export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} OPENB
 rule scene_config:
     """The validated scene as JSON (input of every output that records provenance)."""
     output: R + "/config.json"
-    params: digest=lambda wc: wfc.config_hash(scene_cfg(wc))
+    params: digest=lambda wc: config_hash(scene_cfg(wc))
     localrule: True
     run:
         Path(output[0]).parent.mkdir(parents=True, exist_ok=True)

@@ -20,7 +20,7 @@ rule shear_jam:
         mem_mb=1000,
         runtime=60,
     shell:
-        NUMBA_ENV + "{JF} workflow run --outcome {output.outcome} --out {output.h5} -- shear-jam "
+        NUMBA_ENV + "{JF} workflow run --outcome {output.outcome} shear-jam --out {output.h5} "
         "--dim {params.ens[dim]} --n {params.ens[n]} --phi {params.ens[phi]} --seed {wildcards.seed} "
         "--min-strain {params.sj[min_strain]} --max-strain {params.sj[max_strain]} {params.engine} > {log} 2>&1"
 

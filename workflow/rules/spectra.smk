@@ -34,6 +34,6 @@ rule spectra_flow:
         mem_mb=4000,
         runtime=60,
     shell:
-        NUMBA_ENV + "{JF} workflow if-ok --outcome {input.outcome} --csv {output.table} --spectra {output.spectra} -- "
+        NUMBA_ENV + "{JF} workflow if-ok --outcome {input.outcome} "
         "flow-analysis {input.h5} --spectra-every 1 --out {output.table} "
         "--spectra-out {output.spectra} > {log} 2>&1"

@@ -50,12 +50,8 @@ properties:
       sweeps:
         description: EngineConfig settings swept one at a time; the smallest value is the reference
         type: object
-        additionalProperties: false
         minProperties: 1
-        properties:
-          max_displacement: {$ref: "#/definitions/sweep"}
-          gap_tol: {$ref: "#/definitions/sweep"}
-          max_strain_step: {$ref: "#/definitions/sweep"}
+        additionalProperties: {$ref: "#/definitions/sweep"}
   solver:
     type: object
     additionalProperties: false

@@ -57,15 +57,11 @@ properties:
     properties:
       dim: {type: integer, enum: [2, 3], default: 2}
   engine:
-    description: optional overrides of the engine's numerical parameters (CLI flags)
+    description: >-
+      optional overrides of the engine's user settings; their names, units and bounds come from
+      jamflow.engine.settings (settings_schema), checked by jamflow.pipeline.scenes.load_scene
     type: object
-    additionalProperties: false
     default: {}
-    properties:
-      max_strain_step: {$ref: "#/definitions/positive"}
-      max_displacement: {$ref: "#/definitions/positive"}
-      gap_tol: {$ref: "#/definitions/positive"}
-      overlap_tol: {$ref: "#/definitions/positive"}
   prune:
     type: object
     additionalProperties: false

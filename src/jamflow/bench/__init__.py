@@ -10,6 +10,5 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "run": "precision",
     "summarize": "precision",
     "markdown": "report",
-    "build_parser": "cli",
-    "main": "cli",
+    "add_bench_parser": "cli",
 })

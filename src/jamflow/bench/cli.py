@@ -1,4 +1,4 @@
-"""``python -m jamflow.bench.cli <step>``: the steps of the ``benchmarks`` target.
+"""``jamflow bench <step>``: the steps of the ``benchmarks`` target.
 
 Measuring steps (accuracy, solver, statistics, scaling-point) write CSV tables
 with a ``# key: value`` provenance header; ``report <part>`` turns the tables into
@@ -13,24 +13,20 @@ variable JAMFLOW_BENCHMARKS_CONFIG), validated against
 """
 from __future__ import annotations
 
-import argparse
 import datetime
 import json
 import os
 import platform
-import sys
 from pathlib import Path
 
 import pandas as pd
-import yaml
 
-from jamflow import __version__
+from jamflow.core.provenance import CODE_ROOT, config_hash, provenance
 from jamflow.pipeline import scenes as wfc
 
 SCHEMA = Path("workflow") / "schemas" / "benchmarks.schema.yaml"
 CONFIG = Path("config") / "benchmarks.yaml"
 CONFIG_ENV = "JAMFLOW_BENCHMARKS_CONFIG"
-CODE_ROOT = Path(__file__).resolve().parents[3]
 
 
 # ----------------------------------------------------------------------------- config, provenance
@@ -41,23 +37,18 @@ def config_path(root=CODE_ROOT) -> Path:
 
 
 def load_config(path, root=CODE_ROOT) -> dict:
-    """The validated benchmarks config (schema defaults filled in); ConfigError (one line) otherwise."""
-    from snakemake.utils import validate
+    """The validated benchmarks config (schema defaults filled in); ConfigError (one line)
+    otherwise. The accuracy sweeps may only name EngineConfig's user settings."""
+    from jamflow.engine.settings import user_settings
 
     path = Path(path)
-    if not path.is_file():
-        raise wfc.ConfigError(f"{path}: benchmarks config not found")
-    try:
-        cfg = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise wfc.ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
-    if not isinstance(cfg, dict):
-        raise wfc.ConfigError(f"{path}: the benchmarks config must be a mapping")
-    schema_path = Path(root) / SCHEMA
-    try:
-        validate(cfg, str(schema_path), set_default=True)
-    except Exception:
-        raise wfc.ConfigError(wfc._one_line(cfg, yaml.safe_load(schema_path.read_text()), str(path))) from None
+    cfg = wfc.read_yaml(path, "the benchmarks config")
+    wfc.validate_config(cfg, Path(root) / SCHEMA, str(path))
+    settings = {f.name for f in user_settings()}
+    unknown = sorted(set(cfg["accuracy"]["sweeps"]) - settings)
+    if unknown:
+        raise wfc.ConfigError(f"{path}: accuracy/sweeps: {', '.join(unknown)} not an engine setting "
+                              f"(allowed: {', '.join(sorted(settings))})")
     for k, ens in enumerate(cfg["scaling"]["ensembles"]):
         if ens["phi"] >= wfc.PHI_MAX[ens["dim"]]:
             raise wfc.ConfigError(f"{path}: scaling/ensembles/{k}: phi = {ens['phi']} is impossible in D = {ens['dim']}")
@@ -69,10 +60,9 @@ def scaling_points(cfg: dict) -> list[dict]:
     return [{"dim": e["dim"], "n": n, "phi": e["phi"]} for e in cfg["scaling"]["ensembles"] for n in e["sizes"]]
 
 
-def provenance(cfg: dict, path) -> dict:
+def run_provenance(cfg: dict, path) -> dict:
     """jamflow version, git commit, config file and hash, machine, date (header of every table)."""
-    return {"jamflow_version": __version__, "git_commit": wfc.git_commit(CODE_ROOT), "benchmarks_config": str(path),
-            "config_hash": wfc.config_hash(cfg), "machine": f"{platform.machine()}, {os.cpu_count()} cores",
+    return provenance(config=cfg) | {"benchmarks_config": str(path), "machine": f"{platform.machine()}, {os.cpu_count()} cores",
             "python": platform.python_version(), "date": datetime.date.today().isoformat()}
 
 
@@ -156,7 +146,7 @@ def cmd_statistics(args, cfg, meta) -> int:
     fits = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=["quantity", "n", "width", "source"])
     widths = bm.ci_width_table(fits) if len(fits) else pd.DataFrame(columns=["quantity", "n", "width_median"])
     extra = bm.precision_extrapolation(widths, st["targets"], st["n_ref"])
-    meta = meta | {"scene": scene["scene"], "scene_config_hash": wfc.config_hash(scene),
+    meta = meta | {"scene": scene["scene"], "scene_config_hash": config_hash(scene),
                    "n_boot": scene["fits"]["n_boot"], "units": json.dumps(units)}
     _write(_csv(args.out, ".subsets"), fits, meta)
     _write(_csv(args.out, ".extrapolation"), extra, meta)
@@ -220,54 +210,48 @@ def cmd_index(args, cfg, meta) -> int:
 
 # ----------------------------------------------------------------------------- command line
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m jamflow.bench.cli", description=__doc__.splitlines()[0])
+def add_bench_parser(commands) -> None:
+    """Register ``jamflow bench [--config PATH] <step> ...`` on the main parser's subparsers."""
+    parser = commands.add_parser("bench", help="benchmarks of the engine (steps of `snakemake benchmarks`)",
+                                 description=__doc__.splitlines()[0])
     parser.add_argument("--config", help=f"benchmarks config (default: ${CONFIG_ENV} or {CONFIG})")
+    parser.set_defaults(func=run_step)
     sub = parser.add_subparsers(dest="step", required=True)
     for name, func, helptext in (("accuracy", cmd_accuracy, "engine error against CPU time (step cap, gap_tol)"),
                                  ("solver", cmd_solver, "factor reuse against fresh factorisations")):
         p = sub.add_parser(name, help=helptext)
         p.add_argument("--out", required=True, help="output stem: writes <stem>.csv (and more, see --help)")
-        p.set_defaults(func=func)
+        p.set_defaults(step_func=func)
     p = sub.add_parser("statistics", help="CI width of the Table 1 exponents against the number of states")
     p.add_argument("--scene-config", required=True, help="results/<scene>/config.json")
     p.add_argument("--constructed", required=True, help="results/<scene>/tables/constructed.csv")
     p.add_argument("--flow", required=True, help="results/<scene>/tables/flow.csv")
     p.add_argument("--jammed", nargs="*", default=[], help="state files of the jammed runs")
     p.add_argument("--out", required=True, help="output stem")
-    p.set_defaults(func=cmd_statistics)
+    p.set_defaults(step_func=cmd_statistics)
     p = sub.add_parser("scaling-point", help="cost of one (D, N) flow window")
     p.add_argument("--dim", type=int, required=True)
     p.add_argument("--n", type=int, required=True)
     p.add_argument("--out", required=True, help="CSV of one row")
-    p.set_defaults(func=cmd_scaling_point)
+    p.set_defaults(step_func=cmd_scaling_point)
     p = sub.add_parser("report", help="Markdown and figures of a part from its tables")
     p.add_argument("part", choices=("accuracy", "solver", "statistics", "scaling"))
     p.add_argument("--in", dest="inputs", nargs="+", required=True,
                    help="accuracy/solver: <stem>.csv; statistics: <stem>.csv <stem>.extrapolation.csv; "
                         "scaling: the scaling-point CSVs")
     p.add_argument("--out", required=True, help="output stem")
-    p.set_defaults(func=cmd_report)
+    p.set_defaults(step_func=cmd_report)
     p = sub.add_parser("index", help="gather the Markdown tables into one page")
     p.add_argument("--md", nargs="*", default=[])
     p.add_argument("--out", required=True)
-    p.set_defaults(func=cmd_index)
-    return parser
+    p.set_defaults(step_func=cmd_index)
 
 
-def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+def run_step(args) -> int:
+    """Load and check the benchmarks config, then run the step (errors: ConfigError, one line)."""
     path = Path(args.config) if args.config else config_path()
-    try:
-        cfg = load_config(path)
-        if args.step == "scaling-point" and not any(p["dim"] == args.dim and p["n"] == args.n
-                                                    for p in scaling_points(cfg)):
-            raise wfc.ConfigError(f"{path}: D = {args.dim}, N = {args.n} is not in scaling/ensembles")
-        return args.func(args, cfg, provenance(cfg, path))
-    except (wfc.ConfigError, ValueError, RuntimeError, OSError) as exc:
-        print(f"jamflow: error: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+    cfg = load_config(path)
+    if args.step == "scaling-point" and not any(p["dim"] == args.dim and p["n"] == args.n
+                                                for p in scaling_points(cfg)):
+        raise wfc.ConfigError(f"{path}: D = {args.dim}, N = {args.n} is not in scaling/ensembles")
+    return args.step_func(args, cfg, run_provenance(cfg, path))

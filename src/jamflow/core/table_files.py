@@ -8,7 +8,6 @@ file and its sha256, the parameters, and the units of the columns.
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 from pathlib import Path
@@ -17,30 +16,10 @@ import h5py
 import numpy as np
 import pandas as pd
 
-from jamflow import __version__
 from jamflow.core.state_file import (
     atomic_write,
     atomic_write_all,
 )
-
-UNITS = ("d = 1 (small diameter), xi0 = 1, gammadot = 1; p = p_p d^(D-2)/(gammadot xi0), "
-         "sigma = eta = -<gamma|f>/Omega, mu = sigma/p; omega_min2 = lowest eigenvalue of N = T^t T "
-         "(dimensionless); f0~ normalised to ||f0~|| = 1; delta_z = z_c - z with z_c = 2(D(N'-1)+1)/N'")
-
-
-def provenance(inputs, params: dict) -> dict:
-    """jamflow version, input paths with sha256, parameters (JSON) and units."""
-    inputs = [inputs] if isinstance(inputs, (str, Path)) else list(inputs)
-    sums = {}
-    for path in inputs:
-        h = hashlib.sha256()
-        with open(path, "rb") as fh:
-            for chunk in iter(lambda: fh.read(1 << 20), b""):
-                h.update(chunk)
-        sums[str(path)] = h.hexdigest()
-    return {"jamflow_version": __version__, "inputs": json.dumps(sums), "params": json.dumps(params, default=str),
-            "units": UNITS}
-
 
 def write_csv(path, table: pd.DataFrame, meta: dict) -> Path:
     """Atomically write ``table`` as CSV preceded by ``# key: value`` lines."""

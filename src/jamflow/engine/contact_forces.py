@@ -30,38 +30,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from jamflow.core.errors import LCPError
+from jamflow.engine.settings import LCPTolerances
 from jamflow.linalg import factor_kernels as fk
 from jamflow.linalg.factor import DENSE_LIMIT, FactorCache, SPDFactor
-
-
-@dataclass(frozen=True)
-class LCPTolerances:
-    """Relative tolerances of the contact-force solve.
-
-    force: f_a >= -force * max(f) counts as non-negative.
-    rate: w_a >= -rate * max|g| counts as non-negative.
-    pivot: an LU pivot below pivot * max pivot flags a singular N_AA.
-    null: |T s| / |s| below null confirms a self-stress s.
-    redundant: |<s|g>| <= redundant * |g_A| makes a self-stress redundant (no work).
-    max_iter: active-set changes allowed in one solve beyond 2 Nc (a warm start
-    may have to shed or admit every contact once).
-    cg_rtol: relative residual of a CG solve with a reused factor.
-    cg_atol: absolute 2-norm residual (units of g) at which a CG solve also
-    stops; 0 for none (a gap projection sets it: its residual is the gap left).
-    backward: largest normwise backward error of the rates on the contacts
-    carrying force (see backward_residual); a solution beyond it raises
-    LCPError (inf: unchecked; a gap projection checks its gaps instead).
-    """
-
-    force: float = 1e-10
-    rate: float = 1e-10
-    pivot: float = 1e-12
-    null: float = 1e-9
-    redundant: float = 1e-8
-    max_iter: int = 500
-    cg_rtol: float = 1e-11
-    cg_atol: float = 0.0
-    backward: float = 1e-8
 
 
 @dataclass

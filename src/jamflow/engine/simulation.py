@@ -16,9 +16,8 @@ shear (``LCPResult.jammed``).
 """
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numba as nb
 import numpy as np
@@ -29,7 +28,8 @@ from jamflow.core.errors import EngineError
 from jamflow.core.geometry import Box, neighbour_pairs, separations, wrap
 from jamflow.core.keys import lookup, member, positions_in
 from jamflow.core.network import apply_T, contact_operator
-from jamflow.engine.contact_forces import LCPResult, LCPTolerances, solve_contact_forces
+from jamflow.engine.contact_forces import LCPResult, solve_contact_forces
+from jamflow.engine.settings import EngineConfig
 from jamflow.engine.pair_selection import select_pairs
 from jamflow.linalg.cholmod import library
 from jamflow.linalg.factor import DENSE_LIMIT, FactorCache, SPDFactor
@@ -56,46 +56,6 @@ JAM_CLOSE_PASSES = 4
 PROJECTION_AMPLIFICATION = 1e3
 """A projection moving particles by more than this many times the largest gap it
 corrects is ill-conditioned (nearly redundant held contacts) and is not applied."""
-
-
-@dataclass(frozen=True)
-class EngineConfig:
-    """Numerical parameters of the dynamics (lengths in d, times in strain units).
-
-    max_strain_step: cap on one step's strain increment.
-    max_displacement: cap on one step's largest non-affine displacement [d].
-    gap_tol: a pair with gap below this is a closed contact [d].
-    overlap_tol: an overlap beyond this aborts the run [d].
-    hold_tol: a contact active in the last step stays closed while its gap is
-    below this [d] (only reached when a projection had to be relaxed).
-    skin: Verlet skin of the neighbour list [d].
-    lcp: tolerances of the contact-force solve.
-    reuse_factor: keep one factor across solves and steps, changed by a row
-    addition or deletion per contact change, as the CG preconditioner
-    (jamflow.linalg.factor.FactorCache; False: a fresh factorisation for every linear
-    solve; the same results to the solver tolerance).
-    shear_rate: +1 (gammadot = xi0 = 1, the units) or -1 (the mirror flow
-    v_x = -y). Simulation.strain counts elapsed time (it always grows); the box
-    strain, which sets the Lees-Edwards offset, moves by shear_rate per unit time.
-    """
-
-    max_strain_step: float = 1e-2
-    max_displacement: float = 3e-3
-    gap_tol: float = 1e-9
-    overlap_tol: float = 1e-7
-    hold_tol: float = 1e-6
-    skin: float = 0.3
-    lcp: LCPTolerances = field(default_factory=LCPTolerances)
-    reuse_factor: bool = True
-    shear_rate: float = 1.0
-
-    def __post_init__(self):
-        if self.shear_rate not in (1.0, -1.0) or isinstance(self.shear_rate, bool):
-            raise ValueError(f"engine setting shear_rate must be +1 or -1 (units gammadot = 1), got {self.shear_rate!r}")
-        for name in ("max_strain_step", "max_displacement", "gap_tol", "overlap_tol", "hold_tol", "skin"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"engine setting {name} must be a positive number, got {value!r}")
 
 
 @dataclass

@@ -24,7 +24,6 @@ from jamflow.core.table_files import read_table
 from jamflow.pipeline import scenes as wfc
 
 FAILED_FORMAT = "jamflow-failed-run/1"
-CODE_ROOT = Path(__file__).resolve().parents[3]
 OUTCOMES = ("jammed", "jammed_early", "unjammed", "failed")
 
 
@@ -32,7 +31,7 @@ OUTCOMES = ("jammed", "jammed_early", "unjammed", "failed")
 
 def provenance_meta(cfg: dict) -> dict:
     """Header lines of every table: version, commit, config hash, scene."""
-    prov = wfc.provenance(cfg, CODE_ROOT)
+    prov = wfc.provenance(cfg)
     return {k: prov[k] for k in ("jamflow_version", "git_commit", "scene", "config_hash")}
 
 
@@ -287,7 +286,7 @@ def summary(outcomes: pd.DataFrame, jammed: dict, fits: dict, flow_forces_stats:
     flow_df = pd.DataFrame(flow_runs)
     jam_wall = pd.to_numeric(outcomes.wall_seconds, errors="coerce")
     out = {
-        "provenance": wfc.provenance(cfg, CODE_ROOT),
+        "provenance": wfc.provenance(cfg),
         "counts": counts | {"per_ensemble": per_ens, "target_jammed": target,
                             "target_met": counts["jammed"] >= target,
                             "seeds_needed_estimate": needed},

@@ -1,41 +1,44 @@
 """``jamflow workflow <step>``: the thin commands the Snakemake rules call.
 
 Steps: warm (numba cache), run (a shear-jam / flow run whose expected failures
-become an outcome record), if-ok (run an analysis command unless the run
+become an outcome record), if-ok (an analysis of a run's file unless the run
 failed), outcomes, spectra-m, aggregate, fits, figure, table1, summary.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
+from jamflow.pipeline.arguments import ANALYSES, RUNS
 
-def _run_inner(command: list[str]) -> str | None:
-    """Run ``jamflow <command>`` in-process; the error line of an expected failure, else None."""
-    from jamflow.cli import build_parser
+
+def _expected_error(call, args) -> str | None:
+    """Run ``call(args)`` (a jamflow.pipeline.arguments call) and print its report; the
+    error line of an expected failure, else None."""
     from jamflow.core.errors import EXPECTED_ERRORS
 
-    args = build_parser().parse_args(command)
     try:
-        rc = args.func(args)
+        print(call(args))
     except EXPECTED_ERRORS as exc:
         return str(exc) or type(exc).__name__
-    if rc:
-        raise SystemExit(rc)
     return None
 
 
-def cmd_warm(args, rest) -> int:
+def cmd_warm(args) -> int:
     """Compile every numba kernel into the cache: a tiny shear-jam run (dense solves), then the sparse solves."""
     import os
     import tempfile
 
+    from jamflow.core.errors import EXPECTED_ERRORS
+    from jamflow.pipeline.runs import shear_jam
+
     with tempfile.TemporaryDirectory() as tmp:
-        out = os.path.join(tmp, "warm.h5")
-        err = _run_inner(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.7", "--seed", "1", "--min-strain", "0",
-                          "--max-strain", "0.02", "--out", out])
+        try:
+            shear_jam(os.path.join(tmp, "warm.h5"), 2, 16, 0.7, 1, min_strain=0.0, max_strain=0.02)
+            err = None
+        except EXPECTED_ERRORS as exc:
+            err = str(exc)
         if err is None:
             from jamflow.engine.simulation import warm_sparse_solves
 
@@ -45,44 +48,42 @@ def cmd_warm(args, rest) -> int:
     return 0
 
 
-def cmd_run(args, rest) -> int:
+def cmd_run(args) -> int:
+    """A shear-jam or flow run whose expected failure becomes a failed-run marker and an outcome."""
     from jamflow.core.table_files import write_json
     from jamflow.pipeline.aggregate import run_record, write_failed_run
 
-    kind = rest[0]
-    opts = dict(zip(rest[1::2], rest[2::2]))
-    request = {"kind": kind, "dim": int(opts["--dim"]), "n": int(opts["--n"]), "phi": float(opts["--phi"]),
-               "seed": int(opts["--seed"])}
-    error = _run_inner(rest + ["--out", args.out])
+    request = {"kind": args.kind, "dim": args.dim, "n": args.n, "phi": args.phi, "seed": args.seed}
+    error = _expected_error(args.call, args)
     if error is not None:
         print(f"jamflow: run failed: {error}", file=sys.stderr)
         write_failed_run(args.out, error, request)
-    write_json(args.outcome, run_record(args.out, kind, error, request))
+    write_json(args.outcome, run_record(args.out, args.kind, error, request))
     return 0
 
 
-def cmd_if_ok(args, rest) -> int:
-    from jamflow.core.table_files import write_csv
+def cmd_if_ok(args) -> int:
+    """An analysis of a run's file, unless the run failed (or the analysis fails with an
+    expected error): then its outputs are written empty, with the reason in their header."""
+    import pandas as pd
 
-    outcome = json.loads(Path(args.outcome).read_text())
+    from jamflow.core.table_files import read_json, write_csv, write_spectra
+
+    outcome = read_json(args.outcome)
     if outcome.get("outcome") != "failed":
-        error = _run_inner(rest)
+        error = _expected_error(args.call, args)
         if error is None:
             return 0
         outcome = {"outcome": "failed", "error": error}
-    import pandas as pd
-
-    from jamflow.core.table_files import write_spectra
-
     meta = {"skipped": f"run failed: {outcome.get('error')}"}
-    write_csv(args.csv, pd.DataFrame(), meta)
-    if args.spectra:
-        write_spectra(args.spectra, {}, meta)
+    write_csv(args.out, pd.DataFrame(), meta)
+    if args.spectra_out:
+        write_spectra(args.spectra_out, {}, meta)
     print(meta["skipped"])
     return 0
 
 
-def cmd_outcomes(args, rest) -> int:
+def cmd_outcomes(args) -> int:
     from jamflow.core.table_files import read_json as load_config
     from jamflow.core.table_files import write_csv
     from jamflow.pipeline.aggregate import (
@@ -98,7 +99,7 @@ def cmd_outcomes(args, rest) -> int:
     return 0
 
 
-def cmd_spectra_m(args, rest) -> int:
+def cmd_spectra_m(args) -> int:
     """Print the comma-separated m values closest to the requested delta z (delta z = 2 m / N')."""
     from jamflow.analysis.prune import jammed_network
     from jamflow.core.state_file import read_state
@@ -110,7 +111,7 @@ def cmd_spectra_m(args, rest) -> int:
     return 0
 
 
-def cmd_aggregate(args, rest) -> int:
+def cmd_aggregate(args) -> int:
     from jamflow.core import table_files as tf
     from jamflow.pipeline import aggregate as ag
 
@@ -131,7 +132,7 @@ def cmd_aggregate(args, rest) -> int:
     return 0
 
 
-def cmd_fits(args, rest) -> int:
+def cmd_fits(args) -> int:
     from jamflow.analysis import table1
     from jamflow.core import table_files as tf
     from jamflow.pipeline import aggregate as ag
@@ -142,7 +143,7 @@ def cmd_fits(args, rest) -> int:
     return 0
 
 
-def cmd_table1(args, rest) -> int:
+def cmd_table1(args) -> int:
     from jamflow.analysis import table1
     from jamflow.core import table_files as tf
     from jamflow.pipeline import aggregate as ag
@@ -154,7 +155,7 @@ def cmd_table1(args, rest) -> int:
     return 0
 
 
-def cmd_summary(args, rest) -> int:
+def cmd_summary(args) -> int:
     from jamflow.core import table_files as tf
     from jamflow.pipeline import aggregate as ag
 
@@ -167,7 +168,7 @@ def cmd_summary(args, rest) -> int:
     return 0
 
 
-def cmd_figure(args, rest) -> int:
+def cmd_figure(args) -> int:
     from jamflow.core import table_files as tf
     from jamflow.pipeline.figures import draw
 
@@ -183,17 +184,18 @@ def add_workflow_parser(sub) -> None:
     steps = p.add_subparsers(dest="step", required=True)
     s = steps.add_parser("warm", help="compile the numba kernels once")
     s.set_defaults(step_func=cmd_warm)
-    s = steps.add_parser("run", help="run `-- shear-jam|flow ...`, recording an outcome JSON (failures too)")
-    s.add_argument("--outcome", required=True)
-    s.add_argument("--out", required=True)
-    s.add_argument("tail", nargs=argparse.REMAINDER, help="-- shear-jam|flow <arguments>")
+    s = steps.add_parser("run", help="a shear-jam or flow run, recording an outcome JSON (failures too)")
+    s.add_argument("--outcome", required=True, help="outcome JSON written in any case")
     s.set_defaults(step_func=cmd_run)
-    s = steps.add_parser("if-ok", help="run `-- <jamflow command>` unless the run's outcome is 'failed'")
+    kinds = s.add_subparsers(dest="kind", required=True)
+    for name, (add, helptext) in RUNS.items():
+        add(kinds.add_parser(name, help=helptext))
+    s = steps.add_parser("if-ok", help="an analysis of a run's file unless the run's outcome is 'failed'")
     s.add_argument("--outcome", required=True, help="outcome JSON of the run")
-    s.add_argument("--csv", required=True, help="table written empty when skipped")
-    s.add_argument("--spectra", help="spectra file written empty when skipped")
-    s.add_argument("tail", nargs=argparse.REMAINDER, help="-- <jamflow command>")
     s.set_defaults(step_func=cmd_if_ok)
+    kinds = s.add_subparsers(dest="analysis", required=True)
+    for name, (add, helptext) in ANALYSES.items():
+        add(kinds.add_parser(name, help=helptext))
     s = steps.add_parser("outcomes", help="table of shear-jam outcomes")
     s.add_argument("runs", nargs="*")
     s.add_argument("--config", required=True)
@@ -234,5 +236,4 @@ def add_workflow_parser(sub) -> None:
 
 
 def _dispatch(args) -> int:
-    rest = list(getattr(args, "tail", None) or [])
-    return args.step_func(args, rest[1:] if rest[:1] == ["--"] else rest)
+    return args.step_func(args)

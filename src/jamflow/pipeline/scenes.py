@@ -10,15 +10,12 @@ from __future__ import annotations
 
 import ast
 import copy
-import hashlib
-import json
 import math
-import subprocess
 from pathlib import Path
 
 import yaml
 
-from jamflow import __version__
+from jamflow.core.provenance import provenance as core_provenance
 from jamflow.core.errors import ConfigError
 
 SCHEMA = Path("workflow") / "schemas" / "scene.schema.yaml"
@@ -27,19 +24,17 @@ SCENES = Path("config") / "scenes"
 # Densest packings (hexagonal / FCC): a phi above these is impossible for hard particles.
 PHI_MAX = {2: math.pi / (2 * math.sqrt(3)), 3: math.pi / (3 * math.sqrt(2))}
 
-# The modules whose functions each stage's command calls (paths in the package); the stage's
+# The modules whose functions each stage's command calls (paths in the package; the argument
+# parsing that leads there, jamflow.cli and jamflow.pipeline.commands, is not counted); the stage's
 # sources (rule inputs: editing one reruns that stage) are their import closure within the package
 # (stage_sources), found by reading every import statement, those inside functions included.
 STAGE_ENTRIES = {
-    "runs": ["engine/protocols.py", "engine/packing.py", "engine/simulation.py"],
-    "prune": ["analysis/prune.py", "pipeline/aggregate.py", "core/table_files.py"],
-    "spectra": ["analysis/prune.py", "analysis/spectra.py", "pipeline/aggregate.py", "core/table_files.py",
-                "analysis/fits.py"],
-    "flow_analysis": ["analysis/flow_snapshots.py", "analysis/spectra.py", "pipeline/aggregate.py",
-                      "core/table_files.py", "analysis/fits.py"],
-    "aggregate": ["pipeline/aggregate.py", "analysis/table1.py", "analysis/spectra.py", "core/table_files.py",
-                  "analysis/prune.py"],
-    "figures": ["pipeline/figures.py", "pipeline/aggregate.py", "core/table_files.py", "analysis/prune.py"],
+    "runs": ["pipeline/runs.py"],
+    "prune": ["pipeline/analyses.py"],
+    "spectra": ["pipeline/analyses.py"],
+    "flow_analysis": ["pipeline/analyses.py"],
+    "aggregate": ["pipeline/aggregate.py", "analysis/table1.py"],
+    "figures": ["pipeline/figures.py"],
 }
 
 
@@ -59,7 +54,7 @@ def _module_name(rel: str) -> str:
     return ".".join(["jamflow"] + (parts[:-1] if parts[-1] == "__init__" else parts))
 
 
-def _package_imports(rel: str, src_dir: Path) -> set[str]:
+def package_imports(rel: str, src_dir: Path) -> set[str]:
     """Paths of the package modules that the module at ``rel`` imports anywhere in it
     (absolute or relative, ``from pkg import module`` included), with the ``__init__.py``
     of every package on the way."""
@@ -97,7 +92,8 @@ def import_closure(names, src_dir) -> list[str]:
         if rel in seen or not (src_dir / rel).is_file():
             continue
         seen.add(rel)
-        todo.extend(_package_imports(rel, src_dir) - seen)
+        parents = ["/".join(rel.split("/")[:k] + ["__init__.py"]) for k in range(1, rel.count("/") + 1)]
+        todo.extend((package_imports(rel, src_dir) | set(parents)) - seen)
     return sorted(seen)
 
 
@@ -122,10 +118,8 @@ def _where(error) -> str:
 
 
 def _one_line(cfg: dict, schema: dict, source: str) -> str:
-    import jsonschema
-
-    validator = jsonschema.Draft202012Validator(schema)
-    best = jsonschema.exceptions.best_match(validator.iter_errors(cfg))
+    """The most relevant schema error of ``cfg`` as one line."""
+    best = _first_error(cfg, schema)
     if best is None:
         return f"{source}: invalid scene"
     if best.validator == "additionalProperties":
@@ -170,10 +164,36 @@ def _physical_checks(cfg: dict, source: str) -> None:
             fail(f"{where}: the scene asks for more than {MAX_RUNS} runs")
 
 
-def load_scene(config: dict, root, scene: str | None = None) -> dict:
-    """The validated scene ``scene`` (default: config['scene']) with config overrides applied."""
+def read_yaml(path, what: str) -> dict:
+    """The mapping in the YAML file ``path`` (``what`` names it in errors: 'a scene');
+    ConfigError (one line) when it is missing, not YAML or not a mapping."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: {what} file not found")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: {what} must be a mapping")
+    return data
+
+
+def validate_config(cfg: dict, schema_path, source: str) -> None:
+    """Check ``cfg`` against the YAML JSON-schema at ``schema_path`` and fill its defaults
+    in place (snakemake.utils.validate); every number must be finite. ConfigError (one
+    line, prefixed by ``source``) otherwise."""
     from snakemake.utils import validate
 
+    _finite_numbers(cfg, source)  # a schema's bounds let NaN through (every comparison is false)
+    try:
+        validate(cfg, str(schema_path), set_default=True)
+    except Exception:
+        raise ConfigError(_one_line(cfg, yaml.safe_load(Path(schema_path).read_text()), source)) from None
+
+
+def load_scene(config: dict, root, scene: str | None = None) -> dict:
+    """The validated scene ``scene`` (default: config['scene']) with config overrides applied."""
     root = Path(root)
     name = scene or config.get("scene")
     if not name:
@@ -182,26 +202,32 @@ def load_scene(config: dict, root, scene: str | None = None) -> dict:
     if not path.is_file():
         known = sorted(p.stem for p in (root / SCENES).glob("*.yaml"))
         raise ConfigError(f"config: unknown scene {name!r} (known: {', '.join(known)})")
-    try:
-        base = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
-    if not isinstance(base, dict):
-        raise ConfigError(f"{path}: a scene must be a mapping")
+    base = read_yaml(path, "a scene")
     overrides = {k: v for k, v in config.items() if k != "scene"} if scene is None or scene == config.get("scene") \
         else {}
     cfg = _merge(base, overrides)
     cfg["scene"] = name
-    schema_path = root / SCHEMA
-    schema = yaml.safe_load(schema_path.read_text())
     source = str(path.relative_to(root)) + (" + config overrides" if overrides else "")
-    _finite_numbers(cfg, source)  # a schema's bounds let NaN through (every comparison is false)
-    try:
-        validate(cfg, str(schema_path), set_default=True)
-    except Exception:
-        raise ConfigError(_one_line(cfg, schema, source)) from None
+    validate_config(cfg, root / SCHEMA, source)
+    _check_engine(cfg["engine"], source)
     _physical_checks(cfg, source)
     return cfg
+
+
+def _check_engine(engine: dict, source: str) -> None:
+    """The scene's engine overrides against EngineConfig's user settings (one line)."""
+    from jamflow.engine.settings import settings_schema
+
+    schema = settings_schema()
+    if _first_error(engine, schema) is not None:
+        raise ConfigError(_one_line(engine, schema, f"{source}: engine"))
+
+
+def _first_error(value, schema):
+    """jsonschema's best-matching validation error of ``value``, None when it is valid."""
+    import jsonschema
+
+    return jsonschema.exceptions.best_match(jsonschema.Draft202012Validator(schema).iter_errors(value))
 
 
 def _finite_numbers(value, source: str, where: str = "") -> None:
@@ -247,27 +273,10 @@ def flow_runs(cfg: dict) -> list[dict]:
             for e in cfg["flow"]["ensembles"] for phi in e["phi"] for s in seed_list(e["seeds"])]
 
 
-def config_hash(cfg: dict) -> str:
-    """sha256 (first 16 hex digits) of the canonical JSON of the scene."""
-    return hashlib.sha256(json.dumps(cfg, sort_keys=True, default=str).encode()).hexdigest()[:16]
-
-
-def git_commit(root) -> str:
-    """HEAD of the checkout at root, with '-dirty' when tracked files changed; 'unknown' outside git."""
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
-                              check=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
-                               capture_output=True, text=True, timeout=10).stdout.strip()
-        return head + ("-dirty" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
-def provenance(cfg: dict, root) -> dict:
-    """jamflow version, git commit, config hash, scene and seeds of every ensemble."""
+def provenance(cfg: dict) -> dict:
+    """The provenance record of a scene's outputs (jamflow.core.provenance) with the scene
+    and the seeds of every ensemble."""
     seeds = {ensemble_name(e["dim"], e["n"], e["phi"]): seed_list(e["seeds"]) for e in cfg["shear_jam"]["ensembles"]}
     flow = {ensemble_name(e["dim"], e["n"], phi): seed_list(e["seeds"])
             for e in cfg["flow"]["ensembles"] for phi in e["phi"]}
-    return {"jamflow_version": __version__, "git_commit": git_commit(root), "scene": cfg["scene"],
-            "config_hash": config_hash(cfg), "seeds": {"shear_jam": seeds, "flow": flow}}
+    return core_provenance(config=cfg) | {"scene": cfg["scene"], "seeds": {"shear_jam": seeds, "flow": flow}}

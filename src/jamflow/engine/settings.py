@@ -1,0 +1,101 @@
+"""Numerical settings of the engine: the dynamics (EngineConfig) and the contact-force
+solve (LCPTolerances). A light module (no numba), so that the command line and the
+workflow's scene schema can be built from the fields without importing the engine."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+
+def _user(help_text: str, unit: str) -> dict:
+    """Field metadata of a setting the user may change (a CLI flag, a scene key)."""
+    return {"help": help_text, "unit": unit}
+
+
+@dataclass(frozen=True)
+class LCPTolerances:
+    """Relative tolerances of the contact-force solve.
+
+    force: f_a >= -force * max(f) counts as non-negative.
+    rate: w_a >= -rate * max|g| counts as non-negative.
+    pivot: an LU pivot below pivot * max pivot flags a singular N_AA.
+    null: |T s| / |s| below null confirms a self-stress s.
+    redundant: |<s|g>| <= redundant * |g_A| makes a self-stress redundant (no work).
+    max_iter: active-set changes allowed in one solve beyond 2 Nc (a warm start
+    may have to shed or admit every contact once).
+    cg_rtol: relative residual of a CG solve with a reused factor.
+    cg_atol: absolute 2-norm residual (units of g) at which a CG solve also
+    stops; 0 for none (a gap projection sets it: its residual is the gap left).
+    backward: largest normwise backward error of the rates on the contacts
+    carrying force (see backward_residual); a solution beyond it raises
+    LCPError (inf: unchecked; a gap projection checks its gaps instead).
+    """
+
+    force: float = 1e-10
+    rate: float = 1e-10
+    pivot: float = 1e-12
+    null: float = 1e-9
+    redundant: float = 1e-8
+    max_iter: int = 500
+    cg_rtol: float = 1e-11
+    cg_atol: float = 0.0
+    backward: float = 1e-8
+
+
+@dataclass(frozen=True)
+class EngineConfig:
+    """Numerical parameters of the dynamics (lengths in d, times in strain units).
+
+    max_strain_step: cap on one step's strain increment.
+    max_displacement: cap on one step's largest non-affine displacement [d].
+    gap_tol: a pair with gap below this is a closed contact [d].
+    overlap_tol: an overlap beyond this aborts the run [d].
+    hold_tol: a contact active in the last step stays closed while its gap is
+    below this [d] (only reached when a projection had to be relaxed).
+    skin: Verlet skin of the neighbour list [d].
+    lcp: tolerances of the contact-force solve.
+    reuse_factor: keep one factor across solves and steps, changed by a row
+    addition or deletion per contact change, as the CG preconditioner
+    (jamflow.linalg.factor.FactorCache; False: a fresh factorisation for every linear
+    solve; the same results to the solver tolerance).
+    shear_rate: +1 (gammadot = xi0 = 1, the units) or -1 (the mirror flow
+    v_x = -y). Simulation.strain counts elapsed time (it always grows); the box
+    strain, which sets the Lees-Edwards offset, moves by shear_rate per unit time.
+
+    The first four are the user's settings (``user_settings``): the command line's
+    flags and the scene schema's ``engine`` entries are made from their fields.
+    """
+
+    max_strain_step: float = field(default=1e-2, metadata=_user("cap on one step's strain increment", "strain"))
+    max_displacement: float = field(default=3e-3, metadata=_user("cap on one step's largest relative displacement", "d"))
+    gap_tol: float = field(default=1e-9, metadata=_user("gap below which a pair is in contact", "d"))
+    overlap_tol: float = field(default=1e-7, metadata=_user("overlap that aborts the run", "d"))
+    hold_tol: float = 1e-6
+    skin: float = 0.3
+    lcp: LCPTolerances = field(default_factory=LCPTolerances)
+    reuse_factor: bool = True
+    shear_rate: float = 1.0
+
+    def __post_init__(self):
+        if self.shear_rate not in (1.0, -1.0) or isinstance(self.shear_rate, bool):
+            raise ValueError(f"engine setting shear_rate must be +1 or -1 (units gammadot = 1), got {self.shear_rate!r}")
+        for name in ("max_strain_step", "max_displacement", "gap_tol", "overlap_tol", "hold_tol", "skin"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"engine setting {name} must be a positive number, got {value!r}")
+
+
+def user_settings() -> list:
+    """The dataclass fields of EngineConfig a user may set (those with a help text), in
+    declaration order: name, default, metadata["help"] and metadata["unit"]."""
+    return [f for f in fields(EngineConfig) if "help" in f.metadata]
+
+
+def settings_schema() -> dict:
+    """JSON schema of the scene's ``engine`` object: the user settings, each a positive
+    number (exclusiveMinimum 0), no other key."""
+    props = {f.name: {"type": "number", "exclusiveMinimum": 0,
+                      "description": f"{f.metadata['help']} [{f.metadata['unit']}] (default {f.default:g})"}
+             for f in user_settings()}
+    return {"description": "optional overrides of the engine's numerical settings (jamflow.engine.settings)",
+            "type": "object", "additionalProperties": False, "default": {}, "properties": props}

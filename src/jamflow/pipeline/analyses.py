@@ -1,0 +1,49 @@
+"""The analyses behind ``jamflow prune`` and ``jamflow flow-analysis``, as functions with
+explicit parameters, called by the command line and the workflow steps alike. Each checks
+its outputs before any work, writes them together or not at all (atomic_write_all), with
+the provenance of its input file, and returns the line it reports."""
+from __future__ import annotations
+
+import json
+
+
+def prune(file: str, out: str, spectra_out: str | None = None, m_grid: list[int] | None = None,
+          spectra_m: list[int] | None = None, m_dense: int = 20, n_log: int = 25, delta_z_max: float = 1.0,
+          singular_tol: float = 1e-12, warm_start: bool = True) -> str:
+    """Constructed configurations of a jammed state file: the m weakest contacts removed for
+    each m of ``m_grid`` (default: every m up to m_dense, then n_log log-spaced values up to
+    delta z = delta_z_max), one CSV row per m at ``out``; full spectra of N for ``spectra_m``
+    at ``spectra_out``."""
+    from jamflow.analysis.prune import default_m_grid, jammed_network, prune_file
+    from jamflow.core.state_file import check_outputs, read_state
+    from jamflow.core.provenance import provenance
+    from jamflow.core.table_files import write_outputs
+
+    check_outputs([out, spectra_out], [file])
+    _, state = read_state(file)
+    jn = jammed_network(state)
+    grid = list(m_grid or []) or default_m_grid(jn.f0.size, jn.n_prime, m_dense, n_log, delta_z_max)
+    params = {"m_grid": [int(m) for m in grid], "spectra_m": list(spectra_m or []), "singular_tol": singular_tol,
+              "warm_start": warm_start}
+    table, spectra, attrs = prune_file(file, grid, params["spectra_m"], singular_tol=singular_tol,
+                                       warm_start=warm_start)
+    meta = provenance(inputs=file, params=params, commit=False)
+    meta["state_attrs"] = json.dumps({k: attrs[k] for k in ("jammed", "jam_strain", "long_enough") if k in attrs})
+    write_outputs(out, spectra_out, table, spectra, meta, "m")
+    return f"{out}: {len(table)} configurations, {int(table.singular.sum())} singular"
+
+
+def flow_analysis(file: str, out: str, spectra_out: str | None = None, spectra_every: int = 0,
+                  force_tol: float = 1e-12) -> str:
+    """Per-snapshot p, z, delta z, omega_min of a flow file, one CSV row per sample at
+    ``out``; full spectra every ``spectra_every`` samples at ``spectra_out``."""
+    from jamflow.analysis.flow_snapshots import flow_analysis as analyse
+    from jamflow.core.state_file import check_outputs
+    from jamflow.core.provenance import provenance
+    from jamflow.core.table_files import write_outputs
+
+    check_outputs([out, spectra_out], [file])
+    params = {"spectra_every": spectra_every, "force_tol": force_tol}
+    table, spectra = analyse(file, spectra_every, force_tol)
+    write_outputs(out, spectra_out, table, spectra, provenance(inputs=file, params=params, commit=False), "sample")
+    return f"{out}: {len(table)} samples"

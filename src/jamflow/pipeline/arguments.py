@@ -1,0 +1,126 @@
+"""The arguments of the run and analysis commands, shared by ``jamflow <command>`` and
+the workflow's ``jamflow workflow run|if-ok <command>``: each ``add_*`` fills a parser
+and sets ``call``, the function from the parsed arguments to the jamflow.pipeline.runs
+(or .analyses) call (returning its report line). Engine flags are made from EngineConfig's user
+settings (jamflow.engine.settings). Every float must be finite (NaN and infinities are
+refused in one line)."""
+from __future__ import annotations
+
+import argparse
+import math
+
+from jamflow.engine.settings import EngineConfig, user_settings
+
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite float."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def int_list(text: str) -> list[int]:
+    """argparse type: comma-separated integers ('' is the empty list)."""
+    try:
+        return [int(v) for v in text.split(",") if v.strip()] if text else []
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
+
+
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def engine_config(args) -> EngineConfig:
+    """EngineConfig from the engine flags of ``args`` (see add_run_arguments)."""
+    return EngineConfig(**{f.name: getattr(args, f.name) for f in user_settings()})
+
+
+def add_run_arguments(p) -> None:
+    """The start of a run (D, N, phi, seed), its output, and one flag per engine user setting."""
+    p.add_argument("--dim", type=int, required=True, choices=(2, 3), help="dimension D")
+    p.add_argument("--n", type=int, required=True, help="number of particles (even)")
+    p.add_argument("--phi", type=finite_float, required=True, help="packing fraction")
+    p.add_argument("--seed", type=int, required=True, help="random seed of the isotropic start")
+    p.add_argument("--out", required=True, help="output state file (.h5)")
+    for f in user_settings():
+        p.add_argument(_flag(f.name), type=finite_float, default=f.default,
+                       help=f"{f.metadata['help']} [{f.metadata['unit']}] (default {f.default:g})")
+
+
+def _shear_jam(args) -> str:
+    from jamflow.pipeline.runs import shear_jam
+
+    return shear_jam(args.out, args.dim, args.n, args.phi, args.seed, args.min_strain, args.max_strain,
+                     engine_config(args))
+
+
+def add_shear_jam(p) -> None:
+    add_run_arguments(p)
+    p.add_argument("--min-strain", type=finite_float, default=2.0, help="jams before this strain are flagged (paper: 2)")
+    p.add_argument("--max-strain", type=finite_float, default=20.0, help="give up (unjammed) after this strain")
+    p.set_defaults(call=_shear_jam, kind="shear-jam")
+
+
+def _flow(args) -> str:
+    from jamflow.pipeline.runs import flow
+
+    return flow(args.out, args.dim, args.n, args.phi, args.seed, args.strain, args.transient, args.sample_every,
+                engine_config(args))
+
+
+def add_flow(p) -> None:
+    add_run_arguments(p)
+    p.add_argument("--strain", type=finite_float, required=True, help="sampled strain after the transient")
+    p.add_argument("--transient", type=finite_float, default=1.0, help="strain discarded first (default 1)")
+    p.add_argument("--sample-every", type=finite_float, required=True, help="strain between snapshots")
+    p.set_defaults(call=_flow, kind="flow")
+
+
+def _prune(args) -> str:
+    from jamflow.pipeline.analyses import prune
+
+    return prune(args.file, args.out, args.spectra_out, args.m, args.spectra_m, args.m_dense, args.n_log,
+                 args.delta_z_max, args.singular_tol, not args.no_warm_start)
+
+
+def add_prune(p) -> None:
+    p.add_argument("file", help="jammed state file (/state forces = f0~)")
+    p.add_argument("--out", required=True, help="CSV table, one row per m")
+    p.add_argument("--spectra-out", help="HDF5 file with full spectra of N for --spectra-m")
+    p.add_argument("--spectra-m", type=int_list, default=[], help="comma-separated m values for full spectra")
+    p.add_argument("--m", type=int_list, default=[], help="comma-separated m grid (default: 0..m-dense, then log-spaced)")
+    p.add_argument("--m-dense", type=int, default=20, help="every m up to this (default 20)")
+    p.add_argument("--n-log", type=int, default=25, help="log-spaced m values above m-dense (default 25)")
+    p.add_argument("--delta-z-max", type=finite_float, default=1.0, help="largest delta z of the grid (default 1)")
+    p.add_argument("--singular-tol", type=finite_float, default=1e-12,
+                   help="omega_min^2 / lambda_max below which N is singular")
+    p.add_argument("--no-warm-start", action="store_true", help="do not warm-start Lanczos from the previous m")
+    p.set_defaults(call=_prune)
+
+
+def _flow_analysis(args) -> str:
+    from jamflow.pipeline.analyses import flow_analysis
+
+    return flow_analysis(args.file, args.out, args.spectra_out, args.spectra_every, args.force_tol)
+
+
+def add_flow_analysis(p) -> None:
+    p.add_argument("file", help="flow file (/samples/<k>)")
+    p.add_argument("--out", required=True, help="CSV table, one row per sample")
+    p.add_argument("--spectra-out", help="HDF5 file with full spectra every --spectra-every samples")
+    p.add_argument("--spectra-every", type=int, default=0, help="full spectrum every k-th sample (0: none)")
+    p.add_argument("--force-tol", type=finite_float, default=1e-12,
+                   help="contacts with f <= tol * max f do not bear force")
+    p.set_defaults(call=_flow_analysis)
+
+
+RUNS = {"shear-jam": (add_shear_jam, "shear an isotropic packing until it shear-jams (or max strain)"),
+        "flow": (add_flow, "steady shear flow below jamming, snapshots every --sample-every")}
+ANALYSES = {"prune": (add_prune, "constructed configurations: remove the m weakest contacts of a jammed state"),
+            "flow-analysis": (add_flow_analysis, "per-snapshot p, z, delta z, omega_min of a flow file")}
+"""command name -> (function filling its parser, help line)."""
