@@ -23,6 +23,7 @@ reproduce: $(STAMP)
 	$(BIN)/snakemake --cores 1 --config scene=$(SCENE) --report results/$(SCENE)/report.html
 
 test: $(STAMP)
+	$(BIN)/ruff check src tests benchmarks tools
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/python -m pytest
 
 lock:

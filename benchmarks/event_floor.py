@@ -35,7 +35,8 @@ def main() -> None:
               f"{r['ms_cg_per_event']:.2f}")
         print(f"row additions + deletions | {r['n_rowadd_per_event']:.2f} + {r['n_rowdel_per_event']:.2f} | "
               f"{r['ms_row_change']:.3f} | {r['ms_row_changes_per_event']:.2f}")
-        print(f"factorisations (with spare slots, without ordering) | {r['n_factor_per_event']:.3f} | {r['ms_factor']:.2f} | "
+        print(f"factorisations (with spare slots, without ordering) | {r['n_factor_per_event']:.3f} | "
+              f"{r['ms_factor']:.2f} | "
               f"{r['ms_factorisations_per_event']:.2f}")
         print(f"floor (sum) | | | {r['floor_ms']:.2f}")
         print(f"measured | | | {r['ms_per_event']:.2f}")

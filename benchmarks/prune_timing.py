@@ -14,8 +14,6 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-from synthetic import soft_packing  # noqa: E402  (a test fixture, not part of the package)
-
 from jamflow.analysis.prune import (
     default_m_grid,
     factor_spd,
@@ -24,6 +22,7 @@ from jamflow.analysis.prune import (
     prune_state,
 )
 from jamflow.core.state_file import read_state, write_states
+from synthetic import soft_packing  # noqa: E402  (a test fixture, not part of the package)
 
 phi = float(sys.argv[1]) if len(sys.argv) > 1 else 0.655
 cache = Path(f"/tmp/jamflow_bench_soft3d_{phi}.h5")
@@ -51,11 +50,21 @@ print(df[["m", "Nc", "delta_z", "singular", "p", "p_rel_diff", "p_residual", "om
 
 m = int(df[~df.singular].m.iloc[0])  # first non-singular row: the hardest for the eigensolver
 T = jn.T[:, m:]
-t = time.perf_counter(); N = (T.T @ T).tocsc(); t_build = time.perf_counter() - t
-t = time.perf_counter(); lu = factor_spd(N); t_lu = time.perf_counter() - t
-t = time.perf_counter(); mode = lowest_mode(N, T, lu=lu); t_eig = time.perf_counter() - t
+
+
+def timed(run, repeats=1):
+    """(result, wall seconds per call) of run() called ``repeats`` times."""
+    t = time.perf_counter()
+    for _ in range(repeats):
+        out = run()
+    return out, (time.perf_counter() - t) / repeats
+
+
+N, t_build = timed(lambda: (T.T @ T).tocsc())
+lu, t_lu = timed(lambda: factor_spd(N))
+mode, t_eig = timed(lambda: lowest_mode(N, T, lu=lu))
 b = jn.gamma[m:]
-t = time.perf_counter(); [lu.solve(b) for _ in range(20)]; t_solve = (time.perf_counter() - t) / 20
+_, t_solve = timed(lambda: lu.solve(b), 20)
 print(f"one row at m={m}: build N {t_build * 1e3:.1f} ms, splu {t_lu * 1e3:.1f} ms (nnz L+U {lu.L.nnz + lu.U.nnz}, "
       f"nnz N {N.nnz}), eigsh {t_eig * 1e3:.1f} ms ({mode.iterations} solves), one solve {t_solve * 1e3:.2f} ms")
 rng = np.random.default_rng(0)

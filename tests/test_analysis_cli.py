@@ -1,12 +1,12 @@
 import h5py
 import numpy as np
 import pytest
-from synthetic import soft_packing
 
 from jamflow.cli import main
 from jamflow.core.network import build_network
 from jamflow.core.state_file import State, write_states
 from jamflow.core.table_files import read_csv_meta
+from synthetic import soft_packing
 
 
 @pytest.fixture(scope="module")

@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
+
 from test_runs_robustness import TIMING_ATTRS, _contents
 from test_workflow import SNAKEMAKE, _copy_repo, _snakemake
 

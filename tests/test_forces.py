@@ -1,6 +1,5 @@
 import numpy as np
 import pytest
-from synthetic import soft_packing, square_lattice
 
 from jamflow.analysis.forces import (
     best_collapse,
@@ -12,6 +11,7 @@ from jamflow.analysis.forces import (
     quantile_fstar,
     tail_fit,
 )
+from synthetic import soft_packing, square_lattice
 
 
 def power_samples(rng, theta, n_states=60, size=3000):

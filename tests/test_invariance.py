@@ -1,6 +1,6 @@
 """The dynamics does not depend on particle order, on a rigid translation, or on how the
 Lees–Edwards offset is represented, and the mirror image x -> -x sheared with gammadot -> -gammadot
-is the mirror of the flow (physics.md §7)."""
+is the mirror of the flow (docs/physics.md §7)."""
 import numpy as np
 import pytest
 

@@ -65,7 +65,7 @@ def test_corrupt_content(tmp_path, mutate):
 def test_failed_write_leaves_nothing(tmp_path):
     s = example_state()
     s.forces = object()  # not writable as a dataset
-    with pytest.raises(Exception):
+    with pytest.raises(TypeError):  # h5py cannot store an object
         write_states(tmp_path / "a.h5", {"phi": 0.8, "seed": 1}, state=s)
     assert list(tmp_path.iterdir()) == []
 
@@ -148,7 +148,6 @@ def test_an_output_that_cannot_be_written_is_refused_before_the_run(tmp_path, ca
     import os
 
     import jamflow.engine.packing
-
     from jamflow.cli import main
 
     def no_run(*args, **kwargs):

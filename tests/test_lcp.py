@@ -265,7 +265,8 @@ def test_numerically_singular_force_set_releases_along_its_self_stress():
     nd_cache.ordering, nd_cache.ordering.pays = ContactOrdering(min_contacts=1), True
     velocities = []
     for cache, guess in ((None, None), (FactorCache(), d["guess"]), (nd_cache, d["guess"])):
-        res = solve_contact_forces(N, d["g"], d["warm"], LCPTolerances(), apply_T=lambda f: apply_T(pairs, normals, f, n),
+        res = solve_contact_forces(N, d["g"], d["warm"], LCPTolerances(),
+                                   apply_T=lambda f: apply_T(pairs, normals, f, n),
                                    keys=d["keys"], cache=cache, guess=guess)
         assert not res.jammed and res.kkt["n_excluded"] == 0
         assert res.kkt["min_f"] >= -1e-10 and res.kkt["min_w"] >= -1e-10 and res.kkt["max_fw"] <= 1e-10

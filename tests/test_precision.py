@@ -3,12 +3,12 @@ analytic and engineered near-singular networks, and the refusal past prune.COND_
 import numpy as np
 import pandas as pd
 import pytest
-from synthetic import open_chain, soft_packing
 
 from jamflow.analysis.prune import COND_MAX_FLOAT64, analyze_operator, prune_state
 from jamflow.bench import precision as P
 from jamflow.cli import main
 from jamflow.core.network import build_network
+from synthetic import open_chain, soft_packing
 
 
 def _net(state, **labels):

@@ -1,7 +1,6 @@
 import numpy as np
 import pytest
 import scipy.linalg as sla
-from synthetic import open_chain, soft_packing, square_lattice
 
 from jamflow.analysis.prune import (
     analyze_operator,
@@ -10,6 +9,7 @@ from jamflow.analysis.prune import (
     prune_state,
 )
 from jamflow.core.network import build_network
+from synthetic import open_chain, soft_packing, square_lattice
 
 
 @pytest.fixture(scope="module")

@@ -57,9 +57,8 @@ def test_killed_run_leaves_no_file(tmp_path):
 def test_pruning_gives_the_same_bits_every_call():
     """Lanczos used ARPACK's own random start: two calls differed in the last bits of omega_min2
     (and two `jamflow prune` processes in their CSVs)."""
-    from synthetic import soft_packing
-
     from jamflow.analysis.prune import prune_state
+    from synthetic import soft_packing
 
     state = soft_packing(32, 2, 0.86, seed=2)
     for warm in (False, True):

@@ -1,6 +1,5 @@
 import numpy as np
 import pytest
-from synthetic import open_chain, square_lattice
 
 from jamflow.analysis.spectra import (
     binned_dos,
@@ -13,6 +12,7 @@ from jamflow.analysis.spectra import (
     plateau_onset,
 )
 from jamflow.core.network import build_network
+from synthetic import open_chain, square_lattice
 
 
 def test_chain_omega_min_and_lattice_zero_modes():

@@ -125,10 +125,12 @@ def test_smoke_scene_end_to_end(tmp_path):
     assert {"scaling", "theta", "predicted_theta", "predicted_theta0", "measured", "ci_low", "ci_high",
             "paper_observed"} <= set(t1.columns)
     assert len(t1) == 5
-    assert "provenance" in (out / "table1.md").read_text() and (out / "table1.tex").read_text().startswith("% provenance")
+    assert "provenance" in (out / "table1.md").read_text()
+    assert (out / "table1.tex").read_text().startswith("% provenance")
     summary = json.loads((out / "summary.json").read_text())
     counts = summary["counts"]
-    assert counts["total"] == 4 and counts["jammed"] + counts["jammed_early"] + counts["unjammed"] + counts["failed"] == 4
+    assert counts["total"] == 4
+    assert counts["jammed"] + counts["jammed_early"] + counts["unjammed"] + counts["failed"] == 4
     assert counts["jammed_early"] >= 1  # smoke seed 1 jams before min_strain: recorded, not dropped
     # the worst numerics of the scene's runs: overlaps within overlap_tol, forces at rounding
     for kind in ("shear_jam", "flow"):

@@ -1,15 +1,5 @@
 # default: what `make reproduce` runs (target <= 30 min on 2 cores).
-# Chosen by measurement (2026-12-13, this engine): 2D N = 32 at phi = 0.80 shear-jams after strains
-# spread from 0.5 to 6 (of 11 seeds: 3 after >= 2, 4 before, 4 not within 6), 1-16 s per run;
-# phi = 0.82 jams within 0.5 (too early), 0.79 rarely within 4. 3D N = 32: phi = 0.62 jams within
-# 0.7, phi = 0.58-0.60 not within 6; 0.61 is in between.
-# Flow is 2D N = 256 close to jamming (second session): at N = 32 iterative rattler removal left no
-# backbone in ~80 % of snapshots. 2D N = 256 seed 1, strain 0.3-1.3: phi = 0.82 undefined delta z in
-# 46 % of snapshots, 0.825 in 43 % (delta z 0.23-0.51), 0.83 in 10 % (delta z 0.08-0.55, p 8-480,
-# ~50 s per run); 0.835 shear-jammed at strain 0.2.
-# Fidelity cost against the paper: N = 32 instead of 3D N = 1000 for the jammed states; jammed after
-# strain >= 1 instead of >= 2 (at N = 32 only ~25 % of runs jam after 2); tens instead of 300 states
-# and flow configurations per pressure bin. Exponents carry large finite-size errors.
+# Why these values: docs/benchmarks.md (How the scenes' values were chosen).
 description: >-
   Small systems (2D N = 32, 3D N = 32), 208 shear-jam runs, and 9 flow runs of 2D N = 256 near
   jamming; targets about half an hour on 2 cores.

@@ -13,8 +13,8 @@ from pathlib import Path
 
 from jamflow.bench.cli import add_bench_parser
 from jamflow.core.errors import EXPECTED_ERRORS
-from jamflow.pipeline.commands import add_workflow_parser
 from jamflow.pipeline.arguments import ANALYSES, RUNS, int_list
+from jamflow.pipeline.commands import add_workflow_parser
 
 
 def _cmd_inspect(args) -> int:

@@ -1,4 +1,5 @@
-"""jamflow.analysis: What is measured on saved states: pruning and spectra of N, force statistics, fits, flow snapshots and Table 1 (imports core, linalg).
+"""jamflow.analysis: What is measured on saved states: pruning and spectra of N, force statistics,
+fits, flow snapshots and Table 1 (imports core, linalg).
 
 Modules: prune, spectra, forces, fits, observables, flow_snapshots, table1."""
 from jamflow._exports import lazy_exports

@@ -16,7 +16,7 @@ def flow_analysis(path, spectra_every: int = 0, force_tol: float = 1e-12,
     """One record per /samples/<k> of a flow file, like a pruning row.
 
     The operator is built on all force-bearing contacts (f > force_tol max f);
-    rattlers are excluded from z, z_c, delta z only (physics.md §2; removing them
+    rattlers are excluded from z, z_c, delta z only (docs/physics.md §2; removing them
     from N would change f = -N^-1 gamma, and in flow the iterative removal can
     cascade through most of a hypostatic network). Columns:
     sample, strain, p (from the LCP forces), mu, sigma, z, z_c, delta_z, N_prime,

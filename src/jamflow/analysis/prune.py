@@ -1,5 +1,5 @@
 """Constructed configurations (paper, "We next apply the following procedure";
-physics.md §4): remove the m weakest contacts of a shear-jammed state and
+docs/physics.md §4): remove the m weakest contacts of a shear-jammed state and
 measure the pressure, the lowest mode of N and the Rayleigh bound of eq. (4).
 
 Nothing moves: the pruned network keeps the positions of the jammed state.
@@ -59,7 +59,7 @@ def default_m_grid(nc: int, n_prime: int, m_dense: int = 20, n_log: int = 25,
                    delta_z_max: float = 1.0) -> np.ndarray:
     """m = 0, 1, ..., m_dense, then ``n_log`` log-spaced m up to delta z = delta_z_max.
 
-    delta z = 2 m / N' (physics.md §4), so m_max = delta_z_max N' / 2, capped at
+    delta z = 2 m / N' (docs/physics.md §4), so m_max = delta_z_max N' / 2, capped at
     Nc - 1. Returns sorted unique int64 values.
     """
     m_max = int(min(nc - 1, np.floor(delta_z_max * n_prime / 2)))

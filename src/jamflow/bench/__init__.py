@@ -1,4 +1,5 @@
-"""jamflow.bench: Benchmarks of the engine (cost, accuracy, scaling) and the precision study, with their reports (imports every layer below).
+"""jamflow.bench: Benchmarks of the engine (cost, accuracy, scaling) and the precision study, with
+their reports (imports every layer below).
 
 Modules: measure, precision, report, cli."""
 from jamflow._exports import lazy_exports

@@ -51,7 +51,8 @@ def load_config(path, root=CODE_ROOT) -> dict:
                               f"(allowed: {', '.join(sorted(settings))})")
     for k, ens in enumerate(cfg["scaling"]["ensembles"]):
         if ens["phi"] >= wfc.PHI_MAX[ens["dim"]]:
-            raise wfc.ConfigError(f"{path}: scaling/ensembles/{k}: phi = {ens['phi']} is impossible in D = {ens['dim']}")
+            raise wfc.ConfigError(f"{path}: scaling/ensembles/{k}: phi = {ens['phi']} is impossible "
+                                  f"in D = {ens['dim']}")
     return cfg
 
 
@@ -62,8 +63,9 @@ def scaling_points(cfg: dict) -> list[dict]:
 
 def run_provenance(cfg: dict, path) -> dict:
     """jamflow version, git commit, config file and hash, machine, date (header of every table)."""
-    return provenance(config=cfg) | {"benchmarks_config": str(path), "machine": f"{platform.machine()}, {os.cpu_count()} cores",
-            "python": platform.python_version(), "date": datetime.date.today().isoformat()}
+    return provenance(config=cfg) | {"benchmarks_config": str(path),
+                                     "machine": f"{platform.machine()}, {os.cpu_count()} cores",
+                                     "python": platform.python_version(), "date": datetime.date.today().isoformat()}
 
 
 # ----------------------------------------------------------------------------- measuring

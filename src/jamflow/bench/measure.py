@@ -138,10 +138,10 @@ def accuracy_runs(case: dict, sweeps: dict, kind: str, repeats: int = 1, log=pri
     for name, value, is_ref in sweep_settings(sweeps):
         for seed in case["seeds"]:
             if kind == "flow":
-                measure = lambda: flow_observables(case["dim"], case["n"], case["phi"], seed, {name: value},  # noqa: E731
+                measure = lambda: flow_observables(case["dim"], case["n"], case["phi"], seed, {name: value},  # noqa: E731,B023 (called in this iteration)
                                                    case["transient"], case["window"], case["samples"])
             else:
-                measure = lambda: jam_observables(case["dim"], case["n"], case["phi"], seed, {name: value},  # noqa: E731
+                measure = lambda: jam_observables(case["dim"], case["n"], case["phi"], seed, {name: value},  # noqa: E731,B023
                                                   case["max_strain"])
             row = {"kind": kind, "sweep": name, "value": value, "seed": int(seed), "reference": is_ref,
                    "default": math.isclose(value, ENGINE_DEFAULTS[name])} | min_cpu_of_repeats(measure, repeats)

@@ -275,7 +275,8 @@ def summarize(table: pd.DataFrame) -> dict:
                cond_at_tol=REL_TOL / per_cond if per_cond > 0 else np.inf,
                cond_all_agree=float(ok.cond[ok.cond < first_bad].max()) if (ok.cond < first_bad).any() else np.nan,
                cond_first_disagree=first_bad)
-    pr = table[(table.family == "pruned") & (table.m >= 1) & np.isfinite(table.cond)] if "m" in table else table.iloc[:0]
+    pruned = (table.family == "pruned") & (table.m >= 1) & np.isfinite(table.cond) if "m" in table else None
+    pr = table[pruned] if pruned is not None else table.iloc[:0]
     if len(pr) >= 3:
         slope, icpt = np.polyfit(np.log(pr.delta_z), np.log(pr.cond), 1)
 

@@ -89,7 +89,8 @@ def accuracy(summary: pd.DataFrame, cfg: dict, meta: dict, stem) -> None:
     fl, jm = acc["flow"], acc["jam"]
     cols = lambda labels: ["sweep", "value", "default", *[f"{s}_{c}" for c in labels for s in ("max", "med")],  # noqa: E731
                            "cpu_s", "cpu_vs_default", "events", "deterministic"]
-    body = (f"Largest (max_) and median (med_) relative error over seeds against the finest (smallest) setting of each sweep (that reference "
+    body = (f"Largest (max_) and median (med_) relative error over seeds against the finest (smallest) setting "
+            f"of each sweep (that reference "
             f"row is exactly 0), CPU seconds summed over the seeds, each the minimum of {acc['repeats']} repeats; "
             "every other EngineConfig setting at its default; `default` marks the shipped setting; "
             "`deterministic`: the repeats gave bit-identical observables.\n\n"

@@ -1,6 +1,7 @@
-"""jamflow.core: Geometry, contact networks, the state file and the tables: what every other layer builds on (imports nothing of jamflow but itself).
+"""jamflow.core: Geometry, contact networks, the state file and the tables: what every other layer
+builds on (imports nothing of jamflow but itself).
 
-Modules: geometry, network, state_file, table_files, keys, errors."""
+Modules: geometry, network, state_file, table_files, keys, errors, provenance."""
 from jamflow._exports import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
@@ -41,4 +42,6 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "CholmodError": "errors",
     "LCPError": "errors",
     "EngineError": "errors",
+    "git_commit": "provenance",
+    "config_hash": "provenance",
 })

@@ -1,7 +1,7 @@
 """Contact network: the operator T, the vectors |r> and |gamma>, N = T^t T,
 rattlers, coordination and stresses.
 
-Conventions (physics.md §2): contact a = (i, j) with i < j, r_a = x_j - x_i
+Conventions (docs/physics.md §2): contact a = (i, j) with i < j, r_a = x_j - x_i
 (minimum image), n_a = r_a / |r_a|. A repulsive force f_a >= 0 pushes j along
 +n_a and i along -n_a, so column a of T holds -n_a in particle i's block and
 +n_a in particle j's block, and the net forces are F = T f (shape (N*D,)).
@@ -249,7 +249,7 @@ def coordination(pairs: np.ndarray, n_particles: int, dim: int, n_nonrattlers: i
     """Coordination after rattler removal.
 
     If ``n_nonrattlers`` is given (pruned configurations keep N' of the jammed
-    state, physics.md §4) all contacts in ``pairs`` are counted and N' is not
+    state, docs/physics.md §4) all contacts in ``pairs`` are counted and N' is not
     recomputed.
     """
     if n_nonrattlers is None:

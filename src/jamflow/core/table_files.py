@@ -21,6 +21,7 @@ from jamflow.core.state_file import (
     atomic_write_all,
 )
 
+
 def write_csv(path, table: pd.DataFrame, meta: dict) -> Path:
     """Atomically write ``table`` as CSV preceded by ``# key: value`` lines."""
     return atomic_write(path, _csv_writer(table, meta))

@@ -1,14 +1,13 @@
-"""jamflow.engine: The event-driven dynamics: contact forces (LCP), pair selection, the simulation, packings and the shear-jam and flow protocols (imports core, linalg).
+"""jamflow.engine: The event-driven dynamics: contact forces (LCP), pair selection, the simulation,
+packings and the shear-jam and flow protocols (imports core, linalg).
 
-Modules: simulation, contact_forces, pair_selection, packing, protocols."""
+Modules: simulation, contact_forces, pair_selection, packing, protocols, settings."""
 from jamflow._exports import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "Simulation": "simulation",
-    "EngineConfig": "simulation",
     "StepInfo": "simulation",
     "solve_contact_forces": "contact_forces",
-    "LCPTolerances": "contact_forces",
     "LCPResult": "contact_forces",
     "select_pairs": "pair_selection",
     "PairSelection": "pair_selection",
@@ -18,4 +17,7 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "sample_flow": "protocols",
     "Progress": "protocols",
     "check_flow_request": "protocols",
+    "EngineConfig": "settings",
+    "LCPTolerances": "settings",
+    "user_settings": "settings",
 })

@@ -97,7 +97,7 @@ def _quench(x, radii, box, energy_tol, max_rounds=200, skin=0.4):
         pairs = neighbour_pairs(x, radii, box, skin)
 
         def fun(flat):
-            e, g = _soft_energy_grad(flat.reshape(n, dim), radii, pairs, box.lengths, 0.0)
+            e, g = _soft_energy_grad(flat.reshape(n, dim), radii, pairs, box.lengths, 0.0)  # noqa: B023 (used in this round)
             return e, g.ravel()
 
         res = minimize(fun, x.ravel(), jac=True, method="L-BFGS-B",

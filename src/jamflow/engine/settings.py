@@ -67,7 +67,8 @@ class EngineConfig:
     """
 
     max_strain_step: float = field(default=1e-2, metadata=_user("cap on one step's strain increment", "strain"))
-    max_displacement: float = field(default=3e-3, metadata=_user("cap on one step's largest relative displacement", "d"))
+    max_displacement: float = field(default=3e-3,
+                                    metadata=_user("cap on one step's largest relative displacement", "d"))
     gap_tol: float = field(default=1e-9, metadata=_user("gap below which a pair is in contact", "d"))
     overlap_tol: float = field(default=1e-7, metadata=_user("overlap that aborts the run", "d"))
     hold_tol: float = 1e-6
@@ -78,7 +79,8 @@ class EngineConfig:
 
     def __post_init__(self):
         if self.shear_rate not in (1.0, -1.0) or isinstance(self.shear_rate, bool):
-            raise ValueError(f"engine setting shear_rate must be +1 or -1 (units gammadot = 1), got {self.shear_rate!r}")
+            raise ValueError(f"engine setting shear_rate must be +1 or -1 (units gammadot = 1), "
+                             f"got {self.shear_rate!r}")
         for name in ("max_strain_step", "max_displacement", "gap_tol", "overlap_tol", "hold_tol", "skin"):
             value = getattr(self, name)
             if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):

@@ -2,7 +2,7 @@
 Solvent Model under Lees–Edwards simple shear (units xi0 = gammadot = d = 1, so
 time = strain).
 
-One step (physics.md §8):
+One step (docs/physics.md §8):
 1. closed set C = neighbour pairs with gap below ``gap_tol``;
 2. contact forces f on C from the LCP (``jamflow.engine.contact_forces``), warm-started from the
    previous active set; V = T f;
@@ -29,8 +29,8 @@ from jamflow.core.geometry import Box, neighbour_pairs, separations, wrap
 from jamflow.core.keys import lookup, member, positions_in
 from jamflow.core.network import apply_T, contact_operator
 from jamflow.engine.contact_forces import LCPResult, solve_contact_forces
-from jamflow.engine.settings import EngineConfig
 from jamflow.engine.pair_selection import select_pairs
+from jamflow.engine.settings import EngineConfig
 from jamflow.linalg.cholmod import library
 from jamflow.linalg.factor import DENSE_LIMIT, FactorCache, SPDFactor
 

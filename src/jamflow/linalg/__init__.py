@@ -1,4 +1,5 @@
-"""jamflow.linalg: Sparse linear algebra of the contact operator N = T^t T: the CHOLMOD binding and the factor kept current by row changes (imports core only).
+"""jamflow.linalg: Sparse linear algebra of the contact operator N = T^t T: the CHOLMOD binding and the
+factor kept current by row changes (imports core only).
 
 Modules: cholmod, factor, ordering."""
 from jamflow._exports import lazy_exports

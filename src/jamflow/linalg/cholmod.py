@@ -225,7 +225,8 @@ class SlotFactor:
     Built from the lower triangle of A in CSC form (int32 indptr (n + 1,), int32
     sorted indices, float64 data, diagonal included) in the elimination order
     ``perm`` (n,) (None: AMD's, see amd_order), kept as given (no postorder, which
-    would move identity slots placed in it): ``perm`` then holds that order. ``supernodal``: factorise in supernodes with
+    would move identity slots placed in it): ``perm`` then holds that order.
+    ``supernodal``: factorise in supernodes with
     BLAS, then convert to the simplicial form the row modifications need (faster for
     3D contact networks). ``rowdel(k)`` turns slot k into an identity row and
     column; ``rowadd(k, rows, values)`` puts column k of A (rows in slot indices, the

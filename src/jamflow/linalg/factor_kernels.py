@@ -4,7 +4,8 @@ changes of the CHOLMOD factor, and the CG solve it preconditions.
 The cache is passed as ``(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys,
 sorted_slots)`` (FactorCache.kernel_args): h the factor's handle
 (jamflow.linalg.cholmod_kernels), state int64 (STATE_SIZE,) its flags and counters (indices
-below), fill_growth and pivot_floor the refresh bounds of ``follow``, slot_keys int64 (S,) the contact key of each slot (-1: an
+below), fill_growth and pivot_floor the refresh bounds of ``follow``, slot_keys int64 (S,) the
+contact key of each slot (-1: an
 identity slot), sorted_keys / sorted_slots int64 (S,) the occupied slots' keys in
 ascending order and their slots (the first state[OCCUPIED] entries).
 """

@@ -1,6 +1,7 @@
-"""jamflow.pipeline: The Snakemake workflow's side: scenes, aggregation of run files, figures and the commands the rules call (imports every layer below).
+"""jamflow.pipeline: The Snakemake workflow's side: scenes, aggregation of run files, figures and the
+commands the rules call (imports every layer below).
 
-Modules: scenes, aggregate, figures, commands."""
+Modules: scenes, aggregate, figures, commands, runs, analyses, arguments."""
 from jamflow._exports import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
@@ -12,4 +13,10 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "summary": "aggregate",
     "draw": "figures",
     "add_workflow_parser": "commands",
+    "shear_jam": "runs",
+    "flow": "runs",
+    "prune": "analyses",
+    "flow_analysis": "analyses",
+    "RUNS": "arguments",
+    "ANALYSES": "arguments",
 })

@@ -156,7 +156,8 @@ def jammed_forces(paths, cfg: dict) -> tuple[pd.DataFrame, dict]:
         stats[f"D{dim}"] = {"n_states": len(states)} | res
     theta_dim = 3 if "theta" in stats.get("D3", {}) else (2 if "theta" in stats.get("D2", {}) else None)
     stats["theta_for_table"] = {"dim": theta_dim}
-    return (pd.concat(tables, ignore_index=True) if tables else pd.DataFrame(columns=["x", "pdf", "counts", "dim"])), stats
+    empty = pd.DataFrame(columns=["x", "pdf", "counts", "dim"])
+    return (pd.concat(tables, ignore_index=True) if tables else empty), stats
 
 
 def pressure_edges(p, n_bins: int) -> np.ndarray:
@@ -250,7 +251,7 @@ def dos_table(paths, cfg: dict) -> tuple[pd.DataFrame, dict]:
     spectra, p = [], []
     for path in paths:
         with h5py.File(path, "r") as h5:
-            for key, ds in h5.get("spectra", {}).items():
+            for ds in h5.get("spectra", {}).values():
                 pk = float(ds.attrs.get("p", np.nan))
                 if bool(ds.attrs.get("singular", False)) or not np.isfinite(pk) or pk <= 0:
                     continue
@@ -259,7 +260,8 @@ def dos_table(paths, cfg: dict) -> tuple[pd.DataFrame, dict]:
     sc = cfg["spectra"]
     stats: dict = {"n_configs": len(spectra), "delta_used": sc["delta"]}
     if not spectra:
-        return pd.DataFrame(columns=["p_bin", "p_mean", "omega", "dos", "omega_rescaled"]), stats | {"error": "no spectra"}
+        empty = pd.DataFrame(columns=["p_bin", "p_mean", "omega", "dos", "omega_rescaled"])
+        return empty, stats | {"error": "no spectra"}
     grid = sc["omega_grid"]
     table = binned_dos(spectra, np.array(p), pressure_edges(p, sc["p_bins"]),
                        log_grid(grid["lo"], grid["hi"], grid["n_bins"]), delta=sc["delta"])

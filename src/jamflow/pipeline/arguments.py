@@ -61,7 +61,8 @@ def _shear_jam(args) -> str:
 
 def add_shear_jam(p) -> None:
     add_run_arguments(p)
-    p.add_argument("--min-strain", type=finite_float, default=2.0, help="jams before this strain are flagged (paper: 2)")
+    p.add_argument("--min-strain", type=finite_float, default=2.0,
+                   help="jams before this strain are flagged (paper: 2)")
     p.add_argument("--max-strain", type=finite_float, default=20.0, help="give up (unjammed) after this strain")
     p.set_defaults(call=_shear_jam, kind="shear-jam")
 
@@ -93,7 +94,8 @@ def add_prune(p) -> None:
     p.add_argument("--out", required=True, help="CSV table, one row per m")
     p.add_argument("--spectra-out", help="HDF5 file with full spectra of N for --spectra-m")
     p.add_argument("--spectra-m", type=int_list, default=[], help="comma-separated m values for full spectra")
-    p.add_argument("--m", type=int_list, default=[], help="comma-separated m grid (default: 0..m-dense, then log-spaced)")
+    p.add_argument("--m", type=int_list, default=[],
+                   help="comma-separated m grid (default: 0..m-dense, then log-spaced)")
     p.add_argument("--m-dense", type=int, default=20, help="every m up to this (default 20)")
     p.add_argument("--n-log", type=int, default=25, help="log-spaced m values above m-dense (default 25)")
     p.add_argument("--delta-z-max", type=finite_float, default=1.0, help="largest delta z of the grid (default 1)")

@@ -1,4 +1,4 @@
-"""Figures 1-4 of the paper from the aggregation tables (physics.md §6).
+"""Figures 1-4 of the paper from the aggregation tables (docs/physics.md §6).
 
 Each ``fig*`` function takes {name: path} of its inputs and returns a
 matplotlib Figure; ``draw`` saves it as PDF and PNG with the provenance

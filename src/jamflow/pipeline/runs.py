@@ -1,6 +1,7 @@
 """The runs behind ``jamflow shear-jam`` and ``jamflow flow``, as functions with explicit
 parameters: the command line (jamflow.cli) and the workflow steps
-(jamflow.pipeline.commands) both call them (the analyses: jamflow.pipeline.analyses). Each checks its outputs before any work
+(jamflow.pipeline.commands) both call them (the analyses: jamflow.pipeline.analyses). Each
+checks its outputs before any work
 (jamflow.core.state_file.check_outputs), writes them atomically and returns the line
 it reports. Units: lengths in d (the small diameter), strains and times in units of
 gammadot = 1. Expected failures raise the errors of jamflow.core.errors."""

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import yaml
 
-from jamflow.core.provenance import provenance as core_provenance
 from jamflow.core.errors import ConfigError
+from jamflow.core.provenance import provenance as core_provenance
 
 SCHEMA = Path("workflow") / "schemas" / "scene.schema.yaml"
 SCENES = Path("config") / "scenes"
