@@ -1,6 +1,7 @@
 # jamflow workflow: `snakemake --cores 2` regenerates results/<scene>/ (scene from config/config.yaml).
 # Rules are thin: they call the `jamflow` CLI (python -m jamflow ...); the science lives in src/jamflow.
 import os
+import shlex
 import sys
 from pathlib import Path
 
@@ -17,7 +18,7 @@ os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")
 ROOT = Path(workflow.basedir)
 SRC = ROOT / "src" / "jamflow"
 PY = sys.executable
-JF = f"{PY} -m jamflow"
+JF = f"{shlex.quote(PY)} -m jamflow"  # quoted: a checkout path may hold spaces or $(...)
 
 
 def _load(scene=None):

@@ -33,19 +33,56 @@ def test_prune_cli_writes_table_with_provenance(jammed_file, tmp_path):
 
 
 def test_flow_analysis_pressure_from_N_matches_forces(jammed_file, tmp_path):
-    # a "flow snapshot" whose forces are -N^-1 gamma on a pruned network: p_N must equal p
+    # a "flow snapshot" with the LCP forces of a pruned network (f >= 0, N_AA f_A = -gamma_A on the
+    # contacts that bear force): p_N from N on the bearing contacts must equal p from the forces
+    from jamflow.core.geometry import particle_volume
+    from jamflow.engine.contact_forces import solve_contact_forces
+
     _, st = jammed_file
     keep = np.argsort(st.forces)[40:]
     pairs = st.pairs[np.sort(keep)]
     net = build_network(st.positions, pairs, st.box)
     N = (net.T().T @ net.T()).toarray()
-    f = -np.linalg.solve(N, net.gamma)
-    assert f.min() < 0 < f.max()  # some pull: the check still holds contact by contact
-    sample = State(st.positions, st.radii, st.box, pairs, f, {"p": 1.0})
-    path = write_states(tmp_path / "flow.h5", {"phi": 0.86, "seed": 1}, samples=[sample, sample])
+    f = solve_contact_forces(N, net.gamma).forces
+    bearing = f > 0
+    assert 0 < bearing.sum() < bearing.size  # some contacts open: the identity holds on the others
+    sample = State(st.positions, st.radii, st.box, pairs[bearing], f[bearing], {"p": 1.0})
+    phi = particle_volume(st.radii, st.dim) / st.box.volume
+    path = write_states(tmp_path / "flow.h5", {"phi": phi, "seed": 1}, samples=[sample, sample])
     out = tmp_path / "X.csv"
     assert main(["flow-analysis", str(path), "--out", str(out), "--spectra-every", "1",
-                 "--spectra-out", str(tmp_path / "XS.h5"), "--force-tol=-1e300"]) == 0
+                 "--spectra-out", str(tmp_path / "XS.h5")]) == 0
     table, _ = read_csv_meta(out)
-    assert len(table) == 2 and table.phi.iloc[0] == 0.86
+    assert len(table) == 2 and table.phi.iloc[0] == phi
     assert table.p_N.iloc[0] == pytest.approx(table.p.iloc[0], rel=1e-9)
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--m=-1"], "m = -1 is outside"), (["--m", "0,999"], "m = 999 is outside"),
+    (["--spectra-m", "5000"], "spectra_m = 5000 is outside"), (["--m", "1,x"], "comma-separated integers"),
+    (["--singular-tol", "nan"], "not a finite number"), (["--singular-tol", "0"], "singular_tol must be in (0, 1)"),
+    (["--delta-z-max", "-1"], "delta_z_max > 0"),
+])
+def test_prune_arguments_out_of_range_are_one_line(jammed_file, tmp_path, capsys, argv, needle):
+    """They used to end deep inside pandas (IndexError) or prune (AttributeError)."""
+    path, _ = jammed_file
+    out = tmp_path / "x.csv"
+    assert main(["prune", str(path), "--out", str(out), *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("jamflow: error:") and needle in err[0], err
+    assert not out.exists()
+
+
+def test_a_closed_pipe_ends_quietly(jammed_file):
+    """`jamflow inspect F | head` must not end in a BrokenPipeError traceback."""
+    import subprocess
+    import sys
+
+    path, _ = jammed_file
+    proc = subprocess.Popen([sys.executable, "-m", "jamflow", "inspect", str(path)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    proc.stdout.close()  # the reader is gone before the first line is written
+    err = proc.stderr.read()
+    proc.wait(timeout=60)
+    assert "Traceback" not in err and "BrokenPipe" not in err and "Exception ignored" not in err, err
+    assert proc.returncode == 141

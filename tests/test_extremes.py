@@ -90,6 +90,7 @@ def test_box_below_three_diameters_is_refused(tmp_path, capsys, dim, n, phi):
     (["--n", "15"], "even"), (["--n", "0"], "even"), (["--phi", "1.2"], "phi"), (["--phi", "-0.1"], "phi"),
     (["--max-strain", "-1"], "max_strain"), (["--max-displacement", "0"], "max_displacement"),
     (["--gap-tol", "nan"], "--gap-tol: 'nan' is not a finite number"),
+    (["--seed", str(2**70)], "outside 0..2**63-1"), (["--seed", "-1"], "outside 0..2**63-1"),
 ])
 def test_impossible_run_arguments_are_one_line(tmp_path, capsys, argv, needle):
     base = {"--dim": "2", "--n": "16", "--phi": "0.8", "--seed": "1", "--max-strain": "1"}

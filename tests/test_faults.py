@@ -33,6 +33,19 @@ def test_sigterm_run_leaves_no_file_and_no_traceback(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_sigint_run_leaves_no_file_and_no_traceback(tmp_path):
+    """Ctrl-C is handled like SIGTERM: exit 130, no KeyboardInterrupt traceback, nothing written."""
+    out = tmp_path / "interrupted.h5"
+    proc = _start_long_run(out)
+    time.sleep(4.0)
+    assert proc.poll() is None, "the run finished before it could be interrupted"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGINT
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_sigterm_during_the_write_removes_the_temporary_file(tmp_path, monkeypatch):
     """The handler turns SIGTERM into SystemExit, which atomic_write cleans up after."""
     from jamflow import cli
@@ -51,7 +64,8 @@ def test_sigterm_during_the_write_removes_the_temporary_file(tmp_path, monkeypat
                   "--max-strain", "1", "--out", str(out)])
     assert exc.value.code == 128 + signal.SIGTERM
     assert list(tmp_path.iterdir()) == []
-    assert signal.getsignal(signal.SIGTERM) is not cli._exit_on_sigterm  # restored after main
+    assert signal.getsignal(signal.SIGTERM) is not cli._exit_on_signal  # restored after main
+    assert signal.getsignal(signal.SIGINT) is not cli._exit_on_signal
 
 
 def test_sigterm_wrapped_by_numba_exits_quietly(tmp_path, monkeypatch, capsys):
@@ -65,7 +79,7 @@ def test_sigterm_wrapped_by_numba_exits_quietly(tmp_path, monkeypatch, capsys):
         with open(tmp, "w") as fh:
             fh.write("partial")
         try:
-            cli._exit_on_sigterm(signal.SIGTERM, None)
+            cli._exit_on_signal(signal.SIGTERM, None)
         except SystemExit as exit_:
             raise SystemError("CPUDispatcher returned a result with an exception set") from exit_
 

@@ -7,6 +7,9 @@ from jamflow.core.errors import StateFileError
 from jamflow.core.geometry import Box
 from jamflow.core.state_file import State, read_samples, read_state, write_states
 
+EXAMPLE_PHI = 8 * np.pi * 0.5**2 / 6.0**2
+"""Packing fraction of example_state: 8 disks of radius 0.5 in a 6 x 6 box."""
+
 
 def example_state(n=8, dim=2):
     rng = np.random.default_rng(0)
@@ -18,7 +21,7 @@ def example_state(n=8, dim=2):
 
 def test_round_trip(tmp_path):
     s = example_state()
-    path = write_states(tmp_path / "a.h5", {"phi": 0.8, "seed": 3}, state=s, samples=[s, s])
+    path = write_states(tmp_path / "a.h5", {"phi": EXAMPLE_PHI, "seed": 3}, state=s, samples=[s, s])
     header, back = read_state(path)
     assert header["format"] == "jamflow-state/1" and header["seed"] == 3 and header["dim"] == 2
     assert np.array_equal(back.positions, s.positions) and np.array_equal(back.pairs, s.pairs)
@@ -31,7 +34,7 @@ def test_round_trip(tmp_path):
 
 
 def test_truncated_and_foreign_files(tmp_path):
-    path = write_states(tmp_path / "a.h5", {"phi": 0.8, "seed": 3}, state=example_state())
+    path = write_states(tmp_path / "a.h5", {"phi": EXAMPLE_PHI, "seed": 3}, state=example_state())
     raw = path.read_bytes()
     (tmp_path / "trunc.h5").write_bytes(raw[: len(raw) // 2])
     with pytest.raises(StateFileError, match="not a valid jamflow state file"):
@@ -47,7 +50,7 @@ def test_truncated_and_foreign_files(tmp_path):
 
 @pytest.mark.parametrize("mutate", ["nan", "pair_out_of_range", "shape", "duplicate"])
 def test_corrupt_content(tmp_path, mutate):
-    path = write_states(tmp_path / "a.h5", {"phi": 0.8, "seed": 3}, state=example_state())
+    path = write_states(tmp_path / "a.h5", {"phi": EXAMPLE_PHI, "seed": 3}, state=example_state())
     with h5py.File(path, "r+") as h5:
         if mutate == "nan":
             h5["state/positions"][0, 0] = np.nan
@@ -66,12 +69,12 @@ def test_failed_write_leaves_nothing(tmp_path):
     s = example_state()
     s.forces = object()  # not writable as a dataset
     with pytest.raises(TypeError):  # h5py cannot store an object
-        write_states(tmp_path / "a.h5", {"phi": 0.8, "seed": 1}, state=s)
+        write_states(tmp_path / "a.h5", {"phi": EXAMPLE_PHI, "seed": 1}, state=s)
     assert list(tmp_path.iterdir()) == []
 
 
 def test_cli_inspect(tmp_path, capsys):
-    path = write_states(tmp_path / "a.h5", {"phi": 0.8, "seed": 3}, state=example_state())
+    path = write_states(tmp_path / "a.h5", {"phi": EXAMPLE_PHI, "seed": 3}, state=example_state())
     assert main(["inspect", str(path)]) == 0
     out = capsys.readouterr().out
     for key in ("N ", "phi", "strain", "Nc", "N_prime", "z_c", "mu", "max_overlap"):
@@ -185,3 +188,29 @@ def test_the_outputs_of_one_command_appear_together_or_not_at_all(tmp_path):
                               (tmp_path / "b.h5", lambda tmp: open(tmp, "w").write("spectra"))])
     assert [p.read_text() for p in paths] == ["table", "spectra"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv", "b.h5"]
+
+
+@pytest.mark.parametrize("change, needle", [
+    (lambda header, s: header.update(phi=5.0), "header phi = 5"),
+    (lambda header, s: header.update(phi=EXAMPLE_PHI * (1 + 1e-4)), "fill phi"),
+    (lambda header, s: setattr(s, "forces", np.array([1.0, -0.5, 0.25])), "negative contact force"),
+    (lambda header, s: setattr(s, "forces", np.zeros(3)), "carries no force"),
+])
+def test_physically_invalid_states_are_refused(tmp_path, change, needle):
+    """A header inconsistent with its particles, a repulsive force below zero, or a jammed state
+    without a self-stress is refused in one line by every reader (prune used to accept them)."""
+    from jamflow.cli import main
+
+    header, s = {"phi": EXAMPLE_PHI, "seed": 1}, example_state()
+    change(header, s)
+    path = write_states(tmp_path / "bad.h5", header, state=s)
+    with pytest.raises(StateFileError, match=needle):
+        read_state(path)
+    assert main(["prune", str(path), "--out", str(tmp_path / "x.csv")]) == 2
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_a_flowing_state_may_carry_no_force(tmp_path):
+    s = example_state()
+    s.forces, s.attrs = np.zeros(3), {"jammed": False}
+    read_state(write_states(tmp_path / "f.h5", {"phi": EXAMPLE_PHI, "seed": 1}, state=s))

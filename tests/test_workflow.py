@@ -20,6 +20,7 @@ COPY = ("Snakefile", "config", "workflow", "profiles", "src")
 
 
 def _copy_repo(dest: Path) -> Path:
+    dest.mkdir(parents=True, exist_ok=True)
     for name in COPY:
         src = ROOT / name
         if src.is_dir():
@@ -29,8 +30,11 @@ def _copy_repo(dest: Path) -> Path:
     return dest
 
 
-def _snakemake(workdir: Path, *args, check=True) -> subprocess.CompletedProcess:
-    proc = subprocess.run([str(SNAKEMAKE), "--cores", "2", *args], cwd=workdir, capture_output=True, text=True,
+def _snakemake(workdir: Path, *args, check=True, python: Path | None = None) -> subprocess.CompletedProcess:
+    """Snakemake in workdir (through ``python -m snakemake`` when given: the rules then run that
+    interpreter, whose path may need quoting)."""
+    command = [str(python), "-m", "snakemake"] if python else [str(SNAKEMAKE)]
+    proc = subprocess.run([*command, "--cores", "2", *args], cwd=workdir, capture_output=True, text=True,
                           timeout=600)
     if check and proc.returncode != 0:
         raise AssertionError(f"snakemake {' '.join(args)} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
@@ -75,6 +79,13 @@ def test_dag_of_each_scene(repo, scene):
     assert "prune" not in counts
 
 
+def test_benchmarks_target_builds(repo):
+    # its rules name their sources through stage_sources too (a hand-written list of moved files
+    # broke this DAG once)
+    counts = _dry(repo, "benchmarks", "--config", "scene=smoke")
+    assert {"bench_accuracy", "bench_solver", "precision"} <= set(counts), counts
+
+
 def test_figure_target_pulls_only_what_it_needs(repo):
     counts = _dry(repo, "results/smoke/fig3.pdf")
     assert "spectra_flow" not in counts and "agg_dos" not in counts
@@ -109,9 +120,13 @@ def test_unknown_scene(repo):
 
 @pytest.mark.smoke
 def test_smoke_scene_end_to_end(tmp_path):
-    repo = _copy_repo(tmp_path)
+    # a checkout whose path holds a space and a command substitution, with its venv inside: every
+    # interpolated path of the rules' shell commands must be quoted (nothing may run `touch`)
+    repo = _copy_repo(tmp_path / "My Projects $(touch PWNED)")
+    (repo / ".venv").symlink_to(Path(sys.executable).parents[1], target_is_directory=True)
+    python = repo / ".venv" / "bin" / "python"
     t0 = time.perf_counter()
-    _snakemake(repo, "--config", "scene=smoke")
+    _snakemake(repo, "--config", "scene=smoke", python=python)
     wall = time.perf_counter() - t0
     out = repo / "results" / "smoke"
     print(f"smoke scene wall time: {wall:.1f} s")  # reported, not asserted: it depends on the machine's load
@@ -146,6 +161,8 @@ def test_smoke_scene_end_to_end(tmp_path):
     assert {"state", "m", "delta_z", "p", "omega_min", "rayleigh_bound"} <= set(constructed.columns)
     flow = pd.read_csv(out / "tables/flow.csv", comment="#")
     assert {"state", "phi", "p", "z", "delta_z", "omega_min"} <= set(flow.columns)
+
+    assert not list(tmp_path.rglob("PWNED")), "a path in a shell command was not quoted"
 
     report = _snakemake(repo, "--config", "scene=smoke", "--report", str(out / "report.html"))
     assert report.returncode == 0 and (out / "report.html").stat().st_size > 10000

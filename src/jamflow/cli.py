@@ -6,6 +6,7 @@ the code detects) ends with one line ``jamflow: error: ...`` and exit code 2.
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -108,23 +109,36 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _exit_on_sigterm(signum, frame):
-    """SIGTERM (e.g. from Snakemake or a scheduler) unwinds like an exception, so the atomic
-    writers remove their temporary files; exit status 128 + 15."""
-    raise SystemExit(128 + signal.SIGTERM)
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT)
+"""Signals that stop a command cleanly (a scheduler's SIGTERM, a user's Ctrl-C)."""
 
 
-def _sigterm_in(exc: BaseException | None) -> bool:
-    """Whether the exception chain of ``exc`` holds the SystemExit of _exit_on_sigterm:
-    a SIGTERM that lands while numba's dispatcher runs Python code reaches us wrapped
-    in SystemError."""
+def _exit_on_signal(signum, frame):
+    """SIGTERM or SIGINT unwinds like an exception, so the atomic writers remove their
+    temporary files; exit status 128 + the signal's number, no traceback."""
+    raise SystemExit(128 + signum)
+
+
+def _signal_exit_in(exc: BaseException | None) -> int | None:
+    """The exit status of _exit_on_signal's SystemExit in the exception chain of ``exc``
+    (a signal that lands while numba's dispatcher runs Python code reaches us wrapped in
+    SystemError), None when there is none."""
+    codes = {128 + s for s in STOP_SIGNALS}
     seen = set()
     while exc is not None and id(exc) not in seen:
-        if isinstance(exc, SystemExit) and exc.code == 128 + signal.SIGTERM:
-            return True
+        if isinstance(exc, SystemExit) and exc.code in codes:
+            return int(exc.code)
         seen.add(id(exc))
         exc = exc.__cause__ or exc.__context__
-    return False
+    return None
+
+
+def _quiet_stdout() -> None:
+    """After a reader closed our stdout (``jamflow inspect F | head``): send what is left
+    to /dev/null, so that the interpreter's final flush does not fail again."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
 
 
 def main(argv=None) -> int:
@@ -134,17 +148,23 @@ def main(argv=None) -> int:
     except SystemExit as exc:  # a bad argument (one line printed) or --help
         return int(exc.code or 0)
     main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _exit_on_sigterm) if main_thread else None
+    previous = {s: signal.signal(s, _exit_on_signal) for s in STOP_SIGNALS} if main_thread else {}
     try:
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return code
+    except BrokenPipeError:  # an OSError, but the reader's choice, not an error of ours
+        _quiet_stdout()
+        return 128 + signal.SIGPIPE
     except EXPECTED_ERRORS as exc:
         print(f"jamflow: error: {exc}", file=sys.stderr)
         return 2
     except SystemError as exc:
-        if not _sigterm_in(exc):
+        code = _signal_exit_in(exc)
+        if code is None:
             raise
-        print("jamflow: terminated (SIGTERM)", file=sys.stderr)
-        return 128 + signal.SIGTERM
+        print(f"jamflow: terminated ({signal.Signals(code - 128).name})", file=sys.stderr)
+        return code
     finally:
-        if main_thread:
-            signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)

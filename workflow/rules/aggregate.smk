@@ -1,6 +1,6 @@
 # Aggregation tables (CSV with a '# key: value' provenance header) and fits.
 
-AGG = NUMBA_ENV + "{JF} workflow aggregate {params.what} --config {input.config} --out {output} --inputs {input.parts} > {log} 2>&1"
+AGG = NUMBA_ENV + "{JF} workflow aggregate {params.what} --config {input.config:q} --out {output:q} --inputs {input.parts:q} > {log:q} 2>&1"
 
 
 def _agg(what):
@@ -40,7 +40,7 @@ rule agg_jammed_forces:
         json=R + "/tables/jammed_forces.json",
     params: **_agg("jammed-forces")
     log: R + "/logs/agg_jammed_forces.log"
-    shell: AGG.replace("{output}", "{output.csv}")
+    shell: AGG.replace("{output:q}", "{output.csv:q}")
 
 
 rule agg_flow_forces:
@@ -55,7 +55,7 @@ rule agg_flow_forces:
         json=R + "/tables/flow_forces.json",
     params: **_agg("flow-forces")
     log: R + "/logs/agg_flow_forces.log"
-    shell: AGG.replace("{output}", "{output.csv}") + " --table {input.table}"
+    shell: AGG.replace("{output:q}", "{output.csv:q}") + " --table {input.table:q}"
 
 
 rule agg_dos:
@@ -71,7 +71,7 @@ rule agg_dos:
     wildcard_constraints: kind="constructed|flow"
     params: what="dos"
     log: R + "/logs/agg_dos_{kind}.log"
-    shell: AGG.replace("{output}", "{output.csv}")
+    shell: AGG.replace("{output:q}", "{output.csv:q}")
 
 
 rule fits:
@@ -83,4 +83,4 @@ rule fits:
         src=src("aggregate"),
     output: R + "/tables/fits.json"
     log: R + "/logs/fits.log"
-    shell: "{JF} workflow fits --constructed {input.constructed} --flow {input.flow} --config {input.config} --out {output} > {log} 2>&1"
+    shell: "{JF} workflow fits --constructed {input.constructed:q} --flow {input.flow:q} --config {input.config:q} --out {output:q} > {log:q} 2>&1"

@@ -10,10 +10,10 @@ from jamflow.bench import cli as bcli
 
 BENCH = "results/benchmarks"
 BENCH_CONFIG = str(bcli.config_path(ROOT))
-BJF = f"{PY} -m jamflow bench --config {BENCH_CONFIG}"
+BJF = f"{JF} bench --config {shlex.quote(BENCH_CONFIG)}"
 ONE_THREAD = "export NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1; "
-MEASURE_SRC = [str(SRC / "benchmarking.py")] + src("runs")
-REPORT_SRC = [str(SRC / f) for f in ("benchmark_report.py", "benchmark_cli.py")]
+MEASURE_SRC = src("bench_measure")
+REPORT_SRC = src("bench_report")
 _BENCH = {}
 
 
@@ -54,7 +54,7 @@ rule bench_accuracy:
     params: section=section("accuracy")
     log: f"{BENCH}/logs/accuracy.log"
     threads: 2
-    shell: ONE_THREAD + BJF + f" accuracy --out {BENCH}/accuracy > {{log}} 2>&1"
+    shell: ONE_THREAD + BJF + f" accuracy --out {BENCH}/accuracy > {{log:q}} 2>&1"
 
 
 rule bench_solver:
@@ -64,7 +64,7 @@ rule bench_solver:
     params: section=section("solver")
     log: f"{BENCH}/logs/solver.log"
     threads: 2
-    shell: ONE_THREAD + BJF + f" solver --out {BENCH}/solver > {{log}} 2>&1"
+    shell: ONE_THREAD + BJF + f" solver --out {BENCH}/solver > {{log:q}} 2>&1"
 
 
 rule bench_scaling_point:
@@ -75,7 +75,7 @@ rule bench_scaling_point:
     params: section=section("scaling")
     log: f"{BENCH}/logs/scaling/D{{dim}}_N{{n}}.log"
     threads: 2
-    shell: ONE_THREAD + BJF + " scaling-point --dim {wildcards.dim} --n {wildcards.n} --out {output} > {log} 2>&1"
+    shell: ONE_THREAD + BJF + " scaling-point --dim {wildcards.dim} --n {wildcards.n} --out {output:q} > {log:q} 2>&1"
 
 
 rule bench_statistics:
@@ -85,7 +85,7 @@ rule bench_statistics:
         constructed=R + "/tables/constructed.csv",
         flow=R + "/tables/flow.csv",
         jammed=per_jammed("results/{scene}/runs/jam/{ens}/seed{seed}.h5"),
-        src=[str(SRC / "benchmarking.py")] + src("aggregate"),
+        src=sorted(set(MEASURE_SRC + src("aggregate"))),
     output:
         csv=f"{BENCH}/statistics_{{scene}}.csv",
         extrapolation=f"{BENCH}/statistics_{{scene}}.extrapolation.csv",
@@ -93,8 +93,8 @@ rule bench_statistics:
     params: section=section("statistics")
     log: f"{BENCH}/logs/statistics_{{scene}}.log"
     shell:
-        ONE_THREAD + BJF + " statistics --scene-config {input.scene_config} --constructed {input.constructed} "
-        f"--flow {{input.flow}} --jammed {{input.jammed}} --out {BENCH}/statistics_{{wildcards.scene}} > {{log}} 2>&1"
+        ONE_THREAD + BJF + " statistics --scene-config {input.scene_config:q} --constructed {input.constructed:q} "
+        f"--flow {{input.flow:q}} --jammed {{input.jammed:q}} --out {BENCH}/statistics_{{wildcards.scene}} > {{log:q}} 2>&1"
 
 
 rule bench_report:
@@ -109,7 +109,7 @@ rule bench_report:
         kind=lambda wc: wc.part.split("_")[0],
         section=lambda wc: section(wc.part.split("_")[0])(wc),
     localrule: True
-    shell: BJF + " report {params.kind} --in {input.tables} --out " + BENCH + "/{wildcards.part}"
+    shell: BJF + " report {params.kind} --in {input.tables:q} --out " + BENCH + "/{wildcards.part}"
 
 
 rule bench_scaling:
@@ -119,7 +119,7 @@ rule bench_scaling:
     params: section=section("scaling")
     log: f"{BENCH}/logs/scaling.log"
     localrule: True
-    shell: BJF + f" report scaling --in {{input.points}} --out {BENCH}/scaling > {{log}} 2>&1"
+    shell: BJF + f" report scaling --in {{input.points:q}} --out {BENCH}/scaling > {{log:q}} 2>&1"
 
 
 rule benchmarks:
@@ -131,4 +131,4 @@ rule benchmarks:
               for ext in ("csv", "pdf", "png")] + [p for p in PRECISION if p.endswith(".csv")],
     output: f"{BENCH}/README.md"
     localrule: True
-    shell: BJF + " index --md {input.md} --out {output}"
+    shell: BJF + " index --md {input.md:q} --out {output:q}"

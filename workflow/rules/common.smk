@@ -37,7 +37,7 @@ def per_flow(pattern):
 
 def engine_args(wc):
     eng = scene_cfg(wc).get("engine", {})
-    return " ".join(f"--{k.replace('_', '-')} {v}" for k, v in eng.items())
+    return " ".join(f"--{k.replace('_', '-')} {shlex.quote(str(v))}" for k, v in eng.items())
 
 
 # Snakemake does not set NUMBA_NUM_THREADS: every rule that runs numba / BLAS starts with this.
@@ -63,4 +63,4 @@ rule warm_numba:
     output: touch(R + "/.numba_warm")
     log: R + "/logs/warm_numba.log"
     threads: 1
-    shell: "{JF} workflow warm > {log} 2>&1"
+    shell: "{JF} workflow warm > {log:q} 2>&1"

@@ -1,13 +1,13 @@
-# One rule per figure (physics.md §6). Each names only the tables it draws, so e.g.
+# One rule per figure (docs/physics.md §6). Each names only the tables it draws, so e.g.
 # `snakemake results/<scene>/fig3.pdf` runs no spectrum.
 
-FIG = ("{JF} workflow figure {rule} --config {input.config} --pdf {output.pdf} --png {output.png} "
-       "--in {params.named} > {log} 2>&1")
+FIG = ("{JF} workflow figure {rule} --config {input.config:q} --pdf {output.pdf:q} --png {output.png:q} "
+       "--in {params.named} > {log:q} 2>&1")
 
 
 def named(*keys):
     """params: 'key=path ...' for the named inputs of a figure rule."""
-    return lambda wc, input: " ".join(f"{k}={input[k]}" for k in keys)
+    return lambda wc, input: " ".join(shlex.quote(f"{k}={input[k]}") for k in keys)
 
 
 def snapshot_state(wc):

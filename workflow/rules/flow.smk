@@ -18,10 +18,10 @@ rule flow_run:
         mem_mb=2000,
         runtime=120,
     shell:
-        NUMBA_ENV + "{JF} workflow run --outcome {output.outcome} flow --out {output.h5} "
+        NUMBA_ENV + "{JF} workflow run --outcome {output.outcome:q} flow --out {output.h5:q} "
         "--dim {params.ens[dim]} --n {params.ens[n]} --phi {params.ens[phi]} --seed {wildcards.seed} "
         "--transient {params.fl[transient]} --strain {params.fl[strain]} --sample-every {params.fl[sample_every]} "
-        "{params.engine} > {log} 2>&1"
+        "{params.engine} > {log:q} 2>&1"
 
 
 rule flow_analysis:
@@ -37,4 +37,4 @@ rule flow_analysis:
         mem_mb=2000,
         runtime=30,
     shell:
-        NUMBA_ENV + "{JF} workflow if-ok --outcome {input.outcome} flow-analysis {input.h5} --out {output} > {log} 2>&1"
+        NUMBA_ENV + "{JF} workflow if-ok --outcome {input.outcome:q} flow-analysis {input.h5:q} --out {output:q} > {log:q} 2>&1"

@@ -1,4 +1,4 @@
-# Constructed configurations: prune the m weakest contacts of every 'jammed' state (physics.md §4).
+# Constructed configurations: prune the m weakest contacts of every 'jammed' state (docs/physics.md §4).
 
 
 rule prune:
@@ -13,5 +13,5 @@ rule prune:
         mem_mb=2000,
         runtime=30,
     shell:
-        NUMBA_ENV + "{JF} prune {input.h5} --out {output} --m-dense {params.pr[m_dense]} "
-        "--n-log {params.pr[n_log]} --delta-z-max {params.pr[delta_z_max]} > {log} 2>&1"
+        NUMBA_ENV + "{JF} prune {input.h5:q} --out {output:q} --m-dense {params.pr[m_dense]} "
+        "--n-log {params.pr[n_log]} --delta-z-max {params.pr[delta_z_max]} > {log:q} 2>&1"

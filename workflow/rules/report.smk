@@ -15,6 +15,6 @@ rule summary:
     log: R + "/logs/summary.log"
     localrule: True
     shell:
-        "{JF} workflow summary --outcomes {input.outcomes} --jammed {input.jammed} --fits {input.fits} "
-        "--flow-forces {input.flow_forces} --dos {input.dos} --flow-runs {input.flow_runs} "
-        "--config {input.config} --out {output} > {log} 2>&1"
+        "{JF} workflow summary --outcomes {input.outcomes:q} --jammed {input.jammed:q} --fits {input.fits:q} "
+        "--flow-forces {input.flow_forces:q} --dos {input.dos:q} --flow-runs {input.flow_runs:q} "
+        "--config {input.config:q} --out {output:q} > {log:q} 2>&1"

@@ -20,9 +20,9 @@ rule shear_jam:
         mem_mb=1000,
         runtime=60,
     shell:
-        NUMBA_ENV + "{JF} workflow run --outcome {output.outcome} shear-jam --out {output.h5} "
+        NUMBA_ENV + "{JF} workflow run --outcome {output.outcome:q} shear-jam --out {output.h5:q} "
         "--dim {params.ens[dim]} --n {params.ens[n]} --phi {params.ens[phi]} --seed {wildcards.seed} "
-        "--min-strain {params.sj[min_strain]} --max-strain {params.sj[max_strain]} {params.engine} > {log} 2>&1"
+        "--min-strain {params.sj[min_strain]} --max-strain {params.sj[max_strain]} {params.engine} > {log:q} 2>&1"
 
 
 checkpoint outcomes:
@@ -32,4 +32,4 @@ checkpoint outcomes:
         config=R + "/config.json",
     output: csv=R + "/tables/outcomes.csv"
     localrule: True
-    shell: "{JF} workflow outcomes {input.runs} --config {input.config} --out {output.csv}"
+    shell: "{JF} workflow outcomes {input.runs:q} --config {input.config:q} --out {output.csv:q}"

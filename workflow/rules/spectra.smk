@@ -16,8 +16,8 @@ rule spectra_constructed:
         mem_mb=4000,
         runtime=60,
     shell:
-        NUMBA_ENV + "M=$({JF} workflow spectra-m {input.h5} --delta-z {params.dz}) && "
-        "{JF} prune {input.h5} --m $M --spectra-m $M --out {output.table} --spectra-out {output.spectra} > {log} 2>&1"
+        NUMBA_ENV + "M=$({JF} workflow spectra-m {input.h5:q} --delta-z {params.dz}) && "
+        "{JF} prune {input.h5:q} --m $M --spectra-m $M --out {output.table:q} --spectra-out {output.spectra:q} > {log:q} 2>&1"
 
 
 rule spectra_flow:
@@ -34,6 +34,6 @@ rule spectra_flow:
         mem_mb=4000,
         runtime=60,
     shell:
-        NUMBA_ENV + "{JF} workflow if-ok --outcome {input.outcome} "
-        "flow-analysis {input.h5} --spectra-every 1 --out {output.table} "
-        "--spectra-out {output.spectra} > {log} 2>&1"
+        NUMBA_ENV + "{JF} workflow if-ok --outcome {input.outcome:q} "
+        "flow-analysis {input.h5:q} --spectra-every 1 --out {output.table:q} "
+        "--spectra-out {output.spectra:q} > {log:q} 2>&1"

@@ -2,8 +2,7 @@
 # longdouble reference, on pruned and approaching-jam states of small systems and an engineered
 # near-jammed ring. Justifies prune.COND_MAX_FLOAT64. Target: results/benchmarks/precision.csv.
 
-PRECISION_SOURCES = [str(SRC / name) for name in ("precision.py", "prune.py", "network.py", "engine.py", "lcp.py",
-                                                   "packing.py", "protocols.py", "geometry.py")]
+PRECISION_SOURCES = src("precision")
 
 
 rule precision:
@@ -18,5 +17,5 @@ rule precision:
         mem_mb=1000,
         runtime=10,
     shell:
-        NUMBA_ENV + "{JF} precision {params.systems} --seeds {params.seeds} --out {output.csv} --md {output.md} "
-        "> {log} 2>&1"
+        NUMBA_ENV + "{JF} precision {params.systems} --seeds {params.seeds} --out {output.csv:q} --md {output.md:q} "
+        "> {log:q} 2>&1"

@@ -15,5 +15,5 @@ rule table1:
     log: R + "/logs/table1.log"
     localrule: True
     shell:
-        "{JF} workflow table1 --fits {input.fits} --jammed {input.jammed} --flow-forces {input.flow_forces} "
-        "--config {input.config} --csv {output.csv} --md {output.md} --tex {output.tex} > {log} 2>&1"
+        "{JF} workflow table1 --fits {input.fits:q} --jammed {input.jammed:q} --flow-forces {input.flow_forces:q} "
+        "--config {input.config:q} --csv {output.csv:q} --md {output.md:q} --tex {output.tex:q} > {log:q} 2>&1"

@@ -11,12 +11,12 @@ definitions:
         additionalProperties: false
         required: [first, count]
         properties:
-          first: {type: integer, minimum: 0}
+          first: {type: integer, minimum: 0, maximum: 9223372036854675807}
           count: {type: integer, minimum: 1}
       - type: array
         minItems: 1
         uniqueItems: true
-        items: {type: integer, minimum: 0}
+        items: {type: integer, minimum: 0, maximum: 9223372036854775807}
   phi:
     type: number
     exclusiveMinimum: 0

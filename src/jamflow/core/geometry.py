@@ -9,12 +9,19 @@ Shapes: positions ``(N, D)``, radii ``(N,)``, box lengths ``(D,)``, pair lists
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
 
 from jamflow.core.errors import GeometryError
+
+
+def particle_volume(radii: np.ndarray, dim: int) -> float:
+    """Sum of particle volumes [d^D]."""
+    unit = math.pi if dim == 2 else 4.0 * math.pi / 3.0
+    return float(unit * np.sum(radii**dim))
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ import numpy as np
 
 from jamflow import __version__
 from jamflow.core.errors import GeometryError, StateFileError
-from jamflow.core.geometry import Box, max_overlap, separations
+from jamflow.core.geometry import Box, max_overlap, particle_volume, separations
 from jamflow.core.network import check_pairs
 
 FORMAT = "jamflow-state/1"
@@ -273,8 +273,36 @@ def _read_group(path, group: h5py.Group, header: dict) -> State:
     if np.any(positions < 0) or np.any(positions >= lengths):
         raise _fail(path, f"positions in {group.name} lie outside the primary box")
     _check_overlaps(path, group.name, positions.astype(np.float64), radii.astype(np.float64), box, pairs, header)
+    _check_phi(path, group.name, radii.astype(np.float64), box, header["phi"])
     attrs = {k: _decode(v) for k, v in group.attrs.items() if k not in ("strain", "le_offset")}
+    _check_forces(path, group.name, np.asarray(forces, dtype=np.float64), bool(attrs.get("jammed", False)))
     return State(positions=positions, radii=radii, box=box, pairs=pairs, forces=forces, attrs=attrs)
+
+
+PHI_RTOL = 1e-6
+"""The header's phi and the packing fraction of the particles and box it describes agree
+to this relative tolerance (both are written from the same packing)."""
+
+NEGATIVE_FORCE_RTOL = 1e-12
+"""Contact forces are repulsive: none may be below -this x the largest (rounding of a null
+vector's normalisation)."""
+
+
+def _check_phi(path, where, radii, box, phi) -> None:
+    """The header's phi must be the packing fraction of the particles in the box."""
+    actual = particle_volume(radii, box.dim) / box.volume
+    if abs(actual - phi) > PHI_RTOL * actual:
+        raise _fail(path, f"header phi = {phi:g} but the particles of {where} fill phi = {actual:.6g} of the box")
+
+
+def _check_forces(path, where, forces, jammed: bool) -> None:
+    """Contact forces are non-negative (to NEGATIVE_FORCE_RTOL); a jammed state's self-stress
+    is not all zero."""
+    top = float(np.abs(forces).max()) if forces.size else 0.0
+    if forces.size and forces.min() < -NEGATIVE_FORCE_RTOL * top:
+        raise _fail(path, f"negative contact force {forces.min():.3g} in {where} (forces are repulsive, f >= 0)")
+    if jammed and top == 0.0:
+        raise _fail(path, f"the jammed state {where} carries no force (its self-stress is zero)")
 
 
 def _check_overlaps(path, where, positions, radii, box, pairs, header) -> None:

@@ -15,14 +15,12 @@ Units: small diameter d = 1 (radii 0.5 and 0.7, ratio 1.4, half and half).
 """
 from __future__ import annotations
 
-import math
-
 import numba as nb
 import numpy as np
 from scipy.optimize import minimize
 
 from jamflow.core.errors import PackingError
-from jamflow.core.geometry import Box, gaps, min_image_inplace, neighbour_pairs, wrap
+from jamflow.core.geometry import Box, gaps, min_image_inplace, neighbour_pairs, particle_volume, wrap
 
 SMALL_RADIUS = 0.5
 SIZE_RATIO = 1.4
@@ -31,12 +29,6 @@ SIZE_RATIO = 1.4
 def bidisperse_radii(n: int) -> np.ndarray:
     """Radii (N,): first half small (0.5), second half large (0.7)."""
     return np.where(np.arange(n) < n // 2, SMALL_RADIUS, SMALL_RADIUS * SIZE_RATIO)
-
-
-def particle_volume(radii: np.ndarray, dim: int) -> float:
-    """Sum of particle volumes [d^D]."""
-    unit = math.pi if dim == 2 else 4.0 * math.pi / 3.0
-    return float(unit * np.sum(radii**dim))
 
 
 def box_for(radii: np.ndarray, dim: int, phi: float) -> Box:

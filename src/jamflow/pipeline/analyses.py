@@ -20,8 +20,17 @@ def prune(file: str, out: str, spectra_out: str | None = None, m_grid: list[int]
     from jamflow.core.table_files import write_outputs
 
     check_outputs([out, spectra_out], [file])
+    if not 0 < singular_tol < 1:
+        raise ValueError(f"prune: singular_tol must be in (0, 1), got {singular_tol!r}")
+    if m_dense < 0 or n_log < 0 or not delta_z_max > 0:
+        raise ValueError("prune: need m_dense >= 0, n_log >= 0 and delta_z_max > 0")
     _, state = read_state(file)
     jn = jammed_network(state)
+    for name, values in (("m", m_grid or []), ("spectra_m", spectra_m or [])):
+        bad = [m for m in values if not 0 <= m < jn.f0.size]
+        if bad:
+            raise ValueError(f"prune: {name} = {bad[0]} is outside 0..{jn.f0.size - 1} (the state has "
+                             f"{jn.f0.size} non-rattler contacts)")
     grid = list(m_grid or []) or default_m_grid(jn.f0.size, jn.n_prime, m_dense, n_log, delta_z_max)
     params = {"m_grid": [int(m) for m in grid], "spectra_m": list(spectra_m or []), "singular_tol": singular_tol,
               "warm_start": warm_start}

@@ -23,6 +23,21 @@ def finite_float(text: str) -> float:
     return value
 
 
+SEED_MAX = 2**63 - 1
+"""Seeds are stored as int64 in the state file's header."""
+
+
+def seed_int(text: str) -> int:
+    """argparse type: a random seed, an integer in 0..SEED_MAX."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid seed: {text!r}") from None
+    if not 0 <= value <= SEED_MAX:
+        raise argparse.ArgumentTypeError(f"seed {text} is outside 0..2**63-1")
+    return value
+
+
 def int_list(text: str) -> list[int]:
     """argparse type: comma-separated integers ('' is the empty list)."""
     try:
@@ -45,7 +60,7 @@ def add_run_arguments(p) -> None:
     p.add_argument("--dim", type=int, required=True, choices=(2, 3), help="dimension D")
     p.add_argument("--n", type=int, required=True, help="number of particles (even)")
     p.add_argument("--phi", type=finite_float, required=True, help="packing fraction")
-    p.add_argument("--seed", type=int, required=True, help="random seed of the isotropic start")
+    p.add_argument("--seed", type=seed_int, required=True, help="random seed of the isotropic start (0..2**63-1)")
     p.add_argument("--out", required=True, help="output state file (.h5)")
     for f in user_settings():
         p.add_argument(_flag(f.name), type=finite_float, default=f.default,

@@ -35,6 +35,9 @@ STAGE_ENTRIES = {
     "flow_analysis": ["pipeline/analyses.py"],
     "aggregate": ["pipeline/aggregate.py", "analysis/table1.py"],
     "figures": ["pipeline/figures.py"],
+    "bench_measure": ["bench/measure.py"],
+    "bench_report": ["bench/report.py", "bench/cli.py"],
+    "precision": ["bench/precision.py"],
 }
 
 
