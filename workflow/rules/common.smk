@@ -48,14 +48,12 @@ NUMBA_ENV = ("export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} OPENB
 rule scene_config:
     """The validated scene as JSON (input of every output that records provenance)."""
     output: R + "/config.json"
-    params: digest=lambda wc: config_hash(scene_cfg(wc))
+    params:
+        digest=lambda wc: config_hash(scene_cfg(wc)),
+        scene=lambda wc: json.dumps(scene_cfg(wc), sort_keys=True),
     localrule: True
-    run:
-        Path(output[0]).parent.mkdir(parents=True, exist_ok=True)
-        tmp = output[0] + ".tmp"
-        with open(tmp, "w") as fh:
-            json.dump(scene_cfg(wildcards), fh, indent=2, sort_keys=True)
-        os.replace(tmp, output[0])
+    # a shell command, not a run: block (Snakemake runs those through an unquoted interpreter path)
+    shell: "{JF} workflow write-json --out {output:q} --json {params.scene:q}"
 
 
 rule warm_numba:

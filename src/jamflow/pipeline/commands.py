@@ -2,7 +2,8 @@
 
 Steps: warm (numba cache), run (a shear-jam / flow run whose expected failures
 become an outcome record), if-ok (an analysis of a run's file unless the run
-failed), outcomes, spectra-m, aggregate, fits, figure, table1, summary.
+failed), write-json (the scene's config.json), outcomes, spectra-m, aggregate, fits, figure,
+table1, summary.
 """
 from __future__ import annotations
 
@@ -80,6 +81,18 @@ def cmd_if_ok(args) -> int:
     if args.spectra_out:
         write_spectra(args.spectra_out, {}, meta)
     print(meta["skipped"])
+    return 0
+
+
+def cmd_write_json(args) -> int:
+    """Write the JSON text given on the command line to a file, atomically and indented."""
+    from jamflow.core.table_files import write_json
+
+    try:
+        data = json.loads(args.json)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"write-json: not JSON ({exc})") from None
+    write_json(args.out, data)
     return 0
 
 
@@ -196,6 +209,10 @@ def add_workflow_parser(sub) -> None:
     kinds = s.add_subparsers(dest="analysis", required=True)
     for name, (add, helptext) in ANALYSES.items():
         add(kinds.add_parser(name, help=helptext))
+    s = steps.add_parser("write-json", help="write a JSON document (the scene's config.json)")
+    s.add_argument("--out", required=True)
+    s.add_argument("--json", required=True, help="the JSON text")
+    s.set_defaults(step_func=cmd_write_json)
     s = steps.add_parser("outcomes", help="table of shear-jam outcomes")
     s.add_argument("runs", nargs="*")
     s.add_argument("--config", required=True)
