@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -144,3 +145,52 @@ def test_killed_snakemake_resumes_with_rerun_incomplete(tmp_path):
         assert (b / f"fig{k}.pdf").stat().st_size > 1000
     leftovers = [p for p in b.rglob(".*.tmp")]
     assert leftovers == []
+
+
+def _mount_tmpfs(where, options):
+    """Mount a tmpfs at ``where`` (root only); skip the test where that is not allowed."""
+    where.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(where)], capture_output=True).returncode:
+        pytest.skip("cannot mount a tmpfs here (needs root)")
+
+
+def _one_error_line(proc) -> str:
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("jamflow: error:"), proc.stderr[-2000:]
+    return lines[0]
+
+
+def test_full_disk_is_one_line_and_leaves_nothing(tmp_path):
+    """A flow file larger than the disk: HDF5 used to crash in its close (exit 139) and leave
+    its temporary behind, keeping the disk full."""
+    disk = tmp_path / "disk"
+    _mount_tmpfs(disk, "size=200k")
+    try:
+        proc = subprocess.run([sys.executable, "-m", "jamflow", "flow", "--dim", "2", "--n", "64", "--phi", "0.7",
+                               "--seed", "1", "--strain", "0.5", "--transient", "0", "--sample-every", "0.005",
+                               "--out", str(disk / "f.h5")], capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 2
+        assert "No space left on device" in _one_error_line(proc) and str(disk / "f.h5") in proc.stderr
+        assert list(disk.iterdir()) == []
+    finally:
+        subprocess.run(["umount", str(disk)], capture_output=True)
+
+
+@pytest.mark.parametrize("where", ["read-only", "proc"])
+def test_unwritable_file_systems_are_refused_before_the_run(tmp_path, where):
+    """A read-only mount and /proc (where access() says yes as root) are refused at once: the
+    run below would take minutes."""
+    if where == "read-only":
+        disk = tmp_path / "ro"
+        _mount_tmpfs(disk, "size=100k,ro")
+        out = disk / "sub" / "x.h5"
+    else:
+        out = Path("/proc") / f"jamflow-{os.getpid()}.h5"
+    try:
+        proc = subprocess.run([sys.executable, "-m", "jamflow", "shear-jam", "--dim", "2", "--n", "32", "--phi", "0.70",
+                               "--seed", "1", "--min-strain", "0", "--max-strain", "50", "--out", str(out)],
+                              capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 2 and str(out) in _one_error_line(proc)
+    finally:
+        if where == "read-only":
+            subprocess.run(["umount", str(tmp_path / "ro")], capture_output=True)

@@ -42,6 +42,24 @@ def test_same_seed_gives_identical_state_files(tmp_path):
         assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), key
 
 
+def test_the_blas_thread_count_does_not_change_a_run(tmp_path):
+    """The same flow run with OpenBLAS allowed 1 or 2 threads: the same positions, bit for bit
+    (they differed by 3e-14 d after 510 events before jamflow pinned its BLAS to one thread)."""
+    import os
+
+    runs = []
+    for threads in ("1", "2"):
+        out = tmp_path / f"blas{threads}.h5"
+        env = os.environ | {"OPENBLAS_NUM_THREADS": threads, "OMP_NUM_THREADS": threads}
+        cmd = [sys.executable, "-m", "jamflow", "flow", "--dim", "2", "--n", "256", "--phi", "0.8", "--seed", "1",
+               "--strain", "0.05", "--transient", "0.05", "--sample-every", "0.05", "--out", str(out)]
+        assert subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env).returncode == 0
+        runs.append(_contents(out))
+    for key in runs[0]:
+        if key.endswith("positions"):
+            assert np.array_equal(runs[0][key], runs[1][key]), key
+
+
 def test_killed_run_leaves_no_file(tmp_path):
     out = tmp_path / "killed.h5"
     cmd = [sys.executable, "-m", "jamflow", "shear-jam", "--dim", "2", "--n", "32", "--phi", "0.70", "--seed", "1",

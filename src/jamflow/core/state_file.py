@@ -15,6 +15,7 @@ format and the shapes and raise StateFileError with one clear line.
 from __future__ import annotations
 
 import glob
+import io
 import os
 import socket
 import tempfile
@@ -102,7 +103,8 @@ NAME_MAX = 255
 
 def _check_writable(path: Path) -> None:
     """ValueError (one line) unless ``path`` can be created: its nearest existing
-    ancestor is a writable directory and its temporary's name fits in NAME_MAX."""
+    ancestor is a directory in which a file can be created (tried) and its temporary's
+    name fits in NAME_MAX."""
     temporary = f"{_temporary_prefix(path)}{os.getpid()}.xxxxxxxx.tmp"
     if len(temporary) > NAME_MAX:
         raise ValueError(f"output {path}: its name is too long ({len(path.name)} characters; at most "
@@ -114,6 +116,12 @@ def _check_writable(path: Path) -> None:
         raise ValueError(f"output {path}: {ancestor} is not a directory")
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise ValueError(f"output {path}: {ancestor} is not writable")
+    try:  # access() does not know every file system (/proc, some read-only mounts): try it
+        fd, probe = tempfile.mkstemp(prefix=".jamflow-probe.", dir=ancestor)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ValueError(f"output {path}: cannot create a file in {ancestor} ({exc.strerror or exc})") from None
 
 
 def atomic_write(path, write) -> Path:
@@ -140,7 +148,10 @@ def atomic_write_all(items) -> list[Path]:
                                        dir=path.parent)
             os.close(fd)
             temporaries.append(tmp)
-            write(tmp)
+            try:
+                write(tmp)
+            except OSError as exc:  # a full disk, a failing device: say which output
+                raise OSError(exc.errno, f"writing {path}: {exc.strerror or exc}") from exc
             os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would survive the rename
         for path, tmp in zip(paths, temporaries):
             os.replace(tmp, path)
@@ -184,6 +195,20 @@ def _umask() -> int:
     return mask
 
 
+def hdf5_writer(fill):
+    """The ``write(tmp)`` of an atomic write of an HDF5 file whose content ``fill(h5)`` makes:
+    the file is built in memory and its bytes written to ``tmp`` in one go, so that a full
+    disk or a failing device is an OSError from that write (one line; the temporary is
+    removed), never an error inside HDF5's close, which can crash the interpreter."""
+    def write(tmp):
+        image = io.BytesIO()
+        with h5py.File(image, "w") as h5:
+            fill(h5)
+        with open(tmp, "wb") as fh:
+            fh.write(image.getbuffer())
+    return write
+
+
 def write_states(path, header: dict, state: State | None = None, samples: list[State] | None = None,
                  tables: dict | None = None) -> Path:
     """Atomically write a state file.
@@ -196,25 +221,24 @@ def write_states(path, header: dict, state: State | None = None, samples: list[S
     if first is None:
         raise ValueError("nothing to write: give a state or samples")
 
-    def write(tmp):
-        with h5py.File(tmp, "w") as h5:
-            h5.attrs["format"] = FORMAT
-            h5.attrs["dim"] = first.dim
-            h5.attrs["n"] = first.n
-            h5.attrs["jamflow_version"] = __version__
-            for key, value in header.items():
-                h5.attrs[key] = _to_attr(value)
-            if state is not None:
-                _write_group(h5.create_group("state"), state)
-            if samples:
-                grp = h5.create_group("samples")
-                grp.attrs["count"] = len(samples)
-                for k, sample in enumerate(samples):
-                    _write_group(grp.create_group(str(k)), sample)
-            for name, values in (tables or {}).items():
-                h5.create_dataset(f"tables/{name}", data=np.asarray(values))
+    def fill(h5):
+        h5.attrs["format"] = FORMAT
+        h5.attrs["dim"] = first.dim
+        h5.attrs["n"] = first.n
+        h5.attrs["jamflow_version"] = __version__
+        for key, value in header.items():
+            h5.attrs[key] = _to_attr(value)
+        if state is not None:
+            _write_group(h5.create_group("state"), state)
+        if samples:
+            grp = h5.create_group("samples")
+            grp.attrs["count"] = len(samples)
+            for k, sample in enumerate(samples):
+                _write_group(grp.create_group(str(k)), sample)
+        for name, values in (tables or {}).items():
+            h5.create_dataset(f"tables/{name}", data=np.asarray(values))
 
-    return atomic_write(path, write)
+    return atomic_write(path, hdf5_writer(fill))
 
 
 def _decode(value):

@@ -12,14 +12,10 @@ import json
 import math
 from pathlib import Path
 
-import h5py
 import numpy as np
 import pandas as pd
 
-from jamflow.core.state_file import (
-    atomic_write,
-    atomic_write_all,
-)
+from jamflow.core.state_file import atomic_write, atomic_write_all, hdf5_writer
 
 
 def write_csv(path, table: pd.DataFrame, meta: dict) -> Path:
@@ -57,19 +53,18 @@ def _spectra_writer(spectra: dict, meta: dict, table: pd.DataFrame | None):
     """The writer of a spectra file: /spectra/<key> eigenvalue arrays (ascending,
     eigenvalues of N) with root attrs ``meta``; each dataset gets the table row's p,
     delta_z, omega_min2 as attrs when ``table`` (indexed by the same keys) is given."""
-    def write(tmp):
-        with h5py.File(tmp, "w") as h5:
-            h5.attrs["format"] = "jamflow-spectra/1"
-            for key, value in meta.items():
-                h5.attrs[key] = value
-            grp = h5.create_group("spectra")
-            for key, lam in spectra.items():
-                ds = grp.create_dataset(str(key), data=np.asarray(lam, dtype=np.float64))
-                if table is not None and key in table.index:
-                    for col in ("p", "delta_z", "omega_min2", "singular"):
-                        if col in table.columns:
-                            ds.attrs[col] = table.loc[key, col]
-    return write
+    def fill(h5):
+        h5.attrs["format"] = "jamflow-spectra/1"
+        for key, value in meta.items():
+            h5.attrs[key] = value
+        grp = h5.create_group("spectra")
+        for key, lam in spectra.items():
+            ds = grp.create_dataset(str(key), data=np.asarray(lam, dtype=np.float64))
+            if table is not None and key in table.index:
+                for col in ("p", "delta_z", "omega_min2", "singular"):
+                    if col in table.columns:
+                        ds.attrs[col] = table.loc[key, col]
+    return hdf5_writer(fill)
 
 
 def write_outputs(out, spectra_out, table: pd.DataFrame, spectra: dict, meta: dict, key_col: str) -> None:

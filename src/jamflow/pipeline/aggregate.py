@@ -37,16 +37,15 @@ def provenance_meta(cfg: dict) -> dict:
 
 def write_failed_run(path, error: str, header: dict) -> None:
     """Marker for a run that raised an expected error (the outcome JSON says why)."""
-    from jamflow.core.state_file import atomic_write
+    from jamflow.core.state_file import atomic_write, hdf5_writer
 
-    def write(tmp):
-        with h5py.File(tmp, "w") as h5:
-            h5.attrs["format"] = FAILED_FORMAT
-            h5.attrs["error"] = error
-            for key, value in header.items():
-                h5.attrs[key] = value
+    def fill(h5):
+        h5.attrs["format"] = FAILED_FORMAT
+        h5.attrs["error"] = error
+        for key, value in header.items():
+            h5.attrs[key] = value
 
-    atomic_write(path, write)
+    atomic_write(path, hdf5_writer(fill))
 
 
 NUMERICS = ("max_overlap", "kkt_max_fw", "kkt_backward")
