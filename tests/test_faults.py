@@ -22,27 +22,17 @@ def _start_long_run(out):
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
-def test_sigterm_run_leaves_no_file_and_no_traceback(tmp_path):
-    out = tmp_path / "terminated.h5"
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGINT])
+def test_stopped_run_leaves_no_file_and_no_traceback(tmp_path, stop):
+    """A scheduler's SIGTERM and a user's Ctrl-C alike: exit 128 + signal, no traceback
+    (KeyboardInterrupt's among them), nothing written."""
+    out = tmp_path / "stopped.h5"
     proc = _start_long_run(out)
     time.sleep(4.0)
-    assert proc.poll() is None, "the run finished before it could be terminated"
-    proc.send_signal(signal.SIGTERM)
+    assert proc.poll() is None, "the run finished before it could be stopped"
+    proc.send_signal(stop)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 128 + signal.SIGTERM
-    assert "Traceback" not in err
-    assert list(tmp_path.iterdir()) == []
-
-
-def test_sigint_run_leaves_no_file_and_no_traceback(tmp_path):
-    """Ctrl-C is handled like SIGTERM: exit 130, no KeyboardInterrupt traceback, nothing written."""
-    out = tmp_path / "interrupted.h5"
-    proc = _start_long_run(out)
-    time.sleep(4.0)
-    assert proc.poll() is None, "the run finished before it could be interrupted"
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 128 + signal.SIGINT
+    assert proc.returncode == 128 + stop
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert list(tmp_path.iterdir()) == []
 

@@ -7,11 +7,12 @@ from __future__ import annotations
 import importlib
 
 
-def lazy_exports(package: str, names: dict[str, str]):
-    """(__getattr__, __dir__, __all__) for ``package`` whose public ``names`` map
-    to the submodule (relative name) that defines each. A name may not be that of a
-    submodule (``from package import module`` would return the attribute instead)."""
-    clash = set(names) & set(names.values())
+def lazy_exports(package: str, modules: dict[str, list[str]]):
+    """(__getattr__, __dir__, __all__) for ``package`` whose submodules (relative names)
+    define the public names listed for each. A name may not be that of a submodule
+    (``from package import module`` would return the attribute instead)."""
+    names = {name: module for module, public in modules.items() for name in public}
+    clash = set(names) & set(modules)
     if clash:
         raise ValueError(f"{package}: public names shadow submodules: {sorted(clash)}")
 

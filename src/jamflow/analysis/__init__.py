@@ -5,20 +5,11 @@ Modules: prune, spectra, forces, fits, observables, flow_snapshots, table1."""
 from jamflow._exports import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    "prune_file": "prune",
-    "jammed_network": "prune",
-    "analyze_operator": "prune",
-    "default_m_grid": "prune",
-    "binned_dos": "spectra",
-    "delta_from_onsets": "spectra",
-    "jammed_force_statistics": "forces",
-    "flow_force_pdfs": "forces",
-    "PowerLawFit": "fits",
-    "power_law_fit": "fits",
-    "scaling_fits": "fits",
-    "state_summary": "observables",
-    "flow_analysis": "flow_snapshots",
-    "scaling": "table1",
-    "table1_frame": "table1",
-    "write_table1": "table1",
+    "prune": ["prune_file", "jammed_network", "analyze_operator", "default_m_grid"],
+    "spectra": ["binned_dos", "delta_from_onsets"],
+    "forces": ["jammed_force_statistics", "flow_force_pdfs"],
+    "fits": ["PowerLawFit", "power_law_fit", "scaling_fits"],
+    "observables": ["state_summary"],
+    "flow_snapshots": ["flow_analysis"],
+    "table1": ["scaling", "table1_frame", "write_table1"],
 })

@@ -5,11 +5,8 @@ Modules: measure, precision, report, cli."""
 from jamflow._exports import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    "event_cost_floor": "measure",
-    "scaling_point": "measure",
-    "saved_state_simulation": "measure",
-    "run": "precision",
-    "summarize": "precision",
-    "markdown": "report",
-    "add_bench_parser": "cli",
+    "measure": ["event_cost_floor", "scaling_point", "saved_state_simulation"],
+    "precision": ["run", "summarize"],
+    "report": ["markdown"],
+    "cli": ["add_bench_parser"],
 })

@@ -5,19 +5,10 @@ Modules: simulation, contact_forces, pair_selection, packing, protocols, setting
 from jamflow._exports import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    "Simulation": "simulation",
-    "StepInfo": "simulation",
-    "solve_contact_forces": "contact_forces",
-    "LCPResult": "contact_forces",
-    "select_pairs": "pair_selection",
-    "PairSelection": "pair_selection",
-    "isotropic_packing": "packing",
-    "validate_request": "packing",
-    "shear_to_jam": "protocols",
-    "sample_flow": "protocols",
-    "Progress": "protocols",
-    "check_flow_request": "protocols",
-    "EngineConfig": "settings",
-    "LCPTolerances": "settings",
-    "user_settings": "settings",
+    "simulation": ["Simulation", "StepInfo"],
+    "contact_forces": ["solve_contact_forces", "LCPResult"],
+    "pair_selection": ["select_pairs", "PairSelection"],
+    "packing": ["isotropic_packing", "validate_request"],
+    "protocols": ["shear_to_jam", "sample_flow", "Progress", "check_flow_request"],
+    "settings": ["EngineConfig", "LCPTolerances", "user_settings"],
 })

@@ -5,11 +5,7 @@ Modules: cholmod, factor, ordering."""
 from jamflow._exports import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    "SlotFactor": "cholmod",
-    "library": "cholmod",
-    "amd_order": "cholmod",
-    "SPDFactor": "factor",
-    "FactorCache": "factor",
-    "DENSE_LIMIT": "factor",
-    "ContactOrdering": "ordering",
+    "cholmod": ["SlotFactor", "library", "amd_order"],
+    "factor": ["SPDFactor", "FactorCache", "DENSE_LIMIT"],
+    "ordering": ["ContactOrdering"],
 })

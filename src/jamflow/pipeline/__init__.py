@@ -5,18 +5,11 @@ Modules: scenes, aggregate, figures, commands, runs, analyses, arguments."""
 from jamflow._exports import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    "load_scene": "scenes",
-    "stage_sources": "scenes",
-    "shear_jam_runs": "scenes",
-    "flow_runs": "scenes",
-    "outcomes_table": "aggregate",
-    "summary": "aggregate",
-    "draw": "figures",
-    "add_workflow_parser": "commands",
-    "shear_jam": "runs",
-    "flow": "runs",
-    "prune": "analyses",
-    "flow_analysis": "analyses",
-    "RUNS": "arguments",
-    "ANALYSES": "arguments",
+    "scenes": ["load_scene", "stage_sources", "shear_jam_runs", "flow_runs"],
+    "aggregate": ["outcomes_table", "summary"],
+    "figures": ["draw"],
+    "commands": ["add_workflow_parser"],
+    "runs": ["shear_jam", "flow"],
+    "analyses": ["prune", "flow_analysis"],
+    "arguments": ["RUNS", "ANALYSES"],
 })

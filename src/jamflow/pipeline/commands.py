@@ -197,18 +197,17 @@ def add_workflow_parser(sub) -> None:
     steps = p.add_subparsers(dest="step", required=True)
     s = steps.add_parser("warm", help="compile the numba kernels once")
     s.set_defaults(step_func=cmd_warm)
-    s = steps.add_parser("run", help="a shear-jam or flow run, recording an outcome JSON (failures too)")
-    s.add_argument("--outcome", required=True, help="outcome JSON written in any case")
-    s.set_defaults(step_func=cmd_run)
-    kinds = s.add_subparsers(dest="kind", required=True)
-    for name, (add, helptext) in RUNS.items():
-        add(kinds.add_parser(name, help=helptext))
-    s = steps.add_parser("if-ok", help="an analysis of a run's file unless the run's outcome is 'failed'")
-    s.add_argument("--outcome", required=True, help="outcome JSON of the run")
-    s.set_defaults(step_func=cmd_if_ok)
-    kinds = s.add_subparsers(dest="analysis", required=True)
-    for name, (add, helptext) in ANALYSES.items():
-        add(kinds.add_parser(name, help=helptext))
+    for step, func, commands, helptext, outcome in (
+            ("run", cmd_run, RUNS, "a shear-jam or flow run, recording an outcome JSON (failures too)",
+             "outcome JSON written in any case"),
+            ("if-ok", cmd_if_ok, ANALYSES, "an analysis of a run's file unless the run's outcome is 'failed'",
+             "outcome JSON of the run")):
+        s = steps.add_parser(step, help=helptext)
+        s.add_argument("--outcome", required=True, help=outcome)
+        s.set_defaults(step_func=func)
+        kinds = s.add_subparsers(dest="command_name", required=True)
+        for name, (add, command_help) in commands.items():
+            add(kinds.add_parser(name, help=command_help))
     s = steps.add_parser("write-json", help="write a JSON document (the scene's config.json)")
     s.add_argument("--out", required=True)
     s.add_argument("--json", required=True, help="the JSON text")
