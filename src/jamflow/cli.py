@@ -40,6 +40,19 @@ def _report(args) -> int:
     return 0
 
 
+def _cmd_plan(args) -> int:
+    from jamflow.core.provenance import CODE_ROOT
+    from jamflow.pipeline.plan import load_costs, plan, summary_line
+    from jamflow.pipeline.scenes import load_scene
+
+    root = Path(args.root) if args.root else CODE_ROOT
+    cfg = load_scene({"scene": args.scene}, root)
+    table = plan(cfg, load_costs(args.costs or root / "config" / "costs.yaml"))
+    print(f"scene {args.scene}: {summary_line(table, cfg)}")
+    print(table.to_markdown(index=False, floatfmt=".3g"))
+    return 0
+
+
 def _system(text: str) -> tuple[int, int, float]:
     """'D,N,phi' -> (D, N, phi)."""
     try:
@@ -104,6 +117,11 @@ def build_parser() -> argparse.ArgumentParser:
         add(p)
         p.set_defaults(func=_report)
     _add_precision_parser(sub)
+    p = sub.add_parser("plan", help="jobs, CPU hours and memory of a scene, per stage, from the measured costs")
+    p.add_argument("--scene", required=True, help="a scene of config/scenes (smoke, default, paper, ...)")
+    p.add_argument("--costs", help="measured costs (default: config/costs.yaml of the checkout)")
+    p.add_argument("--root", help="the checkout holding config/ (default: this package's)")
+    p.set_defaults(func=_cmd_plan)
     add_workflow_parser(sub)
     add_bench_parser(sub)
     return parser

@@ -1,0 +1,36 @@
+# Measured cost of the engine and the analyses, read by `jamflow plan` (jamflow.pipeline.plan).
+# Each run point: events per unit strain and CPU ms per event at (dim, n, phi), with where it was
+# measured (docs/measurements.md has the runs). The VM's speed varies by up to 2x between hours:
+# the ms per event are those of the hour named.
+runs:
+  - {dim: 2, n: 32, phi: 0.80, events_per_strain: 191, ms_per_event: 8.5,
+     source: "default scene, 160 shear-jam runs, wall s / events, both cores busy (2026-12-16, 3ec45e0)"}
+  - {dim: 3, n: 32, phi: 0.61, events_per_strain: 633, ms_per_event: 5.0,
+     source: "default scene, 48 shear-jam runs, both cores busy (2026-12-16, 3ec45e0)"}
+  - {dim: 2, n: 256, phi: 0.80, events_per_strain: 1450, ms_per_event: 1.71,
+     source: "benchmarks/engine.py, quiet hour (2026-12-16, ninth session, engine v2)"}
+  - {dim: 2, n: 256, phi: 0.828, events_per_strain: 6700, ms_per_event: 4.3,
+     source: "default scene, 9 flow runs at phi 0.825-0.831, both cores busy (2026-12-16, 3ec45e0)"}
+  - {dim: 2, n: 1000, phi: 0.80, events_per_strain: 9850, ms_per_event: 2.25,
+     source: "benchmarks/engine.py, quiet hour (ninth session)"}
+  - {dim: 3, n: 256, phi: 0.62, events_per_strain: 9100, ms_per_event: 1.93,
+     source: "benchmarks/engine.py, quiet hour (ninth session)"}
+  - {dim: 3, n: 1000, phi: 0.62, events_per_strain: 50700, ms_per_event: 7.2,
+     source: "whole flow from the isotropic start to strain 0.8: 40,564 events, 292 CPU s (ninth session)"}
+  - {dim: 3, n: 1000, phi: 0.644, events_per_strain: 597000, ms_per_event: 9.5,
+     source: "600 events of a state at strain 0.03 from the isotropic start, quiet hour (ninth session)"}
+# Growth with N where a (dim, n) is not measured: events per strain ~ N^events_exponent,
+# ms per event ~ N^ms_exponent (benchmarks' scaling part, sixth session: 1.12 / 0.21 in 2D at
+# phi 0.80, 1.04 / 0.84 in 3D at phi 0.62).
+scaling:
+  2: {events_exponent: 1.12, ms_exponent: 0.21}
+  3: {events_exponent: 1.04, ms_exponent: 0.84}
+# Seconds of the analyses beyond the ~3 s start of a process, at the N measured: prune_s per state
+# (every m of its grid), spectra_s per full spectrum of N (one per delta z of a state, one per flow
+# snapshot), snapshot_s per flow snapshot (lowest mode only).
+analyses:
+  - {n: 32, prune_s: 0.05, spectra_s: 0.004, snapshot_s: 0.002,
+     source: "default scene CSV 'seconds': 0.05 s per state over 16 m, 0.02 s per 5 spectra (3ec45e0)"}
+  - {n: 1000, prune_s: 5.0, spectra_s: 10.0, snapshot_s: 0.1,
+     source: "third session: ~0.1 s per m, ~5 s per state, ~10 s per dense spectrum at Nc ~ 3000"}
+process_start_s: 3.0
