@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 SCENE  ?= default
 CORES  ?= 2
 
-.PHONY: reproduce test venv clean-venv lock
+.PHONY: reproduce test test-slurm venv clean-venv lock
 
 venv: $(STAMP)
 
@@ -25,6 +25,11 @@ reproduce: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks tools
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/python -m pytest
+
+# opt-in, as root: a single-node SLURM on this machine, then the SLURM profile against it
+test-slurm: $(STAMP)
+	tools/slurm-local.sh start
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/python -m pytest --run-slurm tests/test_slurm.py
 
 lock:
 	uv pip compile --python-version 3.11 --generate-hashes requirements.in -o environment.lock

@@ -1,0 +1,64 @@
+"""The SLURM profile against a real SLURM (opt-in: `tools/slurm-local.sh start`, then
+`pytest --run-slurm tests/test_slurm.py`, or `make test-slurm`): the smoke scene submitted
+through sbatch gives the local run's outputs (state files bitwise, tables equal), and a run
+whose jobs are cancelled with scancel mid-way is finished by the rerun."""
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from test_workflow import ROOT, _copy_repo, _snakemake
+
+SLURM_FLAGS = ("--profile", "profiles/slurm", "--slurm-status-command", "squeue",
+               "--slurm-init-seconds-before-status-checks", "5")
+"""No accounting database on the local SLURM: the plugin queries job states with squeue."""
+
+pytestmark = pytest.mark.slurm
+
+
+def _repo(dest: Path) -> Path:
+    repo = _copy_repo(dest)
+    (repo / ".venv").symlink_to(Path(sys.executable).parents[1], target_is_directory=True)
+    return repo
+
+
+def _compare(a: Path, b: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(ROOT / "tools" / "compare_results.py"), str(a), str(b)],
+                          capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def local_smoke(tmp_path_factory):
+    if shutil.which("sinfo") is None or subprocess.run(["sinfo"], capture_output=True).returncode:
+        pytest.fail("no SLURM: start one with tools/slurm-local.sh start")
+    repo = _repo(tmp_path_factory.mktemp("local"))
+    _snakemake(repo, "--config", "scene=smoke")
+    return repo / "results" / "smoke"
+
+
+def test_smoke_scene_through_sbatch_equals_the_local_run(tmp_path, local_smoke):
+    repo = _repo(tmp_path / "slurm")
+    proc = _snakemake(repo, *SLURM_FLAGS, "--config", "scene=smoke", python=repo / ".venv" / "bin" / "python")
+    assert "has been submitted with SLURM jobid" in proc.stdout + proc.stderr
+    compared = _compare(local_smoke, repo / "results" / "smoke")
+    assert compared.returncode == 0, compared.stdout
+
+
+def test_jobs_cancelled_mid_run_are_finished_by_the_rerun(tmp_path, local_smoke):
+    repo = _repo(tmp_path / "cancelled")
+    python = repo / ".venv" / "bin" / "python"
+    command = [str(python), "-m", "snakemake", "--cores", "2", *SLURM_FLAGS, "--config", "scene=smoke"]
+    proc = subprocess.Popen(command, cwd=repo, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    runs = repo / "results" / "smoke" / "runs" / "jam"
+    deadline = time.time() + 300
+    while time.time() < deadline and not list(runs.rglob("*.h5")):
+        time.sleep(1)  # until the first runs have finished, so that some remain to cancel
+    subprocess.run(["scancel", "--user", "root"], check=True)
+    proc.wait(timeout=300)
+    assert not (repo / "results" / "smoke" / "summary.json").exists(), "nothing was left to cancel"
+    _snakemake(repo, *SLURM_FLAGS, "--config", "scene=smoke", python=python)
+    compared = _compare(local_smoke, repo / "results" / "smoke")
+    assert compared.returncode == 0, compared.stdout
