@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ast
 import copy
+import functools
 import math
 from pathlib import Path
 
@@ -57,7 +58,8 @@ def _module_name(rel: str) -> str:
     return ".".join(["jamflow"] + (parts[:-1] if parts[-1] == "__init__" else parts))
 
 
-def package_imports(rel: str, src_dir: Path) -> set[str]:
+@functools.lru_cache(maxsize=None)  # the workflow asks for every stage's closure: parse each file once
+def package_imports(rel: str, src_dir: Path) -> frozenset[str]:
     """Paths of the package modules that the module at ``rel`` imports anywhere in it
     (absolute or relative, ``from pkg import module`` included), with the ``__init__.py``
     of every package on the way."""
@@ -81,7 +83,7 @@ def package_imports(rel: str, src_dir: Path) -> set[str]:
             path = _module_file(".".join(parts[:k]), src_dir)
             if path:
                 found.add(path)
-    return found
+    return frozenset(found)
 
 
 def import_closure(names, src_dir) -> list[str]:
