@@ -86,3 +86,37 @@ def test_a_closed_pipe_ends_quietly(jammed_file):
     proc.wait(timeout=60)
     assert "Traceback" not in err and "BrokenPipe" not in err and "Exception ignored" not in err, err
     assert proc.returncode == 141
+
+
+def test_workflow_steps_refuse_bad_inputs_and_outputs_in_one_line(jammed_file, tmp_path, capsys):
+    """Found by an outside probe: each used to end in a traceback, overwrite an input, or leave
+    an output behind."""
+    import os
+
+    path, _ = jammed_file
+    (tmp_path / "list.json").write_text("[1]")
+    (tmp_path / "empty.json").write_text("{}")
+    (tmp_path / "deep.json").write_text("[" * 20000 + "]" * 20000)
+    os.mkfifo(tmp_path / "fifo")
+    out = tmp_path / "p.csv"
+    cases = [
+        ["workflow", "if-ok", "--outcome", str(tmp_path / "list.json"), "prune", str(path), "--out", str(out)],
+        ["workflow", "if-ok", "--outcome", str(tmp_path / "fifo"), "prune", str(path), "--out", str(out)],
+        ["workflow", "if-ok", "--outcome", str(tmp_path / "deep.json"), "prune", str(path), "--out", str(out)],
+        ["workflow", "if-ok", "--outcome", str(out), "prune", str(path), "--out", str(out)],
+        ["workflow", "outcomes", "--config", str(tmp_path / "empty.json"), "--out", str(out)],
+        ["workflow", "spectra-m", str(path), "--delta-z", "1e308"],
+        ["workflow", "write-json", "--out", str(tmp_path / "w.json"), "--json", "[" * 20000 + "]" * 20000],
+        ["workflow", "run", "--outcome", str(tmp_path / "o.h5"), "shear-jam", "--dim", "2", "--n", "16", "--phi",
+         "0.82", "--seed", "1", "--max-strain", "0.1", "--out", str(tmp_path / "o.h5")],
+        ["shear-jam", "--dim", "2", "--n", "16", "--phi", "1e-10", "--seed", "1", "--out", str(tmp_path / "x.h5")],
+        ["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.8", "--seed", "1", "--max-strain-step", "1e-320",
+         "--out", str(tmp_path / "x.h5")],
+        ["flow-analysis", str(path), "--out", str(out), "--spectra-every", "-1"],
+        ["precision", "--system", "2,16,0.82", "--seeds", str(2**63), "--out", str(out), "--md", str(out)],
+    ]
+    for argv in cases:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("jamflow: error:"), (argv, err)
+    assert not out.exists() and not (tmp_path / "o.h5").exists() and not (tmp_path / "x.h5").exists()

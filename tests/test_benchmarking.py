@@ -139,7 +139,7 @@ def test_scaling_cli_writes_every_file_atomically(tmp_path):
         row = {"dim": 2, "n": n, "phi": 0.8, "warmup": 0.01, "warmup_cut": False, "strain": 0.01, "events": 10 * n,
                "events_per_strain": 1e3 * n, "ms_per_event_cpu": 0.01 * n, "s_per_strain": 1e-2 * n * n,
                "solve_share": 0.9, "window_cut": False}
-        points.append(str(write_csv(tmp_path / f"D2_N{n}.csv", pd.DataFrame([row]), {})))
+        points.append(str(write_csv(tmp_path / f"D2_N{n}.csv", pd.DataFrame([row]), {"table": "scaling point"})))
     stem = tmp_path / "out" / "scaling"
     from jamflow.cli import main
 
@@ -147,6 +147,9 @@ def test_scaling_cli_writes_every_file_atomically(tmp_path):
                "--out", str(stem)])
     assert rc == 0
     names = sorted(p.name for p in stem.parent.iterdir())
+    # a table of another kind (or any CSV) is refused in one line, before anything is drawn
+    other = write_csv(tmp_path / "other.csv", pd.DataFrame({"a": [1]}), {})
+    assert main(["bench", "report", "accuracy", "--in", str(other), "--out", str(tmp_path / "r")]) == 2
     assert names == ["scaling.csv", "scaling.exponents.csv", "scaling.md", "scaling.pdf", "scaling.png"]
     expo = pd.read_csv(stem.parent / "scaling.exponents.csv", comment="#").set_index("metric")
     assert expo.loc["s_per_strain", "exponent"] == pytest.approx(2.0)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from jamflow.bench.cli import add_bench_parser
 from jamflow.core.errors import EXPECTED_ERRORS
-from jamflow.pipeline.arguments import ANALYSES, RUNS, int_list
+from jamflow.pipeline.arguments import ANALYSES, RUNS, seed_list_arg
 from jamflow.pipeline.commands import add_workflow_parser
 
 
@@ -66,22 +66,22 @@ def _cmd_precision(args) -> int:
     import json
 
     from jamflow.bench.precision import markdown, run, summarize
-    from jamflow.core.state_file import atomic_write
-    from jamflow.core.table_files import write_csv
+    from jamflow.core.state_file import atomic_write_all, check_outputs
+    from jamflow.core.table_files import csv_writer
     from jamflow.engine.packing import validate_request
 
     seeds = args.seeds
     if not seeds:
         raise ValueError("--seeds: give at least one seed")
+    check_outputs([args.out, args.md])  # before the work
     for dim, n, phi in args.system:
         validate_request(dim, n, phi)
     table = run(args.system, seeds)
     summary = summarize(table)
     meta = {"what": "float64 (sparse, dense) vs longdouble QR reference for p and omega_min^2 of N = T^t T",
             "systems": json.dumps(args.system), "seeds": json.dumps(seeds), "summary": json.dumps(summary)}
-    write_csv(args.out, table, meta)
     text = markdown(table, summary)
-    atomic_write(args.md, lambda tmp: Path(tmp).write_text(text))
+    atomic_write_all([(args.out, csv_writer(table, meta)), (args.md, lambda tmp: Path(tmp).write_text(text))])
     print(f"{args.out}: {len(table)} networks; float64 p within {summary['rel_tol']:g} up to cond "
           f"{summary['cond_at_tol']:.3g}")
     return 0
@@ -91,7 +91,7 @@ def _add_precision_parser(sub) -> None:
     p = sub.add_parser("precision", help="numerical stress test: float64 vs longdouble p, omega_min near jamming")
     p.add_argument("--system", type=_system, action="append", required=True,
                    help="D,N,phi of a shear-jammed system (repeatable), e.g. 2,32,0.82")
-    p.add_argument("--seeds", type=int_list, required=True, help="comma-separated seeds of every system")
+    p.add_argument("--seeds", type=seed_list_arg, required=True, help="comma-separated seeds of every system")
     p.add_argument("--out", required=True, help="CSV table, one row per network")
     p.add_argument("--md", required=True, help="markdown summary")
     p.set_defaults(func=_cmd_precision)
@@ -160,6 +160,8 @@ def _quiet_stdout() -> None:
 
 
 def main(argv=None) -> int:
+    if sys.stdout is None:  # started with stdout closed (`jamflow inspect F >&-`): reports go nowhere
+        sys.stdout = open(os.devnull, "w")
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

@@ -91,12 +91,33 @@ class JammedNetwork:
     mu_star: float
 
 
+SELF_STRESS_RTOL = 1e-6
+"""A jammed state's forces f0~ must have unit norm and balance, |T f0~| <= this x |f0~| (the
+engine's are balanced to ~1e-14; a relaxed soft packing to its relaxation tolerance)."""
+
+
+def _check_self_stress(net, f0: np.ndarray) -> None:
+    """ValueError (one line) unless f0 (on the non-rattler contacts of net) is a unit-norm
+    self-stress: pruning anything else measures nothing."""
+    norm = float(np.linalg.norm(f0))
+    if not abs(norm - 1.0) <= SELF_STRESS_RTOL:
+        raise ValueError(f"the jammed state's forces have norm {norm:.6g}, not 1 (f0~ is a unit-norm self-stress)")
+    balance = float(np.linalg.norm(net.T() @ f0)) if f0.size else 0.0
+    if balance > SELF_STRESS_RTOL * norm:
+        raise ValueError(f"the jammed state's forces are not a self-stress: |T f0| / |f0| = {balance / norm:.3g}")
+
+
 def jammed_network(state: State) -> JammedNetwork:
     """Remove rattlers of the jammed state and sort its contacts by f0~ (stable sort,
-    ties broken by contact index)."""
+    ties broken by contact index). ValueError for a state that did not jam and when f0~ is
+    not a unit-norm self-stress."""
+    if state.attrs.get("jammed", True) is False:
+        raise ValueError(f"not a shear-jammed state (outcome {state.attrs.get('outcome', 'unjammed')}): "
+                         "its forces are not a self-stress, nothing to prune")
     alive, keep = remove_rattlers(state.pairs, state.n, state.dim)
     net = build_network(state.positions, state.pairs[keep], state.box)
     f0 = np.asarray(state.forces, dtype=np.float64)[keep]
+    _check_self_stress(net, f0)
     order = np.argsort(f0, kind="stable")
     T = net.T().tocsc()[:, order]
     st = stress(net, f0) if net.n_contacts else None
@@ -259,9 +280,6 @@ def prune_state(state: State, m_grid=None, spectra_m=None, spectra: dict | None 
     largest removed f0~ component), n_underconstrained (non-rattlers of the jammed
     state left with < D+1 contacts), lam_max_bound, cond, eig_iterations, seconds.
     """
-    if state.attrs.get("jammed", True) is False:
-        raise ValueError(f"not a shear-jammed state (outcome {state.attrs.get('outcome', 'unjammed')}): "
-                         "its forces are not a self-stress, nothing to prune")
     jn = jammed_network(state)
     nc = jn.f0.size
     if nc == 0:

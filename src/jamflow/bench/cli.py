@@ -93,8 +93,8 @@ def cmd_accuracy(args, cfg, meta) -> int:
     runs = pd.concat([bm.accuracy_runs(acc["flow"], acc["sweeps"], "flow", acc["repeats"], _log),
                       bm.accuracy_runs(acc["jam"], acc["sweeps"], "jam", acc["repeats"], _log)], ignore_index=True)
     summary = bm.accuracy_summary(runs)
-    _write(_csv(args.out, ".runs"), runs, meta)
-    _write(_csv(args.out), summary, meta)
+    _write(_csv(args.out, ".runs"), runs, meta | {"table": "accuracy runs"})
+    _write(_csv(args.out), summary, meta | {"table": "accuracy"})
     print(summary.to_string())
     return 0
 
@@ -111,7 +111,7 @@ def cmd_solver(args, cfg, meta) -> int:
             rows.append(bm.solver_comparison(case["dim"], case["n"], case["phi"], seed, case["warmup"],
                                              case["strain"], sv["repeats"]))
             _log(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in rows[-1].items()))
-    _write(_csv(args.out), pd.DataFrame(rows), meta)
+    _write(_csv(args.out), pd.DataFrame(rows), meta | {"table": "solver"})
     return 0
 
 
@@ -130,7 +130,7 @@ def _jammed_samples(paths) -> dict:
 def cmd_statistics(args, cfg, meta) -> int:
     """CI widths against subsample size: <stem>.csv, <stem>.extrapolation.csv, <stem>.subsets.csv."""
     from jamflow.bench import measure as bm
-    from jamflow.core.table_files import read_json as load_scene_json
+    from jamflow.core.table_files import read_scene_json as load_scene_json
     from jamflow.core.table_files import read_table
 
     st = cfg["statistics"]
@@ -150,9 +150,9 @@ def cmd_statistics(args, cfg, meta) -> int:
     extra = bm.precision_extrapolation(widths, st["targets"], st["n_ref"])
     meta = meta | {"scene": scene["scene"], "scene_config_hash": config_hash(scene),
                    "n_boot": scene["fits"]["n_boot"], "units": json.dumps(units)}
-    _write(_csv(args.out, ".subsets"), fits, meta)
-    _write(_csv(args.out, ".extrapolation"), extra, meta)
-    _write(_csv(args.out), widths, meta)
+    _write(_csv(args.out, ".subsets"), fits, meta | {"table": "statistics subsets"})
+    _write(_csv(args.out, ".extrapolation"), extra, meta | {"table": "statistics extrapolation"})
+    _write(_csv(args.out), widths, meta | {"table": "statistics"})
     print(widths.to_string())
     print(extra.to_string())
     return 0
@@ -168,12 +168,17 @@ def cmd_scaling_point(args, cfg, meta) -> int:
     row = bm.scaling_point(args.dim, args.n, phi, sc["seed"], sc["warmup"], sc["strain"], sc["min_events"],
                            sc["windows"], sc.get("max_seconds", float("inf")),
                            sc.get("warmup_max_seconds", float("inf")))
-    _write(args.out, pd.DataFrame([row]), meta)
+    _write(args.out, pd.DataFrame([row]), meta | {"table": "scaling point"})
     print(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()))
     return 0
 
 
 # ----------------------------------------------------------------------------- reporting
+
+REPORT_INPUTS = {"accuracy": ("accuracy",), "solver": ("solver",),
+                 "statistics": ("statistics", "statistics extrapolation"), "scaling": ("scaling point",)}
+"""The tables (their ``table`` header line) each report part draws, in --in order."""
+
 
 def cmd_report(args, cfg, meta) -> int:
     """<stem>.md, .pdf, .png of a part from its tables (scaling also gathers its points:
@@ -183,6 +188,11 @@ def cmd_report(args, cfg, meta) -> int:
     from jamflow.core.table_files import read_csv_meta
 
     tables = [read_csv_meta(p) for p in args.inputs]
+    expected = REPORT_INPUTS[args.part]
+    kinds = [m.get("table") for _, m in tables]
+    if (kinds != list(expected)) if args.part != "scaling" else (not kinds or set(kinds) != set(expected)):
+        raise ValueError(f"bench report {args.part}: needs the tables {', '.join(expected)} written by the "
+                         f"measuring step, got {', '.join(str(k) for k in kinds) or 'none'}")
     measured = tables[0][1] if tables else meta
     stem = Path(args.out)
     if args.part == "accuracy":
@@ -205,6 +215,12 @@ def cmd_report(args, cfg, meta) -> int:
 
 def cmd_index(args, cfg, meta) -> int:
     from jamflow.bench.report import index
+    from jamflow.core.state_file import check_outputs
+
+    missing = [p for p in args.md if not Path(p).is_file()]
+    if missing:
+        raise ValueError(f"bench index: {missing[0]} is not a file")
+    check_outputs([args.out], args.md)
 
     index(args.md, meta["benchmarks_config"], args.out)
     return 0
@@ -256,4 +272,11 @@ def run_step(args) -> int:
     if args.step == "scaling-point" and not any(p["dim"] == args.dim and p["n"] == args.n
                                                 for p in scaling_points(cfg)):
         raise wfc.ConfigError(f"{path}: D = {args.dim}, N = {args.n} is not in scaling/ensembles")
+    from jamflow.core.state_file import check_outputs
+
+    outputs = {"accuracy": (".runs", ""), "solver": ("",), "statistics": (".subsets", ".extrapolation", "")}
+    if args.step in outputs:
+        check_outputs([_csv(args.out, suffix) for suffix in outputs[args.step]])
+    elif args.step in ("scaling-point", "index"):
+        check_outputs([args.out])
     return args.step_func(args, cfg, run_provenance(cfg, path))

@@ -139,10 +139,10 @@ def atomic_write_all(items) -> list[Path]:
     are removed again. Returns the paths."""
     paths = [Path(path) for path, _ in items]
     check_outputs(paths)
-    temporaries, placed = [], []
+    temporaries, placed, created = [], [], []
     try:
         for path, (_, write) in zip(paths, items):
-            path.parent.mkdir(parents=True, exist_ok=True)
+            created += _make_parents(path.parent)
             _remove_orphans(path)
             fd, tmp = tempfile.mkstemp(prefix=f"{_temporary_prefix(path)}{os.getpid()}.", suffix=".tmp",
                                        dir=path.parent)
@@ -162,8 +162,25 @@ def atomic_write_all(items) -> list[Path]:
                 os.unlink(tmp)
         for path in placed:
             path.unlink(missing_ok=True)
+        for folder in reversed(created):  # the directories this write made, if they stayed empty
+            try:
+                folder.rmdir()
+            except OSError:
+                pass
         raise
     return paths
+
+
+def _make_parents(folder: Path) -> list[Path]:
+    """Create ``folder`` and its missing ancestors; the ones created, outermost first."""
+    missing = []
+    while not folder.exists():
+        missing.append(folder)
+        folder = folder.parent
+    missing.reverse()
+    for path in missing:
+        path.mkdir(exist_ok=True)
+    return missing
 
 
 def _temporary_prefix(path: Path) -> str:
@@ -299,7 +316,9 @@ def _read_group(path, group: h5py.Group, header: dict) -> State:
     _check_overlaps(path, group.name, positions.astype(np.float64), radii.astype(np.float64), box, pairs, header)
     _check_phi(path, group.name, radii.astype(np.float64), box, header["phi"])
     attrs = {k: _decode(v) for k, v in group.attrs.items() if k not in ("strain", "le_offset")}
-    _check_forces(path, group.name, np.asarray(forces, dtype=np.float64), bool(attrs.get("jammed", False)))
+    if not isinstance(attrs.get("jammed", False), bool):
+        raise _fail(path, f"{group.name} attribute jammed = {attrs['jammed']!r} is not a boolean")
+    _check_forces(path, group.name, np.asarray(forces, dtype=np.float64), attrs.get("jammed", False))
     return State(positions=positions, radii=radii, box=box, pairs=pairs, forces=forces, attrs=attrs)
 
 

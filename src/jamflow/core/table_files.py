@@ -20,10 +20,10 @@ from jamflow.core.state_file import atomic_write, atomic_write_all, hdf5_writer
 
 def write_csv(path, table: pd.DataFrame, meta: dict) -> Path:
     """Atomically write ``table`` as CSV preceded by ``# key: value`` lines."""
-    return atomic_write(path, _csv_writer(table, meta))
+    return atomic_write(path, csv_writer(table, meta))
 
 
-def _csv_writer(table: pd.DataFrame, meta: dict):
+def csv_writer(table: pd.DataFrame, meta: dict):
     def write(tmp):
         with open(tmp, "w") as fh:
             for key, value in meta.items():
@@ -70,15 +70,39 @@ def _spectra_writer(spectra: dict, meta: dict, table: pd.DataFrame | None):
 def write_outputs(out, spectra_out, table: pd.DataFrame, spectra: dict, meta: dict, key_col: str) -> None:
     """The CSV table, and the spectra file when ``spectra_out`` is given (keyed by
     ``key_col``): both appear, or neither (atomic_write_all)."""
-    items = [(out, _csv_writer(table, meta))]
+    items = [(out, csv_writer(table, meta))]
     if spectra_out:
         items.append((spectra_out, _spectra_writer(spectra, meta, table.set_index(key_col))))
     atomic_write_all(items)
 
 
-def read_json(path) -> dict:
-    """The object stored in a JSON file."""
-    return json.loads(Path(path).read_text())
+def read_json(path, kind=dict):
+    """The object (of type ``kind``) stored in the JSON file ``path``; ValueError (one line)
+    for a path that is not a regular file, text that is not JSON or nests too deep, or an
+    object of another type."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"{path}: not a regular file" if path.exists() else f"{path}: no such file")
+    try:
+        data = json.loads(path.read_text())
+    except (ValueError, RecursionError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not a JSON file ({type(exc).__name__})") from None
+    if not isinstance(data, kind):
+        raise ValueError(f"{path}: expected a JSON {kind.__name__}, found {type(data).__name__}")
+    return data
+
+
+SCENE_KEYS = ("scene", "shear_jam", "flow", "prune", "spectra", "fits")
+"""Top-level keys of a validated scene (results/<scene>/config.json)."""
+
+
+def read_scene_json(path) -> dict:
+    """A scene's config.json, as written by the workflow; ValueError (one line) otherwise."""
+    cfg = read_json(path)
+    missing = [key for key in SCENE_KEYS if key not in cfg]
+    if missing:
+        raise ValueError(f"{path}: not a scene's config.json (no {', '.join(missing)})")
+    return cfg
 
 
 def write_text(path, text: str) -> Path:
@@ -88,9 +112,15 @@ def write_text(path, text: str) -> Path:
     return atomic_write(path, lambda tmp: Path(tmp).write_text(text))
 
 
+def json_writer(data):
+    """The ``write(tmp)`` of an atomic JSON write (NaN written as null, keys sorted)."""
+    text = json.dumps(_clean(data), indent=2, sort_keys=True)
+    return lambda tmp: Path(tmp).write_text(text)
+
+
 def write_json(path, data) -> Path:
     """Atomic JSON write (NaN written as null)."""
-    return write_text(path, json.dumps(_clean(data), indent=2, sort_keys=True))
+    return atomic_write(path, json_writer(data))
 
 
 def _clean(obj):

@@ -43,6 +43,11 @@ neighbour list and the contact operator outgrow a workstation, and a typo such a
 N = 1e9 would allocate until killed."""
 
 
+PHI_MIN = 1e-3
+"""Smallest packing fraction accepted: a box of N particles at phi grows as (N / phi)^(1/D), and
+its cell list with it (phi = 1e-10 ran out of memory)."""
+
+
 def validate_request(dim: int, n: int, phi: float) -> None:
     """One clear error for impossible parameters (before anything is allocated)."""
     if dim not in (2, 3):
@@ -51,8 +56,8 @@ def validate_request(dim: int, n: int, phi: float) -> None:
         raise PackingError(f"N must be even and >= 2 (half small, half large), got {n}")
     if n > MAX_PARTICLES:
         raise PackingError(f"N = {n} is above the {MAX_PARTICLES} particles a run accepts")
-    if not (0.0 < phi < 1.0):
-        raise PackingError(f"phi must lie in (0, 1), got {phi}")
+    if not (PHI_MIN <= phi < 1.0):
+        raise PackingError(f"phi must lie in [{PHI_MIN}, 1), got {phi}")
 
 
 @nb.njit(cache=True)

@@ -6,6 +6,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 
+MIN_STEP = 1e-9
+"""Smallest step cap accepted (max_strain_step [strain], max_displacement [d]): below it a
+run of unit strain takes more than 1e9 steps."""
+
 
 def _user(help_text: str, unit: str) -> dict:
     """Field metadata of a setting the user may change (a CLI flag, a scene key)."""
@@ -85,6 +89,10 @@ class EngineConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"engine setting {name} must be a positive number, got {value!r}")
+        for name in ("max_strain_step", "max_displacement"):
+            if getattr(self, name) < MIN_STEP:
+                raise ValueError(f"engine setting {name} = {getattr(self, name)!r} is below {MIN_STEP:g}: "
+                                 f"a run would take forever")
 
 
 def user_settings() -> list:

@@ -35,9 +35,10 @@ def provenance_meta(cfg: dict) -> dict:
     return {k: prov[k] for k in ("jamflow_version", "git_commit", "scene", "config_hash")}
 
 
-def write_failed_run(path, error: str, header: dict) -> None:
-    """Marker for a run that raised an expected error (the outcome JSON says why)."""
-    from jamflow.core.state_file import atomic_write, hdf5_writer
+def failed_run_writer(error: str, header: dict):
+    """The ``write(tmp)`` of the marker of a run that raised an expected error (the outcome
+    JSON says why)."""
+    from jamflow.core.state_file import hdf5_writer
 
     def fill(h5):
         h5.attrs["format"] = FAILED_FORMAT
@@ -45,7 +46,7 @@ def write_failed_run(path, error: str, header: dict) -> None:
         for key, value in header.items():
             h5.attrs[key] = value
 
-    atomic_write(path, hdf5_writer(fill))
+    return hdf5_writer(fill)
 
 
 NUMERICS = ("max_overlap", "kkt_max_fw", "kkt_backward")

@@ -52,6 +52,9 @@ def flow_analysis(file: str, out: str, spectra_out: str | None = None, spectra_e
     from jamflow.core.table_files import write_outputs
 
     check_outputs([out, spectra_out], [file])
+    if spectra_every < 0 or not 0 <= force_tol < 1:
+        raise ValueError(f"flow-analysis: need spectra_every >= 0 and force_tol in [0, 1), got {spectra_every} "
+                         f"and {force_tol!r}")
     params = {"spectra_every": spectra_every, "force_tol": force_tol}
     table, spectra = analyse(file, spectra_every, force_tol)
     write_outputs(out, spectra_out, table, spectra, provenance(inputs=file, params=params, commit=False), "sample")

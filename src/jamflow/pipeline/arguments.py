@@ -38,6 +38,19 @@ def seed_int(text: str) -> int:
     return value
 
 
+def seed_list_arg(text: str) -> list[int]:
+    """argparse type: comma-separated seeds, each in 0..SEED_MAX."""
+    return [seed_int(v) for v in text.split(",") if v.strip()]
+
+
+def delta_z_list(text: str) -> list[float]:
+    """argparse type: comma-separated delta z, each finite in (0, 6] (delta z <= z_c <= 2 D)."""
+    values = [finite_float(v) for v in text.split(",") if v.strip()]
+    if not values or not all(0 < v <= 6 for v in values):
+        raise argparse.ArgumentTypeError(f"expected delta z values in (0, 6], got {text!r}")
+    return values
+
+
 def int_list(text: str) -> list[int]:
     """argparse type: comma-separated integers ('' is the empty list)."""
     try:

@@ -11,7 +11,7 @@ import json
 import sys
 from pathlib import Path
 
-from jamflow.pipeline.arguments import ANALYSES, RUNS
+from jamflow.pipeline.arguments import ANALYSES, RUNS, delta_z_list
 
 
 def _expected_error(call, args) -> str | None:
@@ -51,15 +51,19 @@ def cmd_warm(args) -> int:
 
 def cmd_run(args) -> int:
     """A shear-jam or flow run whose expected failure becomes a failed-run marker and an outcome."""
-    from jamflow.core.table_files import write_json
-    from jamflow.pipeline.aggregate import run_record, write_failed_run
+    from jamflow.core.state_file import atomic_write_all, check_outputs
+    from jamflow.core.table_files import json_writer, write_json
+    from jamflow.pipeline.aggregate import failed_run_writer, run_record
 
+    check_outputs([args.out, args.outcome])  # both, before the run
     request = {"kind": args.kind, "dim": args.dim, "n": args.n, "phi": args.phi, "seed": args.seed}
     error = _expected_error(args.call, args)
-    if error is not None:
-        print(f"jamflow: run failed: {error}", file=sys.stderr)
-        write_failed_run(args.out, error, request)
-    write_json(args.outcome, run_record(args.out, args.kind, error, request))
+    if error is None:
+        write_json(args.outcome, run_record(args.out, args.kind, error, request))
+        return 0
+    atomic_write_all([(args.out, failed_run_writer(error, request)),
+                      (args.outcome, json_writer(run_record(args.out, args.kind, error, request)))])
+    print(f"jamflow: run failed: {error}", file=sys.stderr)
     return 0
 
 
@@ -68,8 +72,10 @@ def cmd_if_ok(args) -> int:
     expected error): then its outputs are written empty, with the reason in their header."""
     import pandas as pd
 
+    from jamflow.core.state_file import check_outputs
     from jamflow.core.table_files import read_json, write_csv, write_spectra
 
+    check_outputs([args.out, args.spectra_out], [args.outcome, args.file])
     outcome = read_json(args.outcome)
     if outcome.get("outcome") != "failed":
         error = _expected_error(args.call, args)
@@ -90,23 +96,18 @@ def cmd_write_json(args) -> int:
 
     try:
         data = json.loads(args.json)
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"write-json: not JSON ({exc})") from None
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise ValueError(f"write-json: not JSON ({type(exc).__name__})") from None
     write_json(args.out, data)
     return 0
 
 
 def cmd_outcomes(args) -> int:
-    from jamflow.core.table_files import read_json as load_config
-    from jamflow.core.table_files import write_csv
-    from jamflow.pipeline.aggregate import (
-        outcome_counts,
-        outcomes_table,
-        provenance_meta,
-    )
+    from jamflow.core.table_files import read_scene_json, write_csv
+    from jamflow.pipeline.aggregate import outcome_counts, outcomes_table, provenance_meta
 
     df = outcomes_table(args.runs)
-    meta = provenance_meta(load_config(args.config)) | {"counts": json.dumps(outcome_counts(df))}
+    meta = provenance_meta(read_scene_json(args.config)) | {"counts": json.dumps(outcome_counts(df))}
     write_csv(args.out, df, meta)
     print(meta["counts"])
     return 0
@@ -128,7 +129,7 @@ def cmd_aggregate(args) -> int:
     from jamflow.core import table_files as tf
     from jamflow.pipeline import aggregate as ag
 
-    cfg = tf.read_json(args.config)
+    cfg = tf.read_scene_json(args.config)
     meta = ag.provenance_meta(cfg) | {"inputs": len(args.inputs)}
     out = Path(args.out)
     if args.what in ("constructed", "flow"):
@@ -150,7 +151,7 @@ def cmd_fits(args) -> int:
     from jamflow.core import table_files as tf
     from jamflow.pipeline import aggregate as ag
 
-    cfg = tf.read_json(args.config)
+    cfg = tf.read_scene_json(args.config)
     fits = table1.scaling(tf.read_table(args.constructed), tf.read_table(args.flow), cfg)
     tf.write_json(args.out, fits | {"provenance": ag.provenance_meta(cfg)})
     return 0
@@ -161,7 +162,7 @@ def cmd_table1(args) -> int:
     from jamflow.core import table_files as tf
     from jamflow.pipeline import aggregate as ag
 
-    cfg = tf.read_json(args.config)
+    cfg = tf.read_scene_json(args.config)
     load = tf.read_json
     df = table1.table1_frame(load(args.fits), load(args.jammed), load(args.flow_forces))
     table1.write_table1(df, ag.provenance_meta(cfg), args.csv, args.md, args.tex)
@@ -172,7 +173,7 @@ def cmd_summary(args) -> int:
     from jamflow.core import table_files as tf
     from jamflow.pipeline import aggregate as ag
 
-    cfg = tf.read_json(args.config)
+    cfg = tf.read_scene_json(args.config)
     load = tf.read_json
     dos = {Path(p).stem: load(p) for p in args.dos}
     out = ag.summary(tf.read_table(args.outcomes), load(args.jammed), load(args.fits), load(args.flow_forces),
@@ -186,7 +187,7 @@ def cmd_figure(args) -> int:
     from jamflow.pipeline.figures import draw
 
     named = dict(item.split("=", 1) for item in args.inputs)
-    draw(args.name, named, tf.read_json(args.config), args.pdf, args.png)
+    draw(args.name, named, tf.read_scene_json(args.config), args.pdf, args.png)
     return 0
 
 
@@ -219,7 +220,7 @@ def add_workflow_parser(sub) -> None:
     s.set_defaults(step_func=cmd_outcomes)
     s = steps.add_parser("spectra-m", help="m values for the requested delta z of a jammed state")
     s.add_argument("state")
-    s.add_argument("--delta-z", required=True, type=lambda t: [float(v) for v in t.split(",")])
+    s.add_argument("--delta-z", required=True, type=delta_z_list, help="comma-separated delta z in (0, 2D]")
     s.set_defaults(step_func=cmd_spectra_m)
     s = steps.add_parser("aggregate", help="collect per-run files into one table (+ JSON statistics)")
     s.add_argument("what", choices=("constructed", "flow", "jammed-forces", "flow-forces", "dos"))
