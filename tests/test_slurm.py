@@ -48,6 +48,11 @@ def test_smoke_scene_through_sbatch_equals_the_local_run(tmp_path, local_smoke):
 
 
 def test_jobs_cancelled_mid_run_are_finished_by_the_rerun(tmp_path, local_smoke):
+    """The controller stopped (SIGTERM) and every job of it scancelled mid-run: the rerun
+    (the profile has rerun-incomplete) finishes the scene with the local run's outputs. (A job
+    scancelled while the controller runs is resubmitted by it: the profile's retries.)"""
+    import signal
+
     repo = _repo(tmp_path / "cancelled")
     python = repo / ".venv" / "bin" / "python"
     command = [str(python), "-m", "snakemake", "--cores", "2", *SLURM_FLAGS, "--config", "scene=smoke"]
@@ -56,9 +61,11 @@ def test_jobs_cancelled_mid_run_are_finished_by_the_rerun(tmp_path, local_smoke)
     deadline = time.time() + 300
     while time.time() < deadline and not list(runs.rglob("*.h5")):
         time.sleep(1)  # until the first runs have finished, so that some remain to cancel
+    proc.send_signal(signal.SIGTERM)
     subprocess.run(["scancel", "--user", "root"], check=True)
     proc.wait(timeout=300)
     assert not (repo / "results" / "smoke" / "summary.json").exists(), "nothing was left to cancel"
+    _snakemake(repo, "--unlock", "--config", "scene=smoke")
     _snakemake(repo, *SLURM_FLAGS, "--config", "scene=smoke", python=python)
     compared = _compare(local_smoke, repo / "results" / "smoke")
     assert compared.returncode == 0, compared.stdout
