@@ -14,7 +14,7 @@ from pathlib import Path
 
 from jamflow.bench.cli import add_bench_parser
 from jamflow.core.errors import EXPECTED_ERRORS
-from jamflow.pipeline.arguments import ANALYSES, RUNS, seed_list_arg
+from jamflow.pipeline.arguments import ANALYSES, RUNS, add_scan_arguments, seed_list_arg
 from jamflow.pipeline.commands import add_workflow_parser
 
 
@@ -50,6 +50,22 @@ def _cmd_plan(args) -> int:
     table = plan(cfg, load_costs(args.costs or root / "config" / "costs.yaml"))
     print(f"scene {args.scene}: {summary_line(table, cfg)}")
     print(table.to_markdown(index=False, floatfmt=".3g"))
+    return 0
+
+
+def _cmd_scan(args) -> int:
+    from jamflow.core.state_file import check_outputs
+    from jamflow.core.table_files import write_csv
+    from jamflow.pipeline.arguments import engine_config
+    from jamflow.pipeline.scan import jamming_scan, scan_summary
+
+    check_outputs([args.out])
+    runs = jamming_scan(args.dim, args.n, args.phi, args.seeds, args.min_strain, args.max_strain,
+                        engine_config(args), args.jobs, log=lambda line: print(line, file=sys.stderr))
+    summary = scan_summary(runs)
+    write_csv(args.out, runs, {"what": "jamming-strain scan (jamflow scan)", "min_strain": args.min_strain,
+                               "max_strain": args.max_strain})
+    print(summary.to_markdown(index=False, floatfmt=".3g"))
     return 0
 
 
@@ -117,6 +133,9 @@ def build_parser() -> argparse.ArgumentParser:
         add(p)
         p.set_defaults(func=_report)
     _add_precision_parser(sub)
+    p = sub.add_parser("scan", help="where a (D, N) shear-jams: outcome fractions at a few phi, a few seeds each")
+    add_scan_arguments(p)
+    p.set_defaults(func=_cmd_scan)
     p = sub.add_parser("plan", help="jobs, CPU hours and memory of a scene, per stage, from the measured costs")
     p.add_argument("--scene", required=True, help="a scene of config/scenes (smoke, default, paper, ...)")
     p.add_argument("--costs", help="measured costs (default: config/costs.yaml of the checkout)")

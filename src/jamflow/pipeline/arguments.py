@@ -68,6 +68,33 @@ def engine_config(args) -> EngineConfig:
     return EngineConfig(**{f.name: getattr(args, f.name) for f in user_settings()})
 
 
+def float_list(text: str) -> list[float]:
+    """argparse type: comma-separated finite floats."""
+    values = [finite_float(v) for v in text.split(",") if v.strip()]
+    if not values:
+        raise argparse.ArgumentTypeError("expected comma-separated numbers")
+    return values
+
+
+def _engine_flags(p) -> None:
+    for f in user_settings():
+        p.add_argument(_flag(f.name), type=finite_float, default=f.default,
+                       help=f"{f.metadata['help']} [{f.metadata['unit']}] (default {f.default:g})")
+
+
+def add_scan_arguments(p) -> None:
+    """``jamflow scan``: D, N, the phi and seeds to try, the strain window, workers, the CSV."""
+    p.add_argument("--dim", type=int, required=True, choices=(2, 3), help="dimension D")
+    p.add_argument("--n", type=int, required=True, help="number of particles (even)")
+    p.add_argument("--phi", type=float_list, required=True, help="comma-separated packing fractions")
+    p.add_argument("--seeds", type=seed_list_arg, required=True, help="comma-separated seeds (each phi)")
+    p.add_argument("--min-strain", type=finite_float, default=2.0, help="jams before this are 'early' (paper: 2)")
+    p.add_argument("--max-strain", type=finite_float, required=True, help="give up (unjammed) after this strain")
+    p.add_argument("--jobs", type=int, default=1, help="runs at once (processes; default 1)")
+    p.add_argument("--out", required=True, help="CSV, one row per run")
+    _engine_flags(p)
+
+
 def add_run_arguments(p) -> None:
     """The start of a run (D, N, phi, seed), its output, and one flag per engine user setting."""
     p.add_argument("--dim", type=int, required=True, choices=(2, 3), help="dimension D")
@@ -75,9 +102,7 @@ def add_run_arguments(p) -> None:
     p.add_argument("--phi", type=finite_float, required=True, help="packing fraction")
     p.add_argument("--seed", type=seed_int, required=True, help="random seed of the isotropic start (0..2**63-1)")
     p.add_argument("--out", required=True, help="output state file (.h5)")
-    for f in user_settings():
-        p.add_argument(_flag(f.name), type=finite_float, default=f.default,
-                       help=f"{f.metadata['help']} [{f.metadata['unit']}] (default {f.default:g})")
+    _engine_flags(p)
 
 
 def _shear_jam(args) -> str:

@@ -1,0 +1,65 @@
+"""Where a system shear-jams: a few packing fractions at one (D, N), a handful of seeds each,
+sheared from the isotropic start to max_strain; per phi, the fractions that jammed before
+min_strain ('jammed_early'), after it ('jammed'), or not at all ('unjammed'), with the jamming
+strains (``jamflow scan``). The tool for choosing a scene's phi: the paper's criterion is a jam
+after strain >= 2. Runs are independent and spread over ``jobs`` processes."""
+from __future__ import annotations
+
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pandas as pd
+
+from jamflow.engine.settings import EngineConfig
+
+OUTCOMES = ("jammed_early", "jammed", "unjammed")
+
+
+def _one_run(dim: int, n: int, phi: float, seed: int, min_strain: float, max_strain: float,
+             engine: EngineConfig) -> dict:
+    """The outcome of one shear-to-jam run (no state file)."""
+    from jamflow.engine.packing import isotropic_packing
+    from jamflow.engine.protocols import Progress, shear_to_jam
+    from jamflow.engine.simulation import Simulation
+
+    cpu = time.process_time()
+    x, radii, box, phi_actual = isotropic_packing(dim, n, phi, seed)
+    _, attrs, _ = shear_to_jam(Simulation(x, radii, box, engine), min_strain, max_strain,
+                               Progress("scan", enabled=False))
+    return {"dim": dim, "n": n, "phi": phi, "phi_actual": phi_actual, "seed": seed, "outcome": attrs["outcome"],
+            "jam_strain": attrs["jam_strain"], "events": attrs["events"], "cpu_s": time.process_time() - cpu}
+
+
+def jamming_scan(dim: int, n: int, phis, seeds, min_strain: float, max_strain: float,
+                 engine: EngineConfig = EngineConfig(), jobs: int = 1, log=print) -> pd.DataFrame:
+    """One row per (phi, seed): dim, n, phi, phi_actual, seed, outcome, jam_strain (NaN when
+    unjammed), events, cpu_s. ``log`` gets a line per finished run."""
+    from jamflow.engine.packing import validate_request
+
+    for phi in phis:
+        validate_request(dim, n, phi)
+    if not max_strain > 0 or not 0 <= min_strain:
+        raise ValueError("scan: need max_strain > 0 and min_strain >= 0")
+    tasks = [(dim, n, float(phi), int(seed), min_strain, max_strain, engine) for phi in phis for seed in seeds]
+    rows = []
+    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
+        for row in pool.map(_one_run, *zip(*tasks)):
+            log(f"phi {row['phi']:g} seed {row['seed']}: {row['outcome']}"
+                + (f" at strain {row['jam_strain']:.4f}" if row["outcome"] != "unjammed" else "")
+                + f" ({row['events']} events, {row['cpu_s']:.1f} CPU s)")
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def scan_summary(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per phi: runs, the fraction of each outcome, and the jamming strains (sorted, ';'-joined)."""
+    out = []
+    for phi, group in runs.groupby("phi"):
+        row = {"phi": phi, "runs": len(group)}
+        for outcome in OUTCOMES:
+            row[f"fraction_{outcome}"] = float(np.mean(group.outcome == outcome))
+        strains = np.sort(group.jam_strain.dropna().to_numpy())
+        row["jam_strains"] = ";".join(f"{s:.4g}" for s in strains)
+        out.append(row)
+    return pd.DataFrame(out)
