@@ -41,14 +41,23 @@ def scene_cfg(wildcards):
     return _SCENES[name]
 
 
-def src(stage):
+def src_files(stage):
+    """The source files of a stage (the import closure of what its command calls)."""
     return wfc.stage_sources(stage, SRC)
+
+
+def src(stage):
+    """The digest of a stage's source files (rule stage_digest): one input per job instead of
+    the ~25 files, which keeps the DAG of a large scene fast; it changes when a file's content
+    changes, and only then."""
+    return f"{R}/.sources/{stage}.sha256"
 
 
 wildcard_constraints:
     scene=r"[A-Za-z0-9_-]+",
     ens=r"D[23]_N\d+_phi[0-9.]+",
     seed=r"\d+",
+    stage=r"[a-z_]+",
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/runs.smk"

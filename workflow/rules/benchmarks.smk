@@ -12,8 +12,8 @@ BENCH = "results/benchmarks"
 BENCH_CONFIG = str(bcli.config_path(ROOT))
 BJF = f"{JF} bench --config {shlex.quote(BENCH_CONFIG)}"
 ONE_THREAD = "export NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1; "
-MEASURE_SRC = src("bench_measure")
-REPORT_SRC = src("bench_report")
+MEASURE_SRC = src_files("bench_measure")
+REPORT_SRC = src_files("bench_report")
 _BENCH = {}
 
 
@@ -85,7 +85,7 @@ rule bench_statistics:
         constructed=R + "/tables/constructed.csv",
         flow=R + "/tables/flow.csv",
         jammed=per_jammed("results/{scene}/runs/jam/{ens}/seed{seed}.h5"),
-        src=sorted(set(MEASURE_SRC + src("aggregate"))),
+        src=sorted(set(MEASURE_SRC + src_files("aggregate"))),
     output:
         csv=f"{BENCH}/statistics_{{scene}}.csv",
         extrapolation=f"{BENCH}/statistics_{{scene}}.extrapolation.csv",

@@ -56,6 +56,14 @@ rule scene_config:
     shell: "{JF} workflow write-json --out {output:q} --json {params.scene:q}"
 
 
+rule stage_digest:
+    """sha256 of a stage's source files (names within the package and contents)."""
+    input: lambda wc: src_files(wc.stage)
+    output: R + "/.sources/{stage}.sha256"
+    localrule: True
+    shell: "{JF} workflow digest --out {output:q} {input:q}"
+
+
 rule warm_numba:
     """Compile the numba kernels once (cache=True) before parallel jobs race to compile them."""
     output: touch(R + "/.numba_warm")

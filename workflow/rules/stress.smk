@@ -2,7 +2,7 @@
 # longdouble reference, on pruned and approaching-jam states of small systems and an engineered
 # near-jammed ring. Justifies prune.COND_MAX_FLOAT64. Target: results/benchmarks/precision.csv.
 
-PRECISION_SOURCES = src("precision")
+PRECISION_SOURCES = src_files("precision")
 
 
 rule precision:

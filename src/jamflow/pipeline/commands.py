@@ -2,7 +2,7 @@
 
 Steps: warm (numba cache), run (a shear-jam / flow run whose expected failures
 become an outcome record), if-ok (an analysis of a run's file unless the run
-failed), write-json (the scene's config.json), outcomes, spectra-m, aggregate, fits, figure,
+failed), write-json (the scene's config.json), digest (a stage's sources), outcomes, spectra-m, aggregate, fits, figure,
 table1, summary.
 """
 from __future__ import annotations
@@ -99,6 +99,19 @@ def cmd_write_json(args) -> int:
     except (json.JSONDecodeError, RecursionError) as exc:
         raise ValueError(f"write-json: not JSON ({type(exc).__name__})") from None
     write_json(args.out, data)
+    return 0
+
+
+def cmd_digest(args) -> int:
+    """sha256 over the files given (their names from the package folder on, and contents)."""
+    import hashlib
+
+    from jamflow.core.table_files import write_text
+
+    digest = hashlib.sha256()
+    for path in sorted(Path(p) for p in args.files):
+        digest.update(path.as_posix().split("src/jamflow/")[-1].encode() + b"\0" + path.read_bytes())
+    write_text(args.out, digest.hexdigest() + "\n")
     return 0
 
 
@@ -213,6 +226,10 @@ def add_workflow_parser(sub) -> None:
     s.add_argument("--out", required=True)
     s.add_argument("--json", required=True, help="the JSON text")
     s.set_defaults(step_func=cmd_write_json)
+    s = steps.add_parser("digest", help="sha256 of source files (a stage's digest)")
+    s.add_argument("files", nargs="+")
+    s.add_argument("--out", required=True)
+    s.set_defaults(step_func=cmd_digest)
     s = steps.add_parser("outcomes", help="table of shear-jam outcomes")
     s.add_argument("runs", nargs="*")
     s.add_argument("--config", required=True)
