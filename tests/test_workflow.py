@@ -163,6 +163,9 @@ def test_smoke_scene_end_to_end(tmp_path):
     assert {"state", "phi", "p", "z", "delta_z", "omega_min"} <= set(flow.columns)
 
     assert not list(tmp_path.rglob("PWNED")), "a path in a shell command was not quoted"
+    # every run and analysis job's CPU time and peak memory, measured by Snakemake (benchmark:)
+    usage = pd.concat([pd.read_csv(f, sep="\t") for f in (out / "benchmarks").rglob("*.tsv")])
+    assert len(usage) == 4 + 2 + 2 + 2 + 3 + 3 and (usage.max_rss > 50).all()
 
     report = _snakemake(repo, "--config", "scene=smoke", "--report", str(out / "report.html"))
     assert report.returncode == 0 and (out / "report.html").stat().st_size > 10000

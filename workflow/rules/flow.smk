@@ -13,6 +13,7 @@ rule flow_run:
         fl=lambda wc: scene_cfg(wc)["flow"],
         engine=engine_args,
     log: R + "/logs/flow/{ens}/seed{seed}.log"
+    benchmark: R + "/benchmarks/flow/{ens}/seed{seed}.tsv"  # CPU s and max RSS of the job, measured by Snakemake
     threads: 1
     resources:
         mem_mb=2000,
@@ -32,6 +33,7 @@ rule flow_analysis:
         src=src("flow_analysis"),
     output: R + "/flow/{ens}/seed{seed}.csv"
     log: R + "/logs/flow_analysis/{ens}/seed{seed}.log"
+    benchmark: R + "/benchmarks/flow_analysis/{ens}/seed{seed}.tsv"  # CPU s and max RSS of the job, measured by Snakemake
     threads: 1
     resources:
         mem_mb=2000,

@@ -8,6 +8,7 @@ rule prune:
     output: R + "/prune/{ens}/seed{seed}.csv"
     params: pr=lambda wc: scene_cfg(wc)["prune"]
     log: R + "/logs/prune/{ens}/seed{seed}.log"
+    benchmark: R + "/benchmarks/prune/{ens}/seed{seed}.tsv"  # CPU s and max RSS of the job, measured by Snakemake
     threads: 1
     resources:
         mem_mb=2000,

@@ -15,6 +15,7 @@ rule shear_jam:
         sj=lambda wc: scene_cfg(wc)["shear_jam"],
         engine=engine_args,
     log: R + "/logs/jam/{ens}/seed{seed}.log"
+    benchmark: R + "/benchmarks/jam/{ens}/seed{seed}.tsv"  # CPU s and max RSS of the job, measured by Snakemake
     threads: 1
     resources:
         mem_mb=1000,

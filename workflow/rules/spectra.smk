@@ -11,6 +11,7 @@ rule spectra_constructed:
         spectra=R + "/spectra/constructed/{ens}/seed{seed}.h5",
     params: dz=lambda wc: ",".join(str(v) for v in scene_cfg(wc)["spectra"]["delta_z"])
     log: R + "/logs/spectra/constructed/{ens}/seed{seed}.log"
+    benchmark: R + "/benchmarks/spectra/constructed/{ens}/seed{seed}.tsv"  # CPU s and max RSS of the job, measured by Snakemake
     threads: 1
     resources:
         mem_mb=4000,
@@ -29,6 +30,7 @@ rule spectra_flow:
         table=R + "/spectra/flow/{ens}/seed{seed}.csv",
         spectra=R + "/spectra/flow/{ens}/seed{seed}.h5",
     log: R + "/logs/spectra/flow/{ens}/seed{seed}.log"
+    benchmark: R + "/benchmarks/spectra/flow/{ens}/seed{seed}.tsv"  # CPU s and max RSS of the job, measured by Snakemake
     threads: 1
     resources:
         mem_mb=4000,
