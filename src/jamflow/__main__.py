@@ -3,13 +3,10 @@ a quiet exit before the command line's modules load, so that a Ctrl-C during the
 ends like one during a run (exit 130 / 143, no traceback)."""
 import signal
 
+from jamflow._signals import STOP_SIGNALS, exit_on_signal
 
-def _stop(signum, frame):
-    raise SystemExit(128 + signum)
-
-
-for _signal in (signal.SIGINT, signal.SIGTERM):
-    signal.signal(_signal, _stop)
+for _signal in STOP_SIGNALS:
+    signal.signal(_signal, exit_on_signal)
 
 from jamflow.cli import main  # noqa: E402  (after the handlers)
 

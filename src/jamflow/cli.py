@@ -12,6 +12,8 @@ import sys
 import threading
 from pathlib import Path
 
+from jamflow._signals import STOP_SIGNALS
+from jamflow._signals import exit_on_signal as _exit_on_signal
 from jamflow.bench.cli import add_bench_parser
 from jamflow.core.errors import EXPECTED_ERRORS
 from jamflow.pipeline.arguments import ANALYSES, RUNS, add_scan_arguments, seed_list_arg
@@ -83,7 +85,7 @@ def _cmd_precision(args) -> int:
 
     from jamflow.bench.precision import markdown, run, summarize
     from jamflow.core.state_file import atomic_write_all, check_outputs
-    from jamflow.core.table_files import csv_writer
+    from jamflow.core.table_files import csv_writer, text_writer
     from jamflow.engine.packing import validate_request
 
     seeds = args.seeds
@@ -97,7 +99,7 @@ def _cmd_precision(args) -> int:
     meta = {"what": "float64 (sparse, dense) vs longdouble QR reference for p and omega_min^2 of N = T^t T",
             "systems": json.dumps(args.system), "seeds": json.dumps(seeds), "summary": json.dumps(summary)}
     text = markdown(table, summary)
-    atomic_write_all([(args.out, csv_writer(table, meta)), (args.md, lambda tmp: Path(tmp).write_text(text))])
+    atomic_write_all([(args.out, csv_writer(table, meta)), (args.md, text_writer(text))])
     print(f"{args.out}: {len(table)} networks; float64 p within {summary['rel_tol']:g} up to cond "
           f"{summary['cond_at_tol']:.3g}")
     return 0
@@ -144,16 +146,6 @@ def build_parser() -> argparse.ArgumentParser:
     add_workflow_parser(sub)
     add_bench_parser(sub)
     return parser
-
-
-STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT)
-"""Signals that stop a command cleanly (a scheduler's SIGTERM, a user's Ctrl-C)."""
-
-
-def _exit_on_signal(signum, frame):
-    """SIGTERM or SIGINT unwinds like an exception, so the atomic writers remove their
-    temporary files; exit status 128 + the signal's number, no traceback."""
-    raise SystemExit(128 + signum)
 
 
 def _signal_exit_in(exc: BaseException | None) -> int | None:

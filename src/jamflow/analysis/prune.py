@@ -96,13 +96,13 @@ SELF_STRESS_RTOL = 1e-6
 engine's are balanced to ~1e-14; a relaxed soft packing to its relaxation tolerance)."""
 
 
-def _check_self_stress(net, f0: np.ndarray) -> None:
-    """ValueError (one line) unless f0 (on the non-rattler contacts of net) is a unit-norm
-    self-stress: pruning anything else measures nothing."""
+def _check_self_stress(T: sp.spmatrix, f0: np.ndarray) -> None:
+    """ValueError (one line) unless f0 (Nc,) is a unit-norm self-stress of T (N*D, Nc):
+    pruning anything else measures nothing."""
     norm = float(np.linalg.norm(f0))
     if not abs(norm - 1.0) <= SELF_STRESS_RTOL:
         raise ValueError(f"the jammed state's forces have norm {norm:.6g}, not 1 (f0~ is a unit-norm self-stress)")
-    balance = float(np.linalg.norm(net.T() @ f0)) if f0.size else 0.0
+    balance = float(np.linalg.norm(T @ f0)) if f0.size else 0.0
     if balance > SELF_STRESS_RTOL * norm:
         raise ValueError(f"the jammed state's forces are not a self-stress: |T f0| / |f0| = {balance / norm:.3g}")
 
@@ -117,9 +117,10 @@ def jammed_network(state: State) -> JammedNetwork:
     alive, keep = remove_rattlers(state.pairs, state.n, state.dim)
     net = build_network(state.positions, state.pairs[keep], state.box)
     f0 = np.asarray(state.forces, dtype=np.float64)[keep]
-    _check_self_stress(net, f0)
+    T = net.T().tocsc()
+    _check_self_stress(T, f0)
     order = np.argsort(f0, kind="stable")
-    T = net.T().tocsc()[:, order]
+    T = T[:, order]
     st = stress(net, f0) if net.n_contacts else None
     return JammedNetwork(T=T.tocsc(), f0=f0[order], r=net.dist[order], gamma=net.gamma[order],
                          pairs=net.pairs[order], alive=alive, n_prime=int(alive.sum()), dim=state.dim,

@@ -109,13 +109,17 @@ def write_text(path, text: str) -> Path:
     """Atomic text write."""
     from jamflow.core.state_file import atomic_write
 
-    return atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+    return atomic_write(path, text_writer(text))
+
+
+def text_writer(text: str):
+    """The ``write(tmp)`` of an atomic text write."""
+    return lambda tmp: Path(tmp).write_text(text)
 
 
 def json_writer(data):
     """The ``write(tmp)`` of an atomic JSON write (NaN written as null, keys sorted)."""
-    text = json.dumps(_clean(data), indent=2, sort_keys=True)
-    return lambda tmp: Path(tmp).write_text(text)
+    return text_writer(json.dumps(_clean(data), indent=2, sort_keys=True))
 
 
 def write_json(path, data) -> Path:

@@ -139,6 +139,13 @@ MAX_SAMPLES = 100_000
 at N = 1000); it also keeps the sampling step far above the float spacing of the strain."""
 
 
+def check_jam_request(min_strain: float, max_strain: float) -> None:
+    """ValueError (one line) unless max_strain > 0 and min_strain >= 0 (NaN refused):
+    callers check before building the packing."""
+    if not (max_strain > 0 and min_strain >= 0):
+        raise ValueError("shear-jam needs max_strain > 0 and min_strain >= 0")
+
+
 def check_flow_request(strain: float, transient: float, sample_every: float) -> None:
     """ValueError (one line) unless strain > 0, transient >= 0, sample_every > 0 and
     >= 1e-9 of the final strain, and at most MAX_SAMPLES snapshots: callers check

@@ -7,8 +7,6 @@ it reports. Units: lengths in d (the small diameter), strains and times in units
 gammadot = 1. Expected failures raise the errors of jamflow.core.errors."""
 from __future__ import annotations
 
-from dataclasses import asdict
-
 from jamflow.engine.settings import EngineConfig, user_settings
 
 UNITS = "d=1 (small diameter), xi0=1, gammadot=1; p = p_p d^(D-2)/(gammadot xi0)"
@@ -27,8 +25,7 @@ def _start(out: str, dim: int, n: int, phi: float, seed: int, engine: EngineConf
 
 def _run_header(phi_requested: float, phi: float, seed: int, engine: EngineConfig) -> dict:
     header = {"phi": phi, "phi_requested": phi_requested, "seed": seed, "units": UNITS}
-    settings = asdict(engine)
-    header.update({f"engine_{f.name}": settings[f.name] for f in user_settings()})
+    header.update({f"engine_{f.name}": getattr(engine, f.name) for f in user_settings()})
     return header
 
 
@@ -37,11 +34,10 @@ def shear_jam(out: str, dim: int, n: int, phi: float, seed: int, min_strain: flo
     """Shear an isotropic packing until it shear-jams or reaches ``max_strain``; the state
     file at ``out`` holds the final state and the time series."""
     from jamflow.core.state_file import write_states
-    from jamflow.engine.protocols import TIMESERIES_COLUMNS, Progress
+    from jamflow.engine.protocols import TIMESERIES_COLUMNS, Progress, check_jam_request
     from jamflow.engine.protocols import shear_to_jam as run_protocol
 
-    if not max_strain > 0 or not min_strain >= 0:
-        raise ValueError("need max_strain > 0 and min_strain >= 0")
+    check_jam_request(min_strain, max_strain)
     sim, phi_actual = _start(out, dim, n, phi, seed, engine)
     state, attrs, series = run_protocol(sim, min_strain, max_strain, Progress(f"shear-jam seed {seed}"))
     header = _run_header(phi, phi_actual, seed, engine) | {

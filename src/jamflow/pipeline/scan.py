@@ -36,11 +36,11 @@ def jamming_scan(dim: int, n: int, phis, seeds, min_strain: float, max_strain: f
     """One row per (phi, seed): dim, n, phi, phi_actual, seed, outcome, jam_strain (NaN when
     unjammed), events, cpu_s. ``log`` gets a line per finished run."""
     from jamflow.engine.packing import validate_request
+    from jamflow.engine.protocols import check_jam_request
 
     for phi in phis:
         validate_request(dim, n, phi)
-    if not max_strain > 0 or not 0 <= min_strain:
-        raise ValueError("scan: need max_strain > 0 and min_strain >= 0")
+    check_jam_request(min_strain, max_strain)
     tasks = [(dim, n, float(phi), int(seed), min_strain, max_strain, engine) for phi in phis for seed in seeds]
     rows = []
     with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
