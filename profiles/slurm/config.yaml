@@ -2,15 +2,17 @@
 #   snakemake --profile profiles/slurm --config scene=paper
 # Account and partition come from SBATCH_ACCOUNT / SBATCH_PARTITION. Proven against a real
 # single-node SLURM with `make test-slurm` (tools/slurm-local.sh). Aggregation, figure and table rules
-# are localrules (run on the submit host). Runtimes are minutes, from `jamflow plan --scene paper`
-# (config/costs.yaml): a 3D N = 1000 shear-jam run to strain 20 takes <= 31.5 CPU h, a flow run
-# 2.2 CPU h. Runs are not resumable yet, so each must fit in one job.
+# are localrules (run on the submit host). Runtimes are minutes. A run is a chain of jobs: each
+# continues from the run's checkpoint (written every ~10 CPU min), so a job that hits its time limit
+# (SIGTERM, then SIGKILL) loses at most that and is resubmitted (retries). From `jamflow plan --scene
+# paper` (config/costs.yaml): a 3D N = 1000 shear-jam run to strain 20 takes <= 31.5 CPU h, i.e. <= 8
+# slices of 4 h; a flow run 2.2 CPU h, one slice.
 executor: slurm
 jobs: 200
 latency-wait: 60
 keep-going: true
 rerun-incomplete: true
-retries: 1
+retries: 10
 # Account and partition: sbatch reads SBATCH_ACCOUNT and SBATCH_PARTITION from the environment
 # (export them before running snakemake); the plugin is told not to guess an account.
 slurm-no-account: true
@@ -20,8 +22,8 @@ default-resources:
   cpus_per_task: 1
 set-resources:
   warm_numba: {runtime: 15, mem_mb: 2000}
-  shear_jam: {runtime: 2000, mem_mb: 2000}
-  flow_run: {runtime: 180, mem_mb: 3000}
+  shear_jam: {runtime: 240, mem_mb: 2000}
+  flow_run: {runtime: 240, mem_mb: 3000}
   prune: {runtime: 60, mem_mb: 4000}
   spectra_constructed: {runtime: 120, mem_mb: 8000}
   spectra_flow: {runtime: 240, mem_mb: 8000}

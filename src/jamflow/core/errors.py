@@ -32,11 +32,16 @@ class LCPError(RuntimeError):
     """The active-set iteration did not converge or the KKT check failed."""
 
 
+class CheckpointError(ValueError):
+    """A run's checkpoint that cannot be continued: unreadable, or written by another run
+    (other arguments, engine settings or engine sources)."""
+
+
 class EngineError(RuntimeError):
     """A physical invariant was violated (overlap, KKT) beyond its tolerance."""
 
 
 EXPECTED_ERRORS = (ValueError, StateFileError, GeometryError, ConfigError, PackingError, CholmodUnavailable,
-                   CholmodError, LCPError, EngineError,
+                   CholmodError, LCPError, EngineError, CheckpointError,
                    OSError)  # a file that cannot be read or written (after check_outputs' checks)
 """What the command line reports in one line; ValueError covers bad arguments."""

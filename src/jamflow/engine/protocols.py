@@ -95,16 +95,20 @@ def jammed_checks(sim: Simulation, pairs: np.ndarray, f0: np.ndarray) -> dict:
 
 
 def shear_to_jam(sim: Simulation, min_strain: float, max_strain: float, progress: Progress | None = None,
-                 record_every: int = 50) -> tuple[State, dict, np.ndarray]:
+                 record_every: int = 50, checkpoints=None, resumed: dict | None = None
+                 ) -> tuple[State, dict, np.ndarray]:
     """Shear until a shear-jammed state appears or ``max_strain`` is reached.
 
     Returns (state, attrs, timeseries). A jammed state carries f0~ (unit norm,
     non-negative) as its contact forces; attrs: outcome ('jammed', 'jammed_early'
     when jam_strain < min_strain, 'unjammed'), jam_strain, long_enough and the
-    checks of ``jammed_checks``.
+    checks of ``jammed_checks``. checkpoints (jamflow.engine.checkpoint.Checkpoints):
+    saved at resync points when due; resumed: the progress of the checkpoint ``sim``
+    was restored from (the run continues it).
     """
-    record = RunRecord()
-    start = sim.strain
+    record = RunRecord([tuple(row) for row in resumed["rows"]] if resumed else [])
+    start = resumed["start"] if resumed else sim.strain
+    wall_before = resumed["wall"] if resumed else 0.0
     t0 = time.perf_counter()
     jammed = False
     while sim.strain < start + max_strain:
@@ -116,9 +120,12 @@ def shear_to_jam(sim: Simulation, min_strain: float, max_strain: float, progress
         if info.jammed:
             jammed = True
             break
+        if checkpoints and checkpoints.due(sim):
+            checkpoints.save(sim, {"rows": record.table(), "start": start,
+                                   "wall": wall_before + time.perf_counter() - t0})
     if progress:
         progress.done()
-    attrs = run_stats(sim, time.perf_counter() - t0)
+    attrs = run_stats(sim, wall_before + time.perf_counter() - t0)
     if jammed:
         pairs, forces = sim.jammed_forces()  # closes the support's contacts: the strain moves by ~1e-7
         jam_strain = sim.strain - start
@@ -161,17 +168,19 @@ def check_flow_request(strain: float, transient: float, sample_every: float) -> 
 
 
 def sample_flow(sim: Simulation, strain: float, transient: float, sample_every: float,
-                progress: Progress | None = None, record_every: int = 50) -> tuple[list[State], dict, np.ndarray]:
+                progress: Progress | None = None, record_every: int = 50, checkpoints=None,
+                resumed: dict | None = None) -> tuple[list[State], dict, np.ndarray]:
     """Shear for ``transient + strain``, saving a snapshot every ``sample_every``
     after the transient. Each snapshot has the LCP forces (contacts with f > 0)
     and attrs p, z, delta_z, mu, sigma, strain. Stops early, flagged, if the
-    system shear-jams."""
+    system shear-jams. checkpoints, resumed: as in shear_to_jam."""
     check_flow_request(strain, transient, sample_every)
-    record = RunRecord()
-    samples = []
-    start = sim.strain
+    record = RunRecord([tuple(row) for row in resumed["rows"]] if resumed else [])
+    samples = list(resumed["samples"]) if resumed else []
+    start = resumed["start"] if resumed else sim.strain
+    next_sample = resumed["next_sample"] if resumed else start + transient
+    wall_before = resumed["wall"] if resumed else 0.0
     end = start + transient + strain
-    next_sample = start + transient
     t0 = time.perf_counter()
     jammed = False
     while sim.strain < end - 1e-12:
@@ -188,11 +197,14 @@ def sample_flow(sim: Simulation, strain: float, transient: float, sample_every: 
         if info.jammed:
             jammed = True
             break
+        if checkpoints and checkpoints.due(sim):
+            checkpoints.save(sim, {"rows": record.table(), "samples": samples, "start": start,
+                                   "next_sample": next_sample, "wall": wall_before + time.perf_counter() - t0})
     if not jammed and sim.strain >= next_sample - 1e-12:
         samples.append(_flow_snapshot(sim))
     if progress:
         progress.done()
-    attrs = run_stats(sim, time.perf_counter() - t0)
+    attrs = run_stats(sim, wall_before + time.perf_counter() - t0)
     attrs.update(jammed=jammed, n_samples=len(samples), transient=transient, sample_every=sample_every)
     return samples, attrs, record.table()
 

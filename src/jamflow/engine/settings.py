@@ -9,6 +9,9 @@ from dataclasses import dataclass, field, fields
 MIN_STEP = 1e-9
 """Smallest step cap accepted (max_strain_step [strain], max_displacement [d]): below it a
 run of unit strain takes more than 1e9 steps."""
+CHECKPOINT_EVERY = 600.0
+"""Default CPU seconds between a run's checkpoints (jamflow.engine.checkpoint): the first
+resync point after each interval."""
 
 
 def _user(help_text: str, unit: str) -> dict:
@@ -65,6 +68,9 @@ class EngineConfig:
     shear_rate: +1 (gammadot = xi0 = 1, the units) or -1 (the mirror flow
     v_x = -y). Simulation.strain counts elapsed time (it always grows); the box
     strain, which sets the Lees-Edwards offset, moves by shear_rate per unit time.
+    resync_steps: every this many steps the solver forgets its history (the factor,
+    the warm starts, the neighbour list: Simulation.resync), so that the trajectory
+    from there depends only on what a checkpoint holds; checkpoints are taken there.
 
     The first four are the user's settings (``user_settings``): the command line's
     flags and the scene schema's ``engine`` entries are made from their fields.
@@ -80,6 +86,7 @@ class EngineConfig:
     lcp: LCPTolerances = field(default_factory=LCPTolerances)
     reuse_factor: bool = True
     shear_rate: float = 1.0
+    resync_steps: int = 2000
 
     def __post_init__(self):
         if self.shear_rate not in (1.0, -1.0) or isinstance(self.shear_rate, bool):
@@ -89,6 +96,8 @@ class EngineConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"engine setting {name} must be a positive number, got {value!r}")
+        if isinstance(self.resync_steps, bool) or not (isinstance(self.resync_steps, int) and self.resync_steps > 0):
+            raise ValueError(f"engine setting resync_steps must be a positive integer, got {self.resync_steps!r}")
         for name in ("max_strain_step", "max_displacement"):
             if getattr(self, name) < MIN_STEP:
                 raise ValueError(f"engine setting {name} = {getattr(self, name)!r} is below {MIN_STEP:g}: "

@@ -51,6 +51,10 @@ PROJECTION_CG_ATOL = 0.5
 """A projection solve also stops once its 2-norm residual is below this
 fraction of the settled threshold (PROJECTION_SETTLED gap_tol): to first order
 the residual is the gap it leaves, so no pass is spent on drifts smaller than that."""
+KKT_KEYS = ("min_f", "min_w", "max_fw", "backward")
+STATE_SCALARS = ("strain", "_strain0", "pending_key", "events", "steps", "max_gap_closed", "max_overlap",
+                 "projection_fallbacks", "step_rejections", "projection_passes", "time_solve", "time_search")
+"""The scalars of Simulation.engine_state besides its arrays."""
 JAM_CLOSE_PASSES = 4
 """Newton passes of Simulation.close_jam (each squares the gaps' residual)."""
 PROJECTION_AMPLIFICATION = 1e3
@@ -200,7 +204,7 @@ class Simulation:
         self.pending_key = -1  # the pair that collided at the end of the last step
         self.events = 0
         self.steps = 0
-        self.max_kkt = {"min_f": 0.0, "min_w": 0.0, "max_fw": 0.0, "backward": 0.0}
+        self.max_kkt = dict.fromkeys(KKT_KEYS, 0.0)
         self.max_gap_closed = 0.0
         self.max_overlap = 0.0
         self.projection_fallbacks = 0
@@ -345,7 +349,10 @@ class Simulation:
         self.events += which >= 0
         self.active_keys = np.append(held_keys, self.pending_key) if which >= 0 else held_keys
         self.steps += 1
-        self._maybe_rebuild()
+        if self.at_resync:
+            self.resync()
+        else:
+            self._maybe_rebuild()
         info.dt = dt
         info.collision = which >= 0
         return info
@@ -420,6 +427,50 @@ class Simulation:
             self.projection_passes += 1
         self.time_solve += time.perf_counter() - t0
         return converged
+
+    # -- resync points and checkpoints --------------------------------------------------------
+    @property
+    def at_resync(self) -> bool:
+        """Whether the last step ended at a resync point (every ``config.resync_steps`` steps)."""
+        return self.steps % self.config.resync_steps == 0
+
+    def resync(self):
+        """Forget the solver's history: a fresh factor cache, no warm starts from the last
+        force solve or projection, the neighbour list rebuilt at the current positions. The
+        trajectory from here is a function of engine_state() alone (bit for bit)."""
+        self.cache = FactorCache() if self.config.reuse_factor else None
+        self.last = None
+        self._separation_memo = None
+        self._last_projection = (np.zeros(0, dtype=np.int64), np.zeros(0))
+        self._rebuild_neighbours()
+
+    def engine_state(self) -> dict:
+        """What a checkpoint holds (arrays and Python scalars): with ``restore`` a run taken at a
+        resync point continues bit for bit as if it had not stopped (timers aside)."""
+        state = {"x": self.x.copy(), "radii": self.radii.copy(), "lengths": self.lengths.copy(),
+                 "active_keys": self.active_keys.copy(),
+                 "max_kkt": np.array([self.max_kkt[k] for k in KKT_KEYS])}
+        state.update({name: getattr(self, name) for name in STATE_SCALARS})
+        return state
+
+    @classmethod
+    def restore(cls, state: dict, config: EngineConfig) -> "Simulation":
+        """The Simulation that engine_state() described, resynced (see resync). Raises
+        ValueError when ``state`` lacks an entry or has the wrong shapes."""
+        missing = [k for k in ("x", "radii", "lengths", "active_keys", "max_kkt", *STATE_SCALARS) if k not in state]
+        if missing:
+            raise ValueError(f"engine state lacks {', '.join(missing)}")
+        x = np.array(state["x"], dtype=np.float64)
+        sim = cls(x, state["radii"], Box(state["lengths"], float(state["_strain0"])), config)
+        if x.shape != sim.x.shape or np.asarray(state["max_kkt"]).shape != (len(KKT_KEYS),):
+            raise ValueError("engine state has inconsistent shapes")
+        sim.x = x  # as saved, not re-wrapped
+        sim.active_keys = np.array(state["active_keys"], dtype=np.int64)
+        sim.max_kkt = {k: float(v) for k, v in zip(KKT_KEYS, state["max_kkt"])}
+        for name in STATE_SCALARS:
+            setattr(sim, name, type(getattr(sim, name))(state[name]))
+        sim.resync()
+        return sim
 
     # -- outputs ---------------------------------------------------------------------------
     def jammed_forces(self):

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from jamflow.engine.settings import EngineConfig, user_settings
+from jamflow.engine.settings import CHECKPOINT_EVERY, EngineConfig, user_settings
 
 
 def finite_float(text: str) -> float:
@@ -20,6 +20,14 @@ def finite_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"invalid number: {text!r}") from None
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    """argparse type: a finite float >= 0."""
+    value = finite_float(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is negative")
     return value
 
 
@@ -102,6 +110,9 @@ def add_run_arguments(p) -> None:
     p.add_argument("--phi", type=finite_float, required=True, help="packing fraction")
     p.add_argument("--seed", type=seed_int, required=True, help="random seed of the isotropic start (0..2**63-1)")
     p.add_argument("--out", required=True, help="output state file (.h5)")
+    p.add_argument("--checkpoint-every", type=non_negative_float, default=CHECKPOINT_EVERY, metavar="SECONDS",
+                   help="CPU seconds between checkpoints OUT.ckpt, from which the same command continues "
+                        f"(default {CHECKPOINT_EVERY:g}; 0: at every resync point)")
     _engine_flags(p)
 
 
@@ -109,7 +120,7 @@ def _shear_jam(args) -> str:
     from jamflow.pipeline.runs import shear_jam
 
     return shear_jam(args.out, args.dim, args.n, args.phi, args.seed, args.min_strain, args.max_strain,
-                     engine_config(args))
+                     engine_config(args), args.checkpoint_every)
 
 
 def add_shear_jam(p) -> None:
@@ -124,7 +135,7 @@ def _flow(args) -> str:
     from jamflow.pipeline.runs import flow
 
     return flow(args.out, args.dim, args.n, args.phi, args.seed, args.strain, args.transient, args.sample_every,
-                engine_config(args))
+                engine_config(args), args.checkpoint_every)
 
 
 def add_flow(p) -> None:

@@ -16,11 +16,14 @@ from jamflow.pipeline.arguments import ANALYSES, RUNS, delta_z_list
 
 def _expected_error(call, args) -> str | None:
     """Run ``call(args)`` (a jamflow.pipeline.arguments call) and print its report; the
-    error line of an expected failure, else None."""
-    from jamflow.core.errors import EXPECTED_ERRORS
+    error line of an expected failure, else None. A checkpoint that cannot be continued is
+    not the run's outcome: it is raised (the job fails in one line until the user removes it)."""
+    from jamflow.core.errors import EXPECTED_ERRORS, CheckpointError
 
     try:
         print(call(args))
+    except CheckpointError:
+        raise
     except EXPECTED_ERRORS as exc:
         return str(exc) or type(exc).__name__
     return None

@@ -1,0 +1,107 @@
+"""Checkpoints (issue 19): a run killed (SIGKILL) after a checkpoint and run again ends in
+the state file of an uninterrupted run, bit for bit (timers aside); a checkpoint written by
+another run, or damaged, is refused in one line; none is left once the output is written."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from test_runs_robustness import TIMING_ATTRS, _contents
+
+RESYNC = 50
+"""Steps between resync points in these runs (the default, 2000, is longer than they are)."""
+KILL_AT = 8
+"""The run is killed after its KILL_AT-th checkpoint (step 400 of ~650): 2D N = 256 at phi 0.83
+has ~400 closed contacts there, above DENSE_LIMIT, so the trajectory goes through the factor
+cache and the warm starts that a resync forgets (smaller sets are solved densely afresh, and a
+run that did not resync would still pass)."""
+
+SCRIPT = """
+import os, signal, sys
+from jamflow.engine.checkpoint import Checkpoints
+from jamflow.engine.settings import EngineConfig
+from jamflow.engine.simulation import Simulation
+from jamflow.pipeline import runs
+
+kind, out, kill_after, resync, kill_at = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
+saved = []  # steps at which checkpoints were written
+save, step = Checkpoints.save, Simulation.step
+
+def save_and_count(self, sim, progress):
+    save(self, sim, progress)
+    saved.append(sim.steps)
+
+def step_or_die(self, *args):  # SIGKILL kill_after steps after the kill_at-th checkpoint
+    info = step(self, *args)
+    if kill_after >= 0 and len(saved) >= kill_at and self.steps >= saved[kill_at - 1] + kill_after:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return info
+
+Checkpoints.save, Simulation.step = save_and_count, step_or_die
+engine = EngineConfig(resync_steps=resync)
+if kind == "shear-jam":
+    print(runs.shear_jam(out, 2, 256, 0.83, 5, 0.0, 0.03, engine, checkpoint_every=0))
+else:
+    print(runs.flow(out, 2, 256, 0.83, 5, 0.02, 0.01, 0.01, engine, checkpoint_every=0))
+print("checkpoints", len(saved))
+"""
+
+
+def _run(kind, out, kill_after, resync=RESYNC, kill_at=KILL_AT):
+    return subprocess.run([sys.executable, "-c", SCRIPT, kind, str(out), str(kill_after), str(resync), str(kill_at)],
+                          capture_output=True, text=True, timeout=600)
+
+
+def _assert_same_file(a, b):
+    ca, cb = _contents(a), _contents(b)
+    assert ca.keys() == cb.keys()
+    ca = {key: value for key, value in ca.items() if key.split("@")[-1] not in TIMING_ATTRS}
+    for key in ca:
+        x, y = np.asarray(ca[key]), np.asarray(cb[key])
+        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), key
+
+
+@pytest.mark.parametrize("kind", ["shear-jam", "flow"])
+@pytest.mark.parametrize("kill_after", [0, 3])
+def test_a_killed_run_resumes_to_the_uninterrupted_result(tmp_path, kind, kill_after):
+    whole, resumed = tmp_path / "whole.h5", tmp_path / "resumed.h5"
+    done = _run(kind, whole, -1)
+    assert done.returncode == 0, done.stderr
+    assert int(done.stdout.split()[-1]) > KILL_AT, "too short a run to test a resume"
+    killed = _run(kind, resumed, kill_after)
+    assert killed.returncode == -9, killed.stderr  # SIGKILL
+    assert not resumed.exists() and resumed.with_suffix(".h5.ckpt").exists()
+    again = _run(kind, resumed, -1)
+    assert again.returncode == 0, again.stderr
+    assert not resumed.with_suffix(".h5.ckpt").exists()
+    _assert_same_file(whole, resumed)
+
+
+def _cli(out, *extra):
+    cmd = [sys.executable, "-m", "jamflow", "shear-jam", "--dim", "2", "--n", "256", "--phi", "0.83", "--seed", "5",
+           "--min-strain", "0", "--max-strain", "0.03", "--out", str(out), *extra]  # SCRIPT's shear-jam run
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+
+
+def test_a_checkpoint_of_another_run_or_a_damaged_one_is_refused(tmp_path):
+    out = tmp_path / "run.h5"
+    killed = _run("shear-jam", out, 0, kill_at=1)
+    assert killed.returncode == -9
+    ckpt = out.with_suffix(".h5.ckpt")
+    # other arguments (the seed; the checkpoint's resync_steps also differs from the CLI's default)
+    other = _cli(out, "--seed", "6")
+    assert other.returncode == 2 and not out.exists()
+    assert other.stderr.count("\n") == 1, other.stderr
+    assert "differs in args seed, engine resync_steps);" in other.stderr, other.stderr
+    ckpt.write_bytes(ckpt.read_bytes()[:200])  # truncated
+    damaged = _cli(out)
+    assert damaged.returncode == 2 and damaged.stderr.count("\n") == 1 and "cannot be read" in damaged.stderr
+    assert ckpt.exists(), "a refused checkpoint is left for the user to inspect or delete"
+
+
+def test_checkpoint_interval_must_be_a_non_negative_number(tmp_path):
+    for bad in ("-1", "nan", "x"):
+        res = _cli(tmp_path / "x.h5", "--checkpoint-every", bad)
+        assert res.returncode == 2 and "checkpoint-every" in res.stderr
+    assert list(tmp_path.iterdir()) == []
