@@ -1,7 +1,8 @@
 """The SLURM profile against a real SLURM (opt-in: `tools/slurm-local.sh start`, then
 `pytest --run-slurm tests/test_slurm.py`, or `make test-slurm`): the smoke scene submitted
 through sbatch gives the local run's outputs (state files bitwise, tables equal), and a run
-whose jobs are cancelled with scancel mid-way is finished by the rerun."""
+whose jobs are cancelled with scancel mid-way is finished by the rerun; a run cut by its job's
+time limit continues from its checkpoint in the job Snakemake resubmits."""
 import shutil
 import subprocess
 import sys
@@ -31,9 +32,13 @@ def _compare(a: Path, b: Path) -> subprocess.CompletedProcess:
 
 
 @pytest.fixture(scope="module")
-def local_smoke(tmp_path_factory):
+def slurm_up():
     if shutil.which("sinfo") is None or subprocess.run(["sinfo"], capture_output=True).returncode:
         pytest.fail("no SLURM: start one with tools/slurm-local.sh start")
+
+
+@pytest.fixture(scope="module")
+def local_smoke(tmp_path_factory, slurm_up):
     repo = _repo(tmp_path_factory.mktemp("local"))
     _snakemake(repo, "--config", "scene=smoke")
     return repo / "results" / "smoke"
@@ -69,3 +74,45 @@ def test_jobs_cancelled_mid_run_are_finished_by_the_rerun(tmp_path, local_smoke)
     _snakemake(repo, *SLURM_FLAGS, "--config", "scene=smoke", python=python)
     compared = _compare(local_smoke, repo / "results" / "smoke")
     assert compared.returncode == 0, compared.stdout
+
+
+SLOW_RUN = """\
+description: one 3D N = 256 shear-jam run of ~2-3 CPU min, to outlast a 1-minute SLURM time limit
+shear_jam:
+  ensembles:
+    - {dim: 3, n: 256, phi: 0.61, seeds: [1]}
+  min_strain: 2.0
+  max_strain: 6.0
+"""
+SLOW_TARGET = "results/slowrun/runs/jam/D3_N256_phi0.61/seed1.h5"
+
+
+def _slow_scene(repo: Path) -> Path:
+    smoke = (repo / "config" / "scenes" / "smoke.yaml").read_text()
+    rest = smoke[smoke.index("snapshot:"):]  # the smoke scene's analysis sections
+    (repo / "config" / "scenes" / "slowrun.yaml").write_text(SLOW_RUN + rest)
+    return repo
+
+
+def test_a_run_cut_by_its_time_limit_continues_in_its_next_job(tmp_path, slurm_up, monkeypatch):
+    """One run of ~2-3 CPU minutes under a 1-minute SLURM time limit (SIGTERM, then SIGKILL):
+    each job continues from the checkpoint of the one before (JAMFLOW_CHECKPOINT_EVERY = 5 CPU s),
+    Snakemake resubmits it (retries), and the state file equals a local, uninterrupted run's."""
+    from test_checkpoint import _assert_same_file
+
+    monkeypatch.setenv("JAMFLOW_CHECKPOINT_EVERY", "5")
+    local = _slow_scene(_repo(tmp_path / "local"))
+    _snakemake(local, SLOW_TARGET, "--config", "scene=slowrun")
+    cpu = float((local / "results/slowrun/benchmarks/jam/D3_N256_phi0.61/seed1.tsv").read_text()
+                .splitlines()[1].split("\t")[0])  # Snakemake's benchmark: s (wall), the first column
+    assert cpu > 90, f"the run took {cpu:.0f} s: too short to be cut by a 1-minute limit"
+    slurm = _slow_scene(_repo(tmp_path / "slurm"))
+    python = slurm / ".venv" / "bin" / "python"
+    proc = subprocess.run([str(python), "-m", "snakemake", "--cores", "2", *SLURM_FLAGS,
+                           SLOW_TARGET, "--set-resources", "shear_jam:runtime=1", "--config", "scene=slowrun"],
+                          cwd=slurm, capture_output=True, text=True, timeout=1500)
+    log = proc.stdout + proc.stderr
+    assert proc.returncode == 0, log[-3000:]
+    assert log.count("Trying to restart job") >= 1, log[-3000:]
+    assert not (slurm / (SLOW_TARGET + ".ckpt")).exists()
+    _assert_same_file(local / SLOW_TARGET, slurm / SLOW_TARGET)

@@ -6,8 +6,10 @@
 # continues from the run's checkpoint (written every ~10 CPU min), so a job that hits its time limit
 # (SIGTERM, then SIGKILL) loses at most that and is resubmitted (retries). From `jamflow plan --scene
 # paper` (config/costs.yaml): a 3D N = 1000 shear-jam run to strain 20 takes <= 31.5 CPU h, i.e. <= 8
-# slices of 4 h; a flow run 2.2 CPU h, one slice. Memory: a 3D N = 1000 run peaks at 270 MB RSS
-# (measured on the saved flow window, 2026-12-18), smoke-scene jobs at 208-237 MB (benchmark files).
+# slices of 4 h; a flow run 2.2 CPU h, one slice. Memory: about 3x the peak RSS each job had in the
+# paper-sample scene (3D N = 1000, Snakemake's benchmark files, 2026-12-18): shear-jam 276 MB, flow
+# 385, flow_analysis 216, prune 222, spectra of a jammed state 357, of a flow file 310. The
+# aggregations (localrules) were not measured at the paper's ensemble size.
 executor: slurm
 jobs: 200
 latency-wait: 60
@@ -25,10 +27,10 @@ set-resources:
   warm_numba: {runtime: 15, mem_mb: 2000}
   shear_jam: {runtime: 240, mem_mb: 1000}
   flow_run: {runtime: 240, mem_mb: 1500}
-  prune: {runtime: 60, mem_mb: 4000}
-  spectra_constructed: {runtime: 120, mem_mb: 8000}
-  spectra_flow: {runtime: 240, mem_mb: 8000}
-  flow_analysis: {runtime: 60, mem_mb: 4000}
+  prune: {runtime: 60, mem_mb: 1000}
+  spectra_constructed: {runtime: 120, mem_mb: 1500}
+  spectra_flow: {runtime: 240, mem_mb: 1500}
+  flow_analysis: {runtime: 60, mem_mb: 1000}
   agg_jammed_forces: {runtime: 30, mem_mb: 8000}
   agg_flow_forces: {runtime: 60, mem_mb: 16000}
   agg_dos: {runtime: 60, mem_mb: 16000}

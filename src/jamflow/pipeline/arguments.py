@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 
 from jamflow.engine.settings import CHECKPOINT_EVERY, EngineConfig, user_settings
 
@@ -110,9 +111,11 @@ def add_run_arguments(p) -> None:
     p.add_argument("--phi", type=finite_float, required=True, help="packing fraction")
     p.add_argument("--seed", type=seed_int, required=True, help="random seed of the isotropic start (0..2**63-1)")
     p.add_argument("--out", required=True, help="output state file (.h5)")
-    p.add_argument("--checkpoint-every", type=non_negative_float, default=CHECKPOINT_EVERY, metavar="SECONDS",
+    # a string default goes through type=, so a bad JAMFLOW_CHECKPOINT_EVERY is refused like a bad flag
+    p.add_argument("--checkpoint-every", type=non_negative_float, metavar="SECONDS",
+                   default=os.environ.get("JAMFLOW_CHECKPOINT_EVERY", str(CHECKPOINT_EVERY)),
                    help="CPU seconds between checkpoints OUT.ckpt, from which the same command continues "
-                        f"(default {CHECKPOINT_EVERY:g}; 0: at every resync point)")
+                        f"(default: $JAMFLOW_CHECKPOINT_EVERY, else {CHECKPOINT_EVERY:g}; 0: at every resync point)")
     _engine_flags(p)
 
 
