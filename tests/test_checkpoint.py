@@ -4,10 +4,9 @@ another run, or damaged, is refused in one line; none is left once the output is
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
-from test_runs_robustness import TIMING_ATTRS, _contents
+from test_runs_robustness import assert_same_state_file
 
 RESYNC = 50
 """Steps between resync points in these runs (the default, 2000, is longer than they are)."""
@@ -53,15 +52,6 @@ def _run(kind, out, kill_after, resync=RESYNC, kill_at=KILL_AT):
                           capture_output=True, text=True, timeout=600)
 
 
-def _assert_same_file(a, b):
-    ca, cb = _contents(a), _contents(b)
-    assert ca.keys() == cb.keys()
-    ca = {key: value for key, value in ca.items() if key.split("@")[-1] not in TIMING_ATTRS}
-    for key in ca:
-        x, y = np.asarray(ca[key]), np.asarray(cb[key])
-        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), key
-
-
 @pytest.mark.parametrize("kind", ["shear-jam", "flow"])
 @pytest.mark.parametrize("kill_after", [0, 3])
 def test_a_killed_run_resumes_to_the_uninterrupted_result(tmp_path, kind, kill_after):
@@ -75,7 +65,7 @@ def test_a_killed_run_resumes_to_the_uninterrupted_result(tmp_path, kind, kill_a
     again = _run(kind, resumed, -1)
     assert again.returncode == 0, again.stderr
     assert not resumed.with_suffix(".h5.ckpt").exists()
-    _assert_same_file(whole, resumed)
+    assert_same_state_file(whole, resumed)
 
 
 def _cli(out, *extra):

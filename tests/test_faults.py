@@ -8,11 +8,10 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import pytest
 
-from test_runs_robustness import TIMING_ATTRS, _contents
+from test_runs_robustness import TIMING_ATTRS, assert_same_state_file
 from test_workflow import SNAKEMAKE, _copy_repo, _snakemake
 
 
@@ -119,14 +118,8 @@ def test_killed_snakemake_resumes_with_rerun_incomplete(tmp_path):
     states = sorted(p.relative_to(a) for p in a.rglob("*.h5"))
     assert states == sorted(p.relative_to(b) for p in b.rglob("*.h5"))
     for rel in states:
-        ca, cb = _contents(a / rel), _contents(b / rel)
-        assert ca.keys() == cb.keys(), rel
-        for key in ca:
-            # timing attrs differ, and so does the sha256 of an input file that holds them
-            if key.rsplit("@", 1)[-1] in TIMING_ATTRS | {"inputs"}:
-                continue
-            x, y = np.asarray(ca[key]), np.asarray(cb[key])
-            assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), (rel, key)
+        # timing attrs differ, and so does the sha256 of an input file that holds them
+        assert_same_state_file(a / rel, b / rel, ignore=TIMING_ATTRS | {"inputs"})
     ta, tb = _tables(a), _tables(b)
     assert ta.keys() == tb.keys() and ta
     for name in ta:

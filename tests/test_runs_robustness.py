@@ -31,15 +31,23 @@ def _contents(path):
     return out
 
 
+def assert_same_state_file(a, b, ignore=TIMING_ATTRS):
+    """Two state files with the same datasets and attributes, bit for bit, apart from the
+    values of the attributes named in ``ignore`` (at any level)."""
+    ca, cb = _contents(a), _contents(b)
+    assert ca.keys() == cb.keys(), b
+    for key in ca:
+        if key.rsplit("@", 1)[-1] in ignore:
+            continue
+        x, y = np.asarray(ca[key]), np.asarray(cb[key])
+        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), (b, key)
+
+
 def test_same_seed_gives_identical_state_files(tmp_path):
     a, b = tmp_path / "a.h5", tmp_path / "b.h5"
     for path in (a, b):
         assert _run(path, "--max-strain", "0.3").returncode == 0
-    ca, cb = _contents(a), _contents(b)
-    assert ca.keys() == cb.keys()
-    for key in ca:
-        x, y = np.asarray(ca[key]), np.asarray(cb[key])
-        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), key
+    assert_same_state_file(a, b)
 
 
 def test_the_blas_thread_count_does_not_change_a_run(tmp_path):

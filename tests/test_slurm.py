@@ -98,14 +98,14 @@ def test_a_run_cut_by_its_time_limit_continues_in_its_next_job(tmp_path, slurm_u
     """One run of ~2-3 CPU minutes under a 1-minute SLURM time limit (SIGTERM, then SIGKILL):
     each job continues from the checkpoint of the one before (JAMFLOW_CHECKPOINT_EVERY = 5 CPU s),
     Snakemake resubmits it (retries), and the state file equals a local, uninterrupted run's."""
-    from test_checkpoint import _assert_same_file
+    from test_runs_robustness import assert_same_state_file
 
     monkeypatch.setenv("JAMFLOW_CHECKPOINT_EVERY", "5")
     local = _slow_scene(_repo(tmp_path / "local"))
     _snakemake(local, SLOW_TARGET, "--config", "scene=slowrun")
-    cpu = float((local / "results/slowrun/benchmarks/jam/D3_N256_phi0.61/seed1.tsv").read_text()
-                .splitlines()[1].split("\t")[0])  # Snakemake's benchmark: s (wall), the first column
-    assert cpu > 90, f"the run took {cpu:.0f} s: too short to be cut by a 1-minute limit"
+    wall = float((local / "results/slowrun/benchmarks/jam/D3_N256_phi0.61/seed1.tsv").read_text()
+                 .splitlines()[1].split("\t")[0])  # Snakemake's benchmark: s (wall), the first column
+    assert wall > 90, f"the run took {wall:.0f} s: too short to be cut by a 1-minute limit"
     slurm = _slow_scene(_repo(tmp_path / "slurm"))
     python = slurm / ".venv" / "bin" / "python"
     proc = subprocess.run([str(python), "-m", "snakemake", "--cores", "2", *SLURM_FLAGS,
@@ -115,4 +115,4 @@ def test_a_run_cut_by_its_time_limit_continues_in_its_next_job(tmp_path, slurm_u
     assert proc.returncode == 0, log[-3000:]
     assert log.count("Trying to restart job") >= 1, log[-3000:]
     assert not (slurm / (SLOW_TARGET + ".ckpt")).exists()
-    _assert_same_file(local / SLOW_TARGET, slurm / SLOW_TARGET)
+    assert_same_state_file(local / SLOW_TARGET, slurm / SLOW_TARGET)

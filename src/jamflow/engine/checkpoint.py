@@ -54,7 +54,6 @@ class Checkpoints:
         self.path = Path(path)
         self.identity = json.loads(json.dumps(identity))  # as it reads back
         self.every = every
-        self.saved = 0
         self.extra = {}
         self._last = time.process_time()
 
@@ -82,7 +81,6 @@ class Checkpoints:
                 fh.write(image.getbuffer())
 
         atomic_write(self.path, write)
-        self.saved += 1
         self._last = time.process_time()
 
     def resume(self, config: EngineConfig) -> tuple[Simulation, dict] | None:

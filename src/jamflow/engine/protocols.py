@@ -94,6 +94,14 @@ def jammed_checks(sim: Simulation, pairs: np.ndarray, f0: np.ndarray) -> dict:
     }
 
 
+def _continued(sim: Simulation, resumed: dict | None) -> tuple[RunRecord, float, float]:
+    """(time series, start strain, wall seconds already spent) of a run: a fresh one, or the
+    one whose checkpoint progress is ``resumed``."""
+    if resumed is None:
+        return RunRecord(), sim.strain, 0.0
+    return RunRecord([tuple(row) for row in resumed["rows"]]), resumed["start"], resumed["wall"]
+
+
 def shear_to_jam(sim: Simulation, min_strain: float, max_strain: float, progress: Progress | None = None,
                  record_every: int = 50, checkpoints=None, resumed: dict | None = None
                  ) -> tuple[State, dict, np.ndarray]:
@@ -106,9 +114,7 @@ def shear_to_jam(sim: Simulation, min_strain: float, max_strain: float, progress
     saved at resync points when due; resumed: the progress of the checkpoint ``sim``
     was restored from (the run continues it).
     """
-    record = RunRecord([tuple(row) for row in resumed["rows"]] if resumed else [])
-    start = resumed["start"] if resumed else sim.strain
-    wall_before = resumed["wall"] if resumed else 0.0
+    record, start, wall_before = _continued(sim, resumed)
     t0 = time.perf_counter()
     jammed = False
     while sim.strain < start + max_strain:
@@ -175,11 +181,9 @@ def sample_flow(sim: Simulation, strain: float, transient: float, sample_every: 
     and attrs p, z, delta_z, mu, sigma, strain. Stops early, flagged, if the
     system shear-jams. checkpoints, resumed: as in shear_to_jam."""
     check_flow_request(strain, transient, sample_every)
-    record = RunRecord([tuple(row) for row in resumed["rows"]] if resumed else [])
+    record, start, wall_before = _continued(sim, resumed)
     samples = list(resumed["samples"]) if resumed else []
-    start = resumed["start"] if resumed else sim.strain
     next_sample = resumed["next_sample"] if resumed else start + transient
-    wall_before = resumed["wall"] if resumed else 0.0
     end = start + transient + strain
     t0 = time.perf_counter()
     jammed = False

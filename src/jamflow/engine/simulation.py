@@ -209,19 +209,13 @@ class Simulation:
         self.max_overlap = 0.0
         self.projection_fallbacks = 0
         self.step_rejections = 0
-        # one factor shared by the force LCP and the gap projection: their contact sets differ by
-        # a few contacts, which the cache follows by row additions and deletions
-        self.cache = FactorCache() if config.reuse_factor else None
         self._projection_tol = replace(config.lcp, cg_rtol=PROJECTION_CG_RTOL, backward=np.inf,
                                        cg_atol=PROJECTION_CG_ATOL * PROJECTION_SETTLED * config.gap_tol)
         self.projection_passes = 0
         self.jam_close: dict = {}  # what close_jam did (after a shear jam)
         self.time_solve = 0.0
         self.time_search = 0.0
-        self.last: ForceSolve | None = None  # the last contact-force solve
-        self._separation_memo = None
-        self._last_projection = (np.zeros(0, dtype=np.int64), np.zeros(0))  # (keys, multipliers)
-        self._rebuild_neighbours()
+        self.resync()  # the factor cache, warm starts and neighbour list: none yet
 
     # -- geometry -------------------------------------------------------------------------
     @property
@@ -437,11 +431,14 @@ class Simulation:
     def resync(self):
         """Forget the solver's history: a fresh factor cache, no warm starts from the last
         force solve or projection, the neighbour list rebuilt at the current positions. The
-        trajectory from here is a function of engine_state() alone (bit for bit)."""
+        trajectory from here is a function of engine_state() alone (bit for bit).
+
+        One factor is shared by the force LCP and the gap projection: their contact sets differ
+        by a few contacts, which the cache follows by row additions and deletions."""
         self.cache = FactorCache() if self.config.reuse_factor else None
-        self.last = None
+        self.last: ForceSolve | None = None  # the last contact-force solve
         self._separation_memo = None
-        self._last_projection = (np.zeros(0, dtype=np.int64), np.zeros(0))
+        self._last_projection = (np.zeros(0, dtype=np.int64), np.zeros(0))  # (keys, multipliers)
         self._rebuild_neighbours()
 
     def engine_state(self) -> dict:

@@ -26,11 +26,12 @@ def _start(out: str, kind: str, args: dict, engine: EngineConfig, checkpoint_eve
     resumed = checkpoints.resume(engine)
     if resumed is not None:
         sim, progress = resumed
-        checkpoints.extra["phi"] = progress["phi"]
-        return sim, progress["phi"], checkpoints, progress
-    x, radii, box, phi_actual = isotropic_packing(args["dim"], args["n"], args["phi"], args["seed"])
+        phi_actual = progress["phi"]
+    else:
+        x, radii, box, phi_actual = isotropic_packing(args["dim"], args["n"], args["phi"], args["seed"])
+        sim, progress = Simulation(x, radii, box, engine), None
     checkpoints.extra["phi"] = phi_actual
-    return Simulation(x, radii, box, engine), phi_actual, checkpoints, None
+    return sim, phi_actual, checkpoints, progress
 
 
 def _run(protocol, checkpoints, resumed, *args):
