@@ -29,6 +29,7 @@ import numba as nb
 import numpy as np
 import scipy.sparse as sp
 
+from jamflow.core.contact_operator import ContactOperator, subset_positions, subset_product
 from jamflow.core.errors import LCPError
 from jamflow.engine.settings import LCPTolerances
 from jamflow.linalg import factor_kernels as fk
@@ -146,7 +147,8 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
                          guess: np.ndarray | None = None) -> LCPResult:
     """Solve the LCP on the closed contacts.
 
-    N: (Nc, Nc) operator T^t T of the closed contacts, dense or sparse. g: (Nc,)
+    N: (Nc, Nc) operator T^t T of the closed contacts, dense, sparse or a ContactOperator
+    (jamflow.core.contact_operator; with a cache, a sparse N is wrapped in one). g: (Nc,)
     affine gap rates (or gaps, for a position projection). warm: (Nc,) bool
     initial active set. fixed: (Nc,) bool contacts held as equalities (w_a = 0,
     f_a of any sign); they stay active unless they are redundant. apply_T:
@@ -178,8 +180,7 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
     limit = tol.max_iter + 2 * nc
     compiled = cache is not None and not isinstance(N, np.ndarray)
     if compiled:
-        N = N if sp.isspmatrix_csc(N) else sp.csc_matrix(N)
-        N.sort_indices()
+        N = N if isinstance(N, ContactOperator) else ContactOperator.assembled(N)
         keys = np.ascontiguousarray(keys, dtype=np.int64)
     iteration = -1
     while True:
@@ -187,9 +188,9 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
         if compiled and not choices.cycling and cache.usable():
             # the iterations that need no new factorisation run compiled (_iterate); the others,
             # and all once the set cycles, take the general path below
-            iteration, w = _iterate(iteration, limit, N.indptr, N.indices, N.data, g, keys, fixed, active, excluded,
-                                    f, start, choices.releases, tol.force, tol.rate * gscale, tol.cg_rtol,
-                                    tol.cg_atol, *cache.kernel_args())
+            iteration, w = _iterate(iteration, limit, N.op, g, keys, fixed, active, excluded, f, start,
+                                    choices.releases, tol.force, tol.rate * gscale, tol.cg_rtol, tol.cg_atol,
+                                    *cache.kernel_args())
             choices.cycling = bool((choices.releases >= CYCLE_TOGGLES).any())
             if w.size:
                 res = _result(N, g, f, active, False, None, iteration, n_redundant, fixed, choices.n_excluded, w)
@@ -202,10 +203,10 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
         if choices.cycling:
             cache, compiled = None, False  # exact solves from now on
         if idx.size:
-            sub = restrict(N, idx)
-            z = (cache.solve(sub, -g[idx], keys[idx], tol.cg_rtol, start[idx], tol.cg_atol)
-                 if cache is not None else None)
+            z = (cache.solve(N, -g[idx], keys[idx], tol.cg_rtol, start[idx], tol.cg_atol, idx=idx)
+                 if cache is not None and idx.size > DENSE_LIMIT else None)  # dense sets: a fresh factor
             if z is None:
+                sub = restrict(N.matrix() if isinstance(N, ContactOperator) else N, idx)
                 fac = cache.factorise(sub, keys[idx]) if cache is not None else SPDFactor(sub)
                 if cache is not None and fac.pivot_ratio >= tol.pivot:
                     cache.store(keys[idx], fac)
@@ -260,34 +261,30 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
 
 
 @nb.njit(cache=True)
-def _iterate(iteration, limit, n_ptr, n_idx, n_val, g, keys, fixed, active, excluded, f, start, releases,
-             force_tol, rate_floor, rtol, atol, h, state, fill_growth, pivot_floor, slot_keys, sorted_keys,
-             sorted_slots):
+def _iterate(iteration, limit, op, g, keys, fixed, active, excluded, f, start, releases, force_tol, rate_floor,
+             rtol, atol, h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots):
     """Active-set iterations of solve_contact_forces from ``iteration`` on, with the
     factor cache's compiled solves, as long as no factorisation is needed and the set
     does not cycle. Updates active, f, start and releases in place and returns
     (iteration, w): w (Nc,) = N f + g once the KKT conditions hold at that
     iteration, else an empty w and the iteration that needs the general path (the
     cache refused, a contact reached CYCLE_TOGGLES releases, or limit was reached).
-    N: CSC arrays of the closed set (rows sorted); rate_floor: tol.rate * max|g|."""
+    op: N of the closed set (jamflow.core.contact_operator); rate_floor: tol.rate * max|g|."""
     nc = g.size
     w = np.empty(nc)
+    every = np.arange(nc)
     while iteration < limit:
         idx = np.flatnonzero(active)
         m = idx.size
         if m:
-            if m == nc:
-                s_ptr, s_idx, s_val = n_ptr, n_idx, n_val
-            else:
-                s_ptr, s_idx, s_val = _principal_csc(n_ptr, n_idx, n_val, idx, nc)
             rhs = np.empty(m)
             x0 = np.empty(m)
             for t in range(m):
                 rhs[t] = -g[idx[t]]
                 x0[t] = start[idx[t]]
             z = np.empty(m)
-            if fk.cache_solve(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, s_ptr,
-                              s_idx, s_val, rhs, keys[idx], rtol, atol, x0, z) != fk.SOLVED:
+            if fk.cache_solve(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, op, idx,
+                              subset_positions(idx, nc), rhs, keys[idx], rtol, atol, x0, z) != fk.SOLVED:
                 return iteration, np.empty(0)
             zmax = 0.0
             for t in range(m):
@@ -309,7 +306,7 @@ def _iterate(iteration, limit, n_ptr, n_idx, n_val, g, keys, fixed, active, excl
             f[:] = 0.0
             for t in range(m):
                 f[idx[t]] = z[t]
-        fk.csc_product(n_ptr, n_idx, n_val, f, w)
+        subset_product(op, every, every, f, w)
         best = -1
         for a in range(nc):
             w[a] += g[a]
@@ -390,19 +387,6 @@ def _leave_along(f, idx, s, loose, fixed, active, excluded, choices, redundant: 
         choices.release(drop, active, excluded)
 
 
-@nb.njit(cache=True)
-def _abs_product_csc(indptr, indices, data, x):
-    """|M| |x| (n,) for a symmetric matrix M in CSC arrays (a column's sum is its row's)."""
-    n = indptr.size - 1
-    out = np.zeros(n)
-    for c in range(n):
-        acc = 0.0
-        for t in range(indptr[c], indptr[c + 1]):
-            acc += abs(data[t]) * abs(x[indices[t]])
-        out[c] = acc
-    return out
-
-
 def backward_residual(N, g: np.ndarray, f: np.ndarray, w: np.ndarray, on: np.ndarray) -> float:
     """Normwise backward error max_a |w_a| / (max_b (|N| |f|)_b + max_b |g_b|) of
     w = N f + g over the contacts ``on`` (bool (Nc,)): the relative change of N
@@ -416,8 +400,7 @@ def backward_residual(N, g: np.ndarray, f: np.ndarray, w: np.ndarray, on: np.nda
     if isinstance(N, np.ndarray):
         scale = np.abs(N) @ np.abs(f)
     else:
-        csc = N if N.format in ("csc", "csr") else sp.csc_matrix(N)  # symmetric: CSR arrays are CSC ones
-        scale = _abs_product_csc(csc.indptr, csc.indices, csc.data, f)
+        scale = (N if isinstance(N, ContactOperator) else ContactOperator.assembled(N)).abs_product(f)
     resid = float(np.abs(w[on]).max())
     denom = float(scale.max() + np.abs(g).max())
     return resid / denom if denom > 0 else (np.inf if resid > 0 else 0.0)

@@ -24,6 +24,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from jamflow.core.contact_operator import ContactOperator
 from jamflow.core.errors import EngineError
 from jamflow.core.geometry import Box, neighbour_pairs, separations, wrap
 from jamflow.core.keys import lookup, member, positions_in
@@ -257,6 +258,16 @@ class Simulation:
             memo = self._separation_memo = (self.x, self.strain, self.nbr, r, _row_norms(r))
         return memo[3], memo[4]
 
+    def _operator(self, pairs: np.ndarray, normals: np.ndarray):
+        """N of a closed set for the force solve or a projection: dense up to DENSE_LIMIT
+        contacts, else through T (ContactOperator: never assembled unless a factorisation
+        needs it) when the factor cache is used, else sparse."""
+        if pairs.shape[0] <= DENSE_LIMIT:
+            return contact_operator(pairs, normals, self.n, dense=True)
+        if self.cache is not None:
+            return ContactOperator.through_T(pairs, normals, self.n)
+        return contact_operator(pairs, normals, self.n)
+
     # -- one step --------------------------------------------------------------------------
     def forces(self):
         """Solve the LCP on the closed set at the current positions.
@@ -286,7 +297,7 @@ class Simulation:
         if self.last is not None and not self.last.result.jammed:
             guess = lookup(keys, self.last.keys, self.last.result.forces)
         t0 = time.perf_counter()
-        N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
+        N = self._operator(pairs, n_vec)
         res = solve_contact_forces(N, gamma, warm, self.config.lcp,
                                    apply_T=lambda f: apply_T(pairs, n_vec, f, self.n),
                                    keys=keys, cache=self.cache, guess=guess)
@@ -396,7 +407,7 @@ class Simulation:
                 held[:] = False
                 near = select_near()
             pairs, n_vec, fixed, keys, h = near.pairs, near.normals, near.held, near.keys, near.h
-            N = contact_operator(pairs, n_vec, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
+            N = self._operator(pairs, n_vec)
             # the drift pattern changes little from step to step: the last multipliers (rescaled
             # by the solver) start the CG
             guess = lookup(keys, *self._last_projection) if attempt == 0 else None

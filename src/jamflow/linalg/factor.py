@@ -21,6 +21,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg.lapack import dpotrf, dpotrs
 
+from jamflow.core.contact_operator import ContactOperator, subset_positions
 from jamflow.linalg import factor_kernels as fk
 from jamflow.linalg.cholmod import SlotFactor, amd_order, supernodes
 from jamflow.linalg.ordering import ND_GAIN, ContactOrdering
@@ -266,20 +267,24 @@ class FactorCache:
         return (self.factor.slots.handle, self.state, self.fill_growth, ROWADD_PIVOT, self.slot_keys,
                 self._sorted_keys, self._sorted_slots)
 
-    def solve(self, matrix, rhs: np.ndarray, keys: np.ndarray, rtol: float,
-              x0: np.ndarray | None = None, atol: float = 0.0) -> np.ndarray | None:
-        """CG solution of matrix x = rhs (matrix: N on the contacts ``keys``, sparse
-        CSC, rows sorted) to relative residual rtol (or absolute 2-norm residual atol,
-        whichever is larger), started from x0 (default 0), preconditioned by the
-        current factor after row changes to this set; or None when the cache does not
-        fit (the caller then factorises). Dense sets (at most DENSE_LIMIT contacts) are
-        always refactorised."""
-        if not self.usable() or isinstance(matrix, np.ndarray):
+    def solve(self, operator, rhs: np.ndarray, keys: np.ndarray, rtol: float,
+              x0: np.ndarray | None = None, atol: float = 0.0, idx: np.ndarray | None = None) -> np.ndarray | None:
+        """CG solution of N_SS x = rhs (operator: a jamflow.core.contact_operator.ContactOperator
+        of a closed set and idx (n,) ascending the contacts S of the solve, all when None; or a
+        sparse CSC matrix, rows sorted, which is then N_SS itself; keys (n,) the contacts' keys)
+        to relative residual rtol (or absolute 2-norm residual atol, whichever is larger),
+        started from x0 (default 0), preconditioned by the current factor after row changes to
+        this set; or None when the cache does not fit (the caller then factorises). Dense sets
+        (at most DENSE_LIMIT contacts) are always refactorised."""
+        if not self.usable() or isinstance(operator, np.ndarray):
             return None
-        csc = matrix if sp.isspmatrix_csc(matrix) else sp.csc_matrix(matrix)
+        if not isinstance(operator, ContactOperator):
+            operator = ContactOperator.assembled(operator)
+        nc = operator.shape[0]
+        idx = np.arange(nc) if idx is None else np.ascontiguousarray(idx, dtype=np.int64)
         out = np.empty(rhs.size)
         start = np.zeros(rhs.size) if x0 is None else np.ascontiguousarray(x0, dtype=np.float64)
-        status = fk.cache_solve(*self.kernel_args(), csc.indptr, csc.indices, csc.data,
+        status = fk.cache_solve(*self.kernel_args(), operator.op, idx, subset_positions(idx, nc),
                                 np.ascontiguousarray(rhs, dtype=np.float64), np.ascontiguousarray(keys, dtype=np.int64),
                                 float(rtol), float(atol), start, out)
         return out if status == fk.SOLVED else None

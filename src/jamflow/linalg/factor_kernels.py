@@ -14,6 +14,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from jamflow.core.contact_operator import subset_column, subset_product
 from jamflow.core.keys import positions_in
 from jamflow.linalg import cholmod_kernels as ck
 
@@ -62,9 +63,9 @@ def slots_of(keys, sorted_keys, sorted_slots, state):
 
 
 @nb.njit(cache=True)
-def follow(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, indptr, indices, data, keys):
-    """Change the factor's rows to the contact set ``keys`` (n,) (its N as symmetric
-    CSC arrays, rows sorted): one row deletion per contact that left, one addition per
+def follow(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, op, idx, loc, keys):
+    """Change the factor's rows to the contact set ``keys`` (n,) (the subset idx, loc of the
+    operator op, jamflow.core.contact_operator): one row deletion per contact that left, one addition per
     contact that joined (into the first free slot after its neighbours in the
     elimination order). Returns the slot of each contact,
     or an empty array when the set is not followed (more than state[MAX_CHANGES]
@@ -101,10 +102,11 @@ def follow(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_sl
             continue
         # the first free slot after the contact's neighbours in the elimination order (else the
         # last free one before them): eliminated after them, it adds little fill
+        rows_a, vals_a = subset_column(op, idx, loc, a)
         after = -1
-        for t in range(indptr[a], indptr[a + 1]):
-            if slot[indices[t]] >= 0:
-                after = max(after, iperm[slot[indices[t]]])
+        for r in rows_a:
+            if slot[r] >= 0:
+                after = max(after, iperm[slot[r]])
         free = -1
         for pos in range(after + 1, size):
             if slot_keys[perm[pos]] < 0:
@@ -120,17 +122,16 @@ def follow(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_sl
             index_slots(slot_keys, sorted_keys, sorted_slots, state)
             return np.zeros(0, dtype=np.int64)
         slot[a] = free
-        lo, hi = indptr[a], indptr[a + 1]
         m = 0
-        for t in range(lo, hi):
-            m += slot[indices[t]] >= 0
+        for r in rows_a:
+            m += slot[r] >= 0
         rows = np.empty(m, dtype=np.int64)
         vals = np.empty(m)
         u = 0
-        for t in range(lo, hi):
-            if slot[indices[t]] >= 0:  # rows already in the factor, and this contact's own diagonal
-                rows[u] = slot[indices[t]]
-                vals[u] = data[t]
+        for t in range(rows_a.size):
+            if slot[rows_a[t]] >= 0:  # rows already in the factor, and this contact's own diagonal
+                rows[u] = slot[rows_a[t]]
+                vals[u] = vals_a[t]
                 u += 1
         if not ck.rowadd(h, free, rows, vals):
             raise RuntimeError("cholmod_rowadd failed")
@@ -153,17 +154,6 @@ def follow(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_sl
 
 
 @nb.njit(cache=True)
-def csc_product(indptr, indices, data, p, out):
-    """out = A p for a symmetric CSC matrix A."""
-    out[:] = 0.0
-    for j in range(p.size):
-        pj = p[j]
-        if pj != 0.0:
-            for t in range(indptr[j], indptr[j + 1]):
-                out[indices[t]] += data[t] * pj
-
-
-@nb.njit(cache=True)
 def _precondition(h, slot, r, work, out_slots, z):
     """z = (A^-1 scattered r)[slot]: work (S,) is zero outside the slots."""
     for a in range(slot.size):
@@ -175,8 +165,8 @@ def _precondition(h, slot, r, work, out_slots, z):
 
 
 @nb.njit(cache=True)
-def pcg(h, slot, indptr, indices, data, x, res, target, max_iter) -> int:
-    """Preconditioned CG on the symmetric CSC matrix, continuing from x with residual
+def pcg(h, slot, op, idx, loc, x, res, target, max_iter) -> int:
+    """Preconditioned CG on N_SS (op, idx, loc: jamflow.core.contact_operator), continuing from x with residual
     res (both updated in place) until |res| <= target; returns the iterations, or -1
     on a breakdown (non-positive curvature) or after max_iter."""
     n = x.size
@@ -189,7 +179,7 @@ def pcg(h, slot, indptr, indices, data, x, res, target, max_iter) -> int:
     p = z.copy()
     rz = res @ z
     for it in range(1, max_iter + 1):
-        csc_product(indptr, indices, data, p, q)
+        subset_product(op, idx, loc, p, q)
         pq = p @ q
         if pq <= 0.0 or rz <= 0.0:
             return -1
@@ -212,9 +202,9 @@ def pcg(h, slot, indptr, indices, data, x, res, target, max_iter) -> int:
 
 @nb.njit(cache=True)
 def cache_solve(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots,
-                indptr, indices, data, rhs, keys, rtol, atol, x0, out) -> int:
-    """out (n,) = the CG solution of A x = rhs (A: N on the contacts keys (n,), CSC
-    arrays) to relative residual rtol or absolute 2-norm residual atol (the larger),
+                op, idx, loc, rhs, keys, rtol, atol, x0, out) -> int:
+    """out (n,) = the CG solution of A x = rhs (A: N_SS on the contacts keys (n,), the
+    subset idx, loc of the operator op) to relative residual rtol or absolute 2-norm residual atol (the larger),
     started from the multiple of x0 closest to it in the energy norm, after row
     changes to this set (follow). Returns SOLVED, or REFUSED (the caller factorises;
     out is then undefined). Counts CG solves and iterations in state; a solve of more
@@ -226,8 +216,7 @@ def cache_solve(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sort
     if not np.any(rhs != 0.0):
         out[:] = 0.0
         return SOLVED
-    slot = follow(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, indptr, indices, data,
-                  keys)
+    slot = follow(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, op, idx, loc, keys)
     if slot.size != n:
         return REFUSED
     target = max(rtol * np.sqrt(rhs @ rhs), atol)
@@ -235,7 +224,7 @@ def cache_solve(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sort
     out[:] = 0.0
     if np.any(x0 != 0.0):
         m0 = np.empty(n)
-        csc_product(indptr, indices, data, x0, m0)
+        subset_product(op, idx, loc, x0, m0)
         curvature = x0 @ m0
         scale = (x0 @ rhs) / curvature if curvature > 0 else 0.0
         for i in range(n):
@@ -243,7 +232,7 @@ def cache_solve(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sort
             res[i] = rhs[i] - scale * m0[i]
     if np.sqrt(res @ res) <= target:
         return SOLVED
-    iterations = pcg(h, slot, indptr, indices, data, out, res, target, 2 * state[REFRESH_AFTER] + 10)
+    iterations = pcg(h, slot, op, idx, loc, out, res, target, 2 * state[REFRESH_AFTER] + 10)
     if iterations < 0:
         _go_stale(state, STALE_BREAKDOWN)
         return REFUSED

@@ -1,0 +1,183 @@
+"""N = T^t T of a closed contact set as the compiled solvers take it: one tuple ``op`` for
+two representations, and the three things they need of it (a product on a subset of the
+contacts, one column of that subset, |N| |x|).
+
+``op = (indptr, indices, data, pairs, normals, start, contact, sign, work)`` is either
+* assembled: the symmetric CSC arrays of N (int32 indices, rows sorted in each column), the
+  other entries empty; or
+* through T: pairs (Nc, 2) int64, unit normals (Nc, D), the particles' contact lists
+  (start (N+1,), contact (2 Nc,), sign (2 Nc,) of jamflow.core.network._incidence) and a
+  work array (N D,); the CSC arrays empty. Products then cost O(Nc D) and nothing is
+  assembled: N_aa = 2, N_ab = (+-n_a).(+-n_b) for contacts sharing one particle, computed
+  with the floating-point operations of the assembly (network._operator_csc).
+A subset S of the contacts is ``idx`` (m,) ascending and ``loc`` (Nc,): the position of each
+contact in idx, -1 outside.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+import scipy.sparse as sp
+
+from jamflow.core.network import _incidence, contact_operator
+
+
+@nb.njit(cache=True)
+def subset_positions(idx, nc):
+    """loc (nc,) of the subset idx: the position of each contact in idx, -1 outside."""
+    loc = np.full(nc, -1, dtype=np.int64)
+    for t in range(idx.size):
+        loc[idx[t]] = t
+    return loc
+
+
+@nb.njit(cache=True)
+def subset_product(op, idx, loc, p, out):
+    """out (m,) = N_SS p for p (m,)."""
+    indptr, indices, data, pairs, normals, start, contact, sign, v = op
+    out[:] = 0.0
+    if indptr.size:
+        for t in range(idx.size):
+            pt = p[t]
+            if pt != 0.0:
+                for q in range(indptr[idx[t]], indptr[idx[t] + 1]):
+                    r = loc[indices[q]]
+                    if r >= 0:
+                        out[r] += data[q] * pt
+        return
+    dim = normals.shape[1]
+    v[:] = 0.0
+    for t in range(idx.size):
+        pt = p[t]
+        if pt != 0.0:
+            a = idx[t]
+            i, j = pairs[a, 0], pairs[a, 1]
+            for k in range(dim):
+                v[i * dim + k] -= normals[a, k] * pt
+                v[j * dim + k] += normals[a, k] * pt
+    for t in range(idx.size):
+        a = idx[t]
+        i, j = pairs[a, 0], pairs[a, 1]
+        acc = 0.0
+        for k in range(dim):
+            acc += normals[a, k] * (v[j * dim + k] - v[i * dim + k])
+        out[t] = acc
+
+
+@nb.njit(cache=True)
+def subset_column(op, idx, loc, t):
+    """(rows (k,), values (k,)) of column t of N_SS: rows are positions in idx, the
+    diagonal included (in row order when assembled, first when through T)."""
+    indptr, indices, data, pairs, normals, start, contact, sign, v = op
+    if indptr.size:
+        lo, hi = indptr[idx[t]], indptr[idx[t] + 1]
+        rows = np.empty(hi - lo, dtype=np.int64)
+        vals = np.empty(hi - lo)
+        u = 0
+        for q in range(lo, hi):
+            r = loc[indices[q]]
+            if r >= 0:
+                rows[u] = r
+                vals[u] = data[q]
+                u += 1
+        return rows[:u], vals[:u]
+    c = idx[t]
+    dim = normals.shape[1]
+    bound = 1
+    for side in range(2):
+        p = pairs[c, side]
+        bound += start[p + 1] - start[p]
+    rows = np.empty(bound, dtype=np.int64)
+    vals = np.empty(bound)
+    rows[0] = t
+    vals[0] = 2.0
+    u = 1
+    for side in range(2):
+        p = pairs[c, side]
+        sign_c = -1.0 if side == 0 else 1.0
+        for q in range(start[p], start[p + 1]):
+            b = contact[q]
+            if b != c and loc[b] >= 0:
+                dot = 0.0
+                for k in range(dim):
+                    dot += normals[b, k] * normals[c, k]
+                rows[u] = loc[b]
+                vals[u] = sign[q] * sign_c * dot
+                u += 1
+    return rows[:u], vals[:u]
+
+
+@nb.njit(cache=True)
+def abs_product(op, x):
+    """|N| |x| (Nc,) over all contacts (N symmetric: a column's sum is its row's)."""
+    indptr, indices, data, pairs, normals, start, contact, sign, v = op
+    if indptr.size:
+        n = indptr.size - 1
+        out = np.zeros(n)
+        for c in range(n):
+            acc = 0.0
+            for q in range(indptr[c], indptr[c + 1]):
+                acc += abs(data[q]) * abs(x[indices[q]])
+            out[c] = acc
+        return out
+    dim = normals.shape[1]
+    out = 2.0 * np.abs(x)
+    for p in range(start.size - 1):
+        for q1 in range(start[p], start[p + 1]):
+            a = contact[q1]
+            for q2 in range(q1 + 1, start[p + 1]):
+                b = contact[q2]
+                dot = 0.0
+                for k in range(dim):
+                    dot += normals[a, k] * normals[b, k]
+                out[a] += abs(dot) * abs(x[b])
+                out[b] += abs(dot) * abs(x[a])
+    return out
+
+
+_NO_CSC = (np.zeros(0, dtype=np.int32), np.zeros(0, dtype=np.int32), np.zeros(0))
+_NOT_THROUGH_T = (np.zeros((0, 2), dtype=np.int64), np.zeros((0, 1)), np.zeros(0, dtype=np.int64),
+                  np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
+
+
+class ContactOperator:
+    """N = T^t T (Nc, Nc) of a closed set for the compiled solvers (see the module
+    docstring): ``op`` the kernels' tuple, ``shape``, ``N @ x`` (x (Nc,)), ``matrix()`` the
+    sparse CSC matrix (assembled the first time it is asked for, when built through T)."""
+
+    def __init__(self, op: tuple, shape: tuple, matrix=None, n_particles: int = 0):
+        self.op, self.shape, self._matrix, self._particles = op, shape, matrix, n_particles
+        self._all = np.arange(shape[0])
+
+    @classmethod
+    def through_T(cls, pairs: np.ndarray, normals: np.ndarray, n_particles: int) -> "ContactOperator":
+        """Of the contacts pairs (Nc, 2) with unit normals (Nc, D) among n_particles; nothing assembled."""
+        pairs = np.ascontiguousarray(pairs, dtype=np.int64)
+        normals = np.ascontiguousarray(normals, dtype=np.float64)
+        start, contact, sign = _incidence(pairs, n_particles)
+        op = (*_NO_CSC, pairs, normals, start, contact, sign, np.empty(n_particles * normals.shape[1]))
+        return cls(op, (pairs.shape[0], pairs.shape[0]), n_particles=n_particles)
+
+    @classmethod
+    def assembled(cls, matrix) -> "ContactOperator":
+        """Of a sparse symmetric matrix (converted to CSC with sorted rows)."""
+        csc = matrix if sp.isspmatrix_csc(matrix) else sp.csc_matrix(matrix)
+        csc.sort_indices()
+        op = (csc.indptr.astype(np.int32, copy=False), csc.indices.astype(np.int32, copy=False),
+              np.ascontiguousarray(csc.data, dtype=np.float64), *_NOT_THROUGH_T)
+        return cls(op, csc.shape, csc)
+
+    def matrix(self) -> sp.csc_matrix:
+        if self._matrix is None:
+            pairs, normals = self.op[3], self.op[4]
+            self._matrix = contact_operator(pairs, normals, self._particles)
+        return self._matrix
+
+    def __matmul__(self, x: np.ndarray) -> np.ndarray:
+        out = np.empty(self.shape[0])
+        subset_product(self.op, self._all, self._all, np.ascontiguousarray(x, dtype=np.float64), out)
+        return out
+
+    def abs_product(self, x: np.ndarray) -> np.ndarray:
+        """|N| |x| (Nc,)."""
+        return abs_product(self.op, np.ascontiguousarray(x, dtype=np.float64))

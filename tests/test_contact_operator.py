@@ -1,0 +1,44 @@
+"""The contact operator through T (core/contact_operator.py) against the assembled N = T^t T:
+products on subsets, columns for row additions, |N| |x|, and the same in the assembled form."""
+import numpy as np
+import pytest
+
+from jamflow.core.contact_operator import (
+    ContactOperator,
+    abs_product,
+    subset_column,
+    subset_positions,
+    subset_product,
+)
+from jamflow.core.network import build_T, contact_operator
+from test_lcp import random_operator
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_through_T_equals_the_assembled_operator_on_subsets(dim):
+    n = 80
+    pairs, normals = random_operator(n_contacts=200, n=n, dim=dim, seed=dim)
+    N = contact_operator(pairs, normals, n).toarray()
+    T = build_T(pairs, normals, n).toarray()
+    assert np.allclose(N, T.T @ T, atol=1e-14)  # the reference itself
+    rng = np.random.default_rng(4)
+    idx = np.sort(rng.choice(200, 130, replace=False))
+    loc = subset_positions(idx, 200)
+    assert (loc[idx] == np.arange(idx.size)).all() and (loc >= 0).sum() == idx.size
+    sub = N[np.ix_(idx, idx)]
+    p = rng.normal(size=idx.size)
+    assembled = ContactOperator.assembled(contact_operator(pairs, normals, n))
+    for op in (ContactOperator.through_T(pairs, normals, n), assembled):
+        out = np.empty(idx.size)
+        subset_product(op.op, idx, loc, p, out)
+        assert np.allclose(out, sub @ p, rtol=0, atol=1e-13 * np.abs(sub).sum(axis=1).max() * np.abs(p).max())
+        for t in (0, 57, idx.size - 1):
+            rows, vals = subset_column(op.op, idx, loc, t)
+            column = np.zeros(idx.size)
+            column[rows] = vals  # each row once: no two contacts share both particles
+            assert np.unique(rows).size == rows.size
+            assert np.array_equal(column, sub[:, t])  # the entries the assembly stores, bit for bit
+        x = rng.normal(size=200)
+        assert np.allclose(abs_product(op.op, x), np.abs(N) @ np.abs(x), rtol=1e-14, atol=0)
+        assert np.allclose(op @ x, N @ x, rtol=0, atol=1e-13 * np.abs(N).sum(axis=1).max() * np.abs(x).max())
+        assert np.array_equal(op.matrix().toarray(), N)
