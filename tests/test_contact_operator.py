@@ -1,5 +1,6 @@
 """The contact operator through T (core/contact_operator.py) against the assembled N = T^t T:
-products on subsets, columns for row additions, |N| |x|, and the same in the assembled form."""
+products on subsets, columns for row additions, |N| |x|, the CHOLMOD input of a subset's
+factor, and the same in the assembled form."""
 import numpy as np
 import pytest
 
@@ -7,10 +8,12 @@ from jamflow.core.contact_operator import (
     ContactOperator,
     abs_product,
     subset_column,
+    subset_lower,
     subset_positions,
     subset_product,
 )
 from jamflow.core.network import build_T, contact_operator
+from jamflow.linalg.factor import _slot_lower
 from test_lcp import random_operator
 
 
@@ -42,3 +45,25 @@ def test_through_T_equals_the_assembled_operator_on_subsets(dim):
         assert np.allclose(abs_product(op.op, x), np.abs(N) @ np.abs(x), rtol=1e-14, atol=0)
         assert np.allclose(op @ x, N @ x, rtol=0, atol=1e-13 * np.abs(N).sum(axis=1).max() * np.abs(x).max())
         assert np.array_equal(op.matrix().toarray(), N)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_subset_lower_is_the_slot_input_of_the_assembled_submatrix(dim):
+    """The lower triangle with spare slots, made from the operator without assembling N, is
+    bit for bit what the assembled submatrix gives (sorted rows, no stored zeros, spares last)."""
+    n = 80
+    pairs, normals = random_operator(n_contacts=200, n=n, dim=dim, seed=10 + dim)
+    a, b = np.flatnonzero((pairs == pairs[0, 0]).any(axis=1))[:2]
+    normals[a], normals[b] = np.eye(dim)[0], np.eye(dim)[1]  # orthogonal at a shared particle: a stored zero
+    N = contact_operator(pairs, normals, n)
+    assert (N.data == 0).any()
+    rng = np.random.default_rng(5)
+    for idx in (np.arange(pairs.shape[0]), np.sort(rng.choice(pairs.shape[0], 97, replace=False))):
+        expected = _slot_lower(N[idx][:, idx].tocsc(), 9)
+        for op in (ContactOperator.through_T(pairs, normals, n), ContactOperator.assembled(N)):
+            got = subset_lower(op.op, idx, 9)
+            for want, have in zip(expected, got):
+                assert have.dtype == want.dtype and np.array_equal(have, want)
+        ptr, rows, vals = got
+        assert ptr.size == idx.size + 10 and (vals != 0).all()
+        assert np.array_equal(rows[ptr[idx.size]:], idx.size + np.arange(9))

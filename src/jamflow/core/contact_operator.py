@@ -135,6 +135,90 @@ def abs_product(op, x):
     return out
 
 
+@nb.njit(cache=True)
+def subset_lower(op, idx, spare):
+    """(indptr int32 (m + spare + 1,), indices int32, data) of the lower triangle of N_SS
+    (diagonal included, rows sorted in each column, stored zeros dropped) followed by
+    ``spare`` identity rows and columns: the CHOLMOD input of a slot factor
+    (jamflow.linalg.cholmod.SlotFactor). Entries carry the floating-point operations of
+    the assembly (network._operator_csc), so the factor is the one of the assembled N."""
+    indptr, indices, data, pairs, normals, start, contact, sign, v = op
+    m = idx.size
+    nc = pairs.shape[0] if indptr.size == 0 else indptr.size - 1
+    loc = subset_positions(idx, nc)
+    out_ptr = np.zeros(m + spare + 1, dtype=np.int32)
+    if indptr.size:
+        bound = 0
+        for t in range(m):
+            bound += indptr[idx[t] + 1] - indptr[idx[t]]
+        out_idx = np.empty(bound + spare, dtype=np.int32)
+        out_val = np.empty(bound + spare)
+        u = 0
+        for t in range(m):
+            for q in range(indptr[idx[t]], indptr[idx[t] + 1]):
+                r = loc[indices[q]]
+                if r >= t and data[q] != 0.0:
+                    out_idx[u] = r
+                    out_val[u] = data[q]
+                    u += 1
+            out_ptr[t + 1] = u
+    else:
+        # row b (ascending) is scattered into the columns a <= b of the contacts at its two
+        # particles, so each column receives its rows sorted (as in network._operator_csc)
+        dim = normals.shape[1]
+        count = np.zeros(m + 1, dtype=np.int64)
+        for t in range(m):
+            b = idx[t]
+            count[t + 1] = 1
+            for side in range(2):
+                p = pairs[b, side]
+                for q in range(start[p], start[p + 1]):
+                    r = loc[contact[q]]
+                    count[t + 1] += 0 <= r and r > t
+        for t in range(m):
+            count[t + 1] += count[t]
+        bound = count[m]
+        rows = np.empty(bound, dtype=np.int32)
+        vals = np.empty(bound)
+        fill = count[:m].copy()
+        for t in range(m):
+            b = idx[t]
+            for side in range(2):
+                sign_b = -1.0 if side == 0 else 1.0
+                p = pairs[b, side]
+                for q in range(start[p], start[p + 1]):
+                    a = contact[q]
+                    r = loc[a]
+                    if r < 0 or r > t or (r == t and side == 0):
+                        continue
+                    k = fill[r]
+                    fill[r] = k + 1
+                    rows[k] = t
+                    if r == t:
+                        vals[k] = 2.0
+                    else:
+                        dot = 0.0
+                        for c in range(dim):
+                            dot += normals[a, c] * normals[b, c]
+                        vals[k] = sign[q] * sign_b * dot
+        out_idx = np.empty(bound + spare, dtype=np.int32)
+        out_val = np.empty(bound + spare)
+        u = 0
+        for t in range(m):
+            for k in range(count[t], fill[t]):
+                if vals[k] != 0.0:
+                    out_idx[u] = rows[k]
+                    out_val[u] = vals[k]
+                    u += 1
+            out_ptr[t + 1] = u
+    for s in range(spare):
+        out_idx[u] = m + s
+        out_val[u] = 1.0
+        u += 1
+        out_ptr[m + s + 1] = u
+    return out_ptr, out_idx[:u], out_val[:u]
+
+
 _NO_CSC = (np.zeros(0, dtype=np.int32), np.zeros(0, dtype=np.int32), np.zeros(0))
 _NOT_THROUGH_T = (np.zeros((0, 2), dtype=np.int64), np.zeros((0, 1)), np.zeros(0, dtype=np.int64),
                   np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))

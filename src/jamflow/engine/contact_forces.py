@@ -206,8 +206,11 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
             z = (cache.solve(N, -g[idx], keys[idx], tol.cg_rtol, start[idx], tol.cg_atol, idx=idx)
                  if cache is not None and idx.size > DENSE_LIMIT else None)  # dense sets: a fresh factor
             if z is None:
-                sub = restrict(N.matrix() if isinstance(N, ContactOperator) else N, idx)
-                fac = cache.factorise(sub, keys[idx]) if cache is not None else SPDFactor(sub)
+                if cache is not None and isinstance(N, ContactOperator):
+                    fac = cache.factorise_subset(N, idx, keys[idx], lambda N=N, idx=idx: restrict(N.matrix(), idx))
+                else:
+                    sub = restrict(N.matrix() if isinstance(N, ContactOperator) else N, idx)
+                    fac = cache.factorise(sub, keys[idx]) if cache is not None else SPDFactor(sub)
                 if cache is not None and fac.pivot_ratio >= tol.pivot:
                     cache.store(keys[idx], fac)
             if z is None and fac.pivot_ratio < tol.pivot:

@@ -167,17 +167,30 @@ def _start_common(lib, supernodal: bool) -> np.ndarray:
     return common
 
 
+@lru_cache(maxsize=1)
+def _ordering_common() -> np.ndarray:
+    """One started cholmod_common for amd_order, kept for the process (its settings do not
+    affect cholmod_amd; starting one costs as much as ordering a small set)."""
+    return _start_common(library(), False)
+
+
+@lru_cache(maxsize=1)
+def _function_addresses() -> tuple:
+    """Addresses of cholmod_solve2, cholmod_rowadd and cholmod_rowdel (SlotFactor.handle)."""
+    lib = library()
+    return tuple(ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
+                 for name in ("cholmod_solve2", "cholmod_rowadd", "cholmod_rowdel"))
+
+
 def amd_order(n: int, indptr: np.ndarray, indices: np.ndarray) -> np.ndarray:
     """AMD's fill-reducing elimination order (n,) of the symmetric matrix whose lower
     triangle has the CSC pattern (indptr, indices) (CHOLMOD's cholmod_amd)."""
     lib = library()
-    common = _start_common(lib, False)
     ptr, idx = np.ascontiguousarray(indptr, dtype=np.int32), np.ascontiguousarray(indices, dtype=np.int32)
     ones = np.ones(idx.size)
     perm = np.zeros(n, dtype=np.int32)
     ok = lib.cholmod_amd(sparse_struct(n, n, ptr, idx, ones, -1).ctypes.data, 0, 0, perm.ctypes.data,
-                         common.ctypes.data)
-    lib.cholmod_finish(common.ctypes.data)
+                         _ordering_common().ctypes.data)
     if not ok:
         raise CholmodError(f"cholmod_amd failed on a {n}-by-{n} matrix")
     return perm.astype(np.int64)
@@ -278,9 +291,7 @@ class SlotFactor:
 
     def _make_handle(self) -> tuple:
         """The arrays through which compiled code uses this factor (jamflow.linalg.cholmod_kernels)."""
-        fns = [ctypes.cast(getattr(self.lib, name), ctypes.c_void_p).value
-               for name in ("cholmod_solve2", "cholmod_rowadd", "cholmod_rowdel")]
-        ptrs = np.array([int(self._L[0]), self._addr, *fns], dtype=np.int64)
+        ptrs = np.array([int(self._L[0]), self._addr, *_function_addresses()], dtype=np.int64)
         r_ptr = np.zeros(2, dtype=np.int32)
         r_idx = np.zeros(self.n, dtype=np.int32)
         r_val = np.zeros(self.n)

@@ -22,7 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg.lapack import dpotrf, dpotrs
 
-from jamflow.core.contact_operator import ContactOperator, subset_positions
+from jamflow.core.contact_operator import ContactOperator, subset_lower, subset_positions
 from jamflow.linalg import factor_kernels as fk
 from jamflow.linalg.cholmod import SlotFactor, amd_order, supernodes
 from jamflow.linalg.ordering import ND_GAIN, ContactOrdering
@@ -118,13 +118,16 @@ class SPDFactor:
     (FactorCache adds contacts there); ``supernodal``: factorise in supernodes, the order
     postordered and the spares at supernode boundaries (else simplicial, the spares every
     n // spare contacts of the order); ``slots`` the CHOLMOD factor, ``fill`` its entries on
-    the n rows.
+    the n rows. ``lower``: the CHOLMOD input already made (the CSC arrays of the lower
+    triangle with the spare slots, jamflow.core.contact_operator.subset_lower); ``matrix``
+    may then be a callable that assembles it, called only when it is asked for.
     ``method``: "lapack" or "cholmod"."""
 
-    def __init__(self, matrix, order: np.ndarray | None = None, spare: int = 0, supernodal: bool = True):
-        self.matrix = matrix
+    def __init__(self, matrix, order: np.ndarray | None = None, spare: int = 0, supernodal: bool = True,
+                 lower: tuple | None = None):
+        self._matrix = matrix
         self.dense = isinstance(matrix, np.ndarray)
-        self.n = matrix.shape[0]
+        self.n = matrix.shape[0] if lower is None else lower[0].size - 1 - int(spare)
         self.slots = None
         if self.dense:
             self.method = "lapack"
@@ -140,7 +143,7 @@ class SPDFactor:
         self.method = "cholmod"
         self.spare = int(spare)
         size = self.n + self.spare
-        indptr, indices, data = _slot_lower(matrix, self.spare)
+        indptr, indices, data = _slot_lower(matrix, self.spare) if lower is None else lower
         active = (indptr[:self.n + 1], indices[:indptr[self.n]])
         if order is None:
             order = amd_order(self.n, *active)
@@ -161,6 +164,13 @@ class SPDFactor:
             self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
         self.slots = fac
         self.fill = fac.fill() - self.spare
+
+    @property
+    def matrix(self):
+        """The factorised matrix (n, n), assembled on first use when it was given as a callable."""
+        if callable(self._matrix):
+            self._matrix = self._matrix()
+        return self._matrix
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         """x (n,) with matrix x = rhs."""
@@ -287,6 +297,19 @@ class FactorCache:
             self.ordering.pays = fac.fill < ND_GAIN * amd.fill
             return fac if self.ordering.pays else amd
         return fac
+
+    def factorise_subset(self, operator: ContactOperator, idx: np.ndarray, keys: np.ndarray, matrix) -> SPDFactor:
+        """Factor of N_SS, S the contacts idx (m,) ascending of ``operator``'s set, with keys
+        (m,): as ``factorise(matrix(), keys)`` (``matrix``: a callable assembling N_SS), but
+        for a sparse set in AMD order without assembling N_SS (the CHOLMOD input is made in one
+        compiled pass from the operator)."""
+        m = idx.size
+        if m <= DENSE_LIMIT or self.ordering.order_needs_matrix(m):
+            return self.factorise(matrix(), keys)
+        spare = spare_slots(m)
+        supernodal = self.fill_per_contact is None or self.fill_per_contact >= SUPERNODAL_FILL
+        lower = subset_lower(operator.op, np.ascontiguousarray(idx, dtype=np.int64), spare)
+        return SPDFactor(matrix, spare=spare, supernodal=supernodal, lower=lower)
 
     def store(self, keys: np.ndarray, factor: SPDFactor) -> None:
         """Make ``factor`` (of N on contacts ``keys``, in that order) the current one."""

@@ -57,12 +57,16 @@ class ContactOrdering:
         self.n_dissections = 0
         self.pays: bool | None = None  # decided by the first comparison with AMD (ND_GAIN)
 
+    def order_needs_matrix(self, n: int) -> bool:
+        """Whether ``order`` of a set of n contacts may use nested dissection (and so the matrix)."""
+        return n >= self.min_contacts and self.pays is not False
+
     def order(self, matrix: sp.spmatrix, keys: np.ndarray) -> np.ndarray | None:
         """Elimination order (n,) for N on the contacts ``keys`` (n,), or None
         (AMD) for sets below ``min_contacts`` or when nested
         dissection was found not to pay."""
         n = keys.size
-        if n < self.min_contacts or self.pays is False:
+        if not self.order_needs_matrix(n):
             return None
         if self._keys.size == 0:
             return self._dissect(matrix, keys)
