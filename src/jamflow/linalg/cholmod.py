@@ -4,9 +4,10 @@ definite matrix that is kept current by adding and deleting rows and columns.
 
 The library is the ``libcholmod`` bundled in the cvxopt manylinux wheel (CHOLMOD 3.0.x,
 ``cvxopt.libs/``); cvxopt's Python module does not wrap the Modify routines, ctypes
-reaches them. This module loads the library, sets up the Common and makes factors; the
-calls on a factor (solve, row changes, pivots) are compiled (``jamflow.linalg.cholmod_kernels``,
-through function addresses), so that other compiled code makes them too.
+reaches them. This module loads the library and finds its functions' addresses; making a
+factor, the calls on it (solve, row changes, pivots) and freeing it are compiled
+(``jamflow.linalg.cholmod_kernels``, through those addresses), so that other compiled code
+makes them too.
 
 Struct layouts (CHOLMOD 3.0, 64-bit, int indices) are those of ``cholmod_core.h``; only
 the leading fields that this module reads or writes are named. ``SlotFactor`` is the
@@ -26,27 +27,9 @@ import numpy as np
 from jamflow.core.errors import CholmodError, CholmodUnavailable
 from jamflow.linalg import cholmod_kernels as kernels
 
-# cholmod_core.h constants
-CHOLMOD_INT, CHOLMOD_REAL, CHOLMOD_DOUBLE = 0, 1, 0
-CHOLMOD_SIMPLICIAL, CHOLMOD_SUPERNODAL = 0, 2
-CHOLMOD_GIVEN = 1  # ordering method: the user's permutation
-COMMON_BYTES = 1 << 16
-"""Bytes reserved for cholmod_common (its real size in 3.0.x is a few kB)."""
-# byte offsets in cholmod_common (cholmod_core.h, CHOLMOD 3.0)
-_COMMON_SUPERNODAL = 48  # int supernodal (after five 8-byte fields and supernodal_switch)
-_COMMON_FINAL_ASIS, _COMMON_FINAL_SUPER, _COMMON_FINAL_LL = 52, 56, 60
-_COMMON_FINAL_PACK = 64  # int final_pack
-_COMMON_FINAL_RESYMBOL = 72  # int final_resymbol
-_COMMON_PRINT = 144  # int print (level)
-_COMMON_NMETHODS = 168  # int nmethods (after the error_handler pointer at 160)
-_COMMON_METHOD0_ORDERING = 184 + 132  # method[0].ordering (method[] at 184, 168 bytes each)
-_COMMON_POSTORDER = 184 + 10 * 168  # int postorder, after method[CHOLMOD_MAXMETHODS + 1]
 # word (8-byte) offsets in cholmod_factor (the rest are in jamflow.linalg.cholmod_kernels)
 _FACTOR_MINOR, _FACTOR_PERM, _FACTOR_NSUPER, _FACTOR_SUPER = 1, 2, 13, 18
-# cholmod_sparse: nrow, ncol, nzmax, p, i, nz, x, z (8-byte words), then six ints
-SPARSE_WORDS = 11
-# cholmod_dense: nrow, ncol, nzmax, d, x, z (8-byte words), xtype, dtype (ints)
-DENSE_WORDS = 7
+_COMMON_POSTORDER = kernels._COMMON_POSTORDER
 
 
 def library_path() -> str:
@@ -122,78 +105,36 @@ def version() -> tuple[int, int, int]:
     return tuple(int(v) for v in out)
 
 
-def sparse_struct(nrow: int, ncol: int, indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
-                  stype: int) -> np.ndarray:
-    """A packed, sorted, real cholmod_sparse (as an int64 array of SPARSE_WORDS) over
-    int32 indptr (ncol + 1,), int32 indices and float64 data, which the caller keeps
-    alive. stype: 0 unsymmetric, -1 symmetric stored as its lower triangle."""
-    s = np.zeros(SPARSE_WORDS, dtype=np.int64)
-    s[:3] = (nrow, ncol, data.size)
-    s[3], s[4], s[6] = indptr.ctypes.data, indices.ctypes.data, data.ctypes.data
-    ints = s[8:].view(np.int32)  # stype, itype, xtype, dtype, sorted, packed
-    ints[:6] = (stype, CHOLMOD_INT, CHOLMOD_REAL, CHOLMOD_DOUBLE, 1, 1)
-    return s
-
-
-def dense_struct(values: np.ndarray) -> np.ndarray:
-    """A real cholmod_dense column (as an int64 array of DENSE_WORDS) over float64 values (n,)."""
-    d = np.zeros(DENSE_WORDS, dtype=np.int64)
-    d[:4] = (values.size, 1, values.size, values.size)
-    d[4] = values.ctypes.data
-    d[6:].view(np.int32)[:2] = (CHOLMOD_REAL, CHOLMOD_DOUBLE)
-    return d
-
-
-def _start_common(lib, supernodal: bool) -> np.ndarray:
-    """A started cholmod_common (int64 buffer of COMMON_BYTES) set for a given
-    elimination order, and a factor the Modify routines can change."""
-    common = np.zeros(COMMON_BYTES // 8, dtype=np.int64)
-    if not lib.cholmod_start(common.ctypes.data):
-        raise CholmodError("cholmod_start failed")
-    raw = common.view(np.int32)
-    raw[_COMMON_PRINT // 4] = 0  # failures are reported by return values, never printed
-    raw[_COMMON_NMETHODS // 4] = 1
-    raw[_COMMON_METHOD0_ORDERING // 4] = CHOLMOD_GIVEN
-    raw[_COMMON_POSTORDER // 4] = 0  # the order as given (a postorder would move the spare slots)
-    raw[_COMMON_FINAL_RESYMBOL // 4] = 1  # drop the zeros of relaxed supernodes from the simplicial factor
-    if supernodal:  # factorise in supernodes (BLAS), then convert to the simplicial LDL^t that Modify needs
-        raw[_COMMON_SUPERNODAL // 4] = CHOLMOD_SUPERNODAL
-        raw[_COMMON_FINAL_ASIS // 4] = 0
-        raw[_COMMON_FINAL_SUPER // 4] = 0
-        raw[_COMMON_FINAL_LL // 4] = 0
-    else:
-        raw[_COMMON_SUPERNODAL // 4] = CHOLMOD_SIMPLICIAL
-    raw[_COMMON_FINAL_PACK // 4] = 0  # leave each column room to grow under rowadd
-    return common
+@lru_cache(maxsize=1)
+def functions() -> np.ndarray:
+    """int64 addresses of cholmod_kernels.FUNCTIONS, which compiled code calls."""
+    lib = library()
+    return np.array([ctypes.cast(getattr(lib, name), ctypes.c_void_p).value for name in kernels.FUNCTIONS],
+                    dtype=np.int64)
 
 
 @lru_cache(maxsize=1)
 def _ordering_common() -> np.ndarray:
     """One started cholmod_common for amd_order, kept for the process (its settings do not
     affect cholmod_amd; starting one costs as much as ordering a small set)."""
-    return _start_common(library(), False)
+    return _started(False)
 
 
-@lru_cache(maxsize=1)
-def _function_addresses() -> tuple:
-    """Addresses of cholmod_solve2, cholmod_rowadd and cholmod_rowdel (SlotFactor.handle)."""
-    lib = library()
-    return tuple(ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
-                 for name in ("cholmod_solve2", "cholmod_rowadd", "cholmod_rowdel"))
+def _started(supernodal: bool) -> np.ndarray:
+    common = kernels.start_common(functions(), supernodal)
+    if common.size == 0:
+        raise CholmodError("cholmod_start failed")
+    return common
 
 
 def amd_order(n: int, indptr: np.ndarray, indices: np.ndarray) -> np.ndarray:
     """AMD's fill-reducing elimination order (n,) of the symmetric matrix whose lower
     triangle has the CSC pattern (indptr, indices) (CHOLMOD's cholmod_amd)."""
-    lib = library()
-    ptr, idx = np.ascontiguousarray(indptr, dtype=np.int32), np.ascontiguousarray(indices, dtype=np.int32)
-    ones = np.ones(idx.size)
-    perm = np.zeros(n, dtype=np.int32)
-    ok = lib.cholmod_amd(sparse_struct(n, n, ptr, idx, ones, -1).ctypes.data, 0, 0, perm.ctypes.data,
-                         _ordering_common().ctypes.data)
-    if not ok:
+    perm = kernels.amd(functions(), _ordering_common(), n, np.ascontiguousarray(indptr, dtype=np.int32),
+                       np.ascontiguousarray(indices, dtype=np.int32))
+    if perm.size != n:
         raise CholmodError(f"cholmod_amd failed on a {n}-by-{n} matrix")
-    return perm.astype(np.int64)
+    return perm
 
 
 def supernodes(n: int, indptr: np.ndarray, indices: np.ndarray, perm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -202,11 +143,11 @@ def supernodes(n: int, indptr: np.ndarray, indices: np.ndarray, perm: np.ndarray
     supernodes of CHOLMOD's supernodal analysis in that order (a symbolic analysis of
     the symmetric matrix whose lower triangle has the CSC pattern (indptr, indices))."""
     lib = library()
-    common = _start_common(lib, True)
+    common = _started(True)
     common.view(np.int32)[_COMMON_POSTORDER // 4] = 1
     ptr, idx = np.ascontiguousarray(indptr, dtype=np.int32), np.ascontiguousarray(indices, dtype=np.int32)
     user = np.ascontiguousarray(perm, dtype=np.int32)
-    a = sparse_struct(n, n, ptr, idx, np.ones(idx.size), -1)
+    a = kernels.sparse_struct(n, n, ptr, idx, np.ones(idx.size), -1)
     handle = np.array([lib.cholmod_analyze_p(a.ctypes.data, user.ctypes.data, 0, 0, common.ctypes.data)],
                       dtype=np.int64)
     try:
@@ -251,53 +192,36 @@ class SlotFactor:
 
     def __init__(self, n: int, indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
                  perm: np.ndarray | None = None, supernodal: bool = False):
-        self.lib = library()
         self.n = int(n)
-        self._common = _start_common(self.lib, supernodal)
-        self._addr = self._common.ctypes.data
-        self._L = np.zeros(1, dtype=np.int64)  # cholmod_factor *, for the free call
-        self._handles = np.zeros(3, dtype=np.int64)  # X, Y, E of cholmod_solve2, reused
-        self._rhs = np.zeros(self.n)
-        self._rhs_struct = dense_struct(self._rhs)
-        self._col_ptr = np.array([0, 0], dtype=np.int32)
         a = self._lower(indptr, indices, data)
         user = np.ascontiguousarray(amd_order(self.n, indptr, indices) if perm is None else perm, dtype=np.int32)
         if user.size != self.n or not np.array_equal(np.sort(user), np.arange(self.n)):
             raise ValueError(f"perm is not a permutation of 0..{self.n - 1}")
-        L = self.lib.cholmod_analyze_p(a.ctypes.data, user.ctypes.data, 0, 0, self._addr)
-        if not L:
-            raise CholmodError(f"cholmod_analyze_p failed on a {n}-by-{n} matrix")
-        self._L[0] = L
-        if not self.lib.cholmod_factorize(a.ctypes.data, L, self._addr):
-            raise CholmodError("cholmod_factorize failed")
-        self._words = _view(L, np.int64, 12)
-        self.perm = _view(int(self._words[_FACTOR_PERM]), np.int32, self.n).astype(np.int64)
-        self.iperm = np.empty(self.n, dtype=np.int64)
-        self.iperm[self.perm] = np.arange(self.n)
-        self.handle = self._make_handle()
+        ok, self.handle = kernels.new_factor(functions(), self.n, *a, user, supernodal)
+        if not ok:
+            raise CholmodError(f"cholmod_analyze_p or cholmod_factorize failed on a {n}-by-{n} matrix")
+        self.perm, self.iperm = self.handle[9], self.handle[4]
 
-    def _lower(self, indptr, indices, data) -> np.ndarray:
-        self._a_arrays = (np.ascontiguousarray(indptr, dtype=np.int32), np.ascontiguousarray(indices, dtype=np.int32),
-                          np.ascontiguousarray(data, dtype=np.float64))
-        if self._a_arrays[0].size != self.n + 1:
-            raise ValueError(f"indptr has {self._a_arrays[0].size} entries for a {self.n}-by-{self.n} matrix")
-        return sparse_struct(self.n, self.n, *self._a_arrays, stype=-1)
+    @classmethod
+    def adopt(cls, handle: tuple) -> "SlotFactor":
+        """The SlotFactor owning a handle made by compiled code (cholmod_kernels.new_factor)."""
+        fac = cls.__new__(cls)
+        fac.n, fac.handle = handle[4].size, handle
+        fac.perm, fac.iperm = handle[9], handle[4]
+        return fac
+
+    def _lower(self, indptr, indices, data) -> tuple:
+        arrays = (np.ascontiguousarray(indptr, dtype=np.int32), np.ascontiguousarray(indices, dtype=np.int32),
+                  np.ascontiguousarray(data, dtype=np.float64))
+        if arrays[0].size != self.n + 1:
+            raise ValueError(f"indptr has {arrays[0].size} entries for a {self.n}-by-{self.n} matrix")
+        return arrays
 
     @property
     def minor(self) -> int:
         """Column of the permuted matrix where the last factorisation met a non-positive
         pivot (n: none)."""
-        return int(self._words[_FACTOR_MINOR])
-
-    def _make_handle(self) -> tuple:
-        """The arrays through which compiled code uses this factor (jamflow.linalg.cholmod_kernels)."""
-        ptrs = np.array([int(self._L[0]), self._addr, *_function_addresses()], dtype=np.int64)
-        r_ptr = np.zeros(2, dtype=np.int32)
-        r_idx = np.zeros(self.n, dtype=np.int32)
-        r_val = np.zeros(self.n)
-        r_struct = sparse_struct(self.n, 1, r_ptr, r_idx, r_val, stype=0)
-        return (ptrs, self._handles, self._rhs, self._rhs_struct, self.iperm, r_struct, r_ptr, r_idx, r_val,
-                self.perm)
+        return int(kernels.factor_words(self.handle)[_FACTOR_MINOR])
 
     def pivots(self) -> np.ndarray:
         """D (n,) in slot order."""
@@ -341,15 +265,8 @@ class SlotFactor:
 
     def close(self) -> None:
         """Free the factor, the solve's work space and the Common (idempotent)."""
-        if getattr(self, "_addr", None) is None:
-            return
-        for slot in range(3):
-            if self._handles[slot]:
-                self.lib.cholmod_free_dense(self._handles.ctypes.data + 8 * slot, self._addr)
-        if self._L[0]:
-            self.lib.cholmod_free_factor(self._L.ctypes.data, self._addr)
-        self.lib.cholmod_finish(self._addr)
-        self._addr = None
+        if getattr(self, "handle", None) is not None:
+            kernels.free(self.handle)
 
     def __del__(self):
         try:

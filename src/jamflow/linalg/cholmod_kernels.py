@@ -1,19 +1,20 @@
-"""Compiled (numba) calls into CHOLMOD on a ``jamflow.linalg.cholmod.SlotFactor``: solve, row
-addition and deletion, pivots and fill, callable from other compiled code.
+"""Compiled (numba) calls into CHOLMOD on a ``jamflow.linalg.cholmod.SlotFactor``: making and
+freeing a factor, solve, row addition and deletion, pivots and fill, callable from other
+compiled code.
 
 A factor is passed as its handle (``SlotFactor.handle``), a tuple of arrays:
 
-    (ptrs, handles, rhs, rhs_struct, iperm, r_struct, r_ptr, r_idx, r_val, perm)
+    (ptrs, handles, rhs, rhs_struct, iperm, r_struct, r_ptr, r_idx, r_val, perm, common)
 
-ptrs int64 (5,): the cholmod_factor and cholmod_common addresses and the addresses
-of cholmod_solve2, cholmod_rowadd and cholmod_rowdel; handles int64 (3,): X, Y, E of
-cholmod_solve2 (kept between calls); rhs float64 (n,) and rhs_struct (a cholmod_dense
-over it); iperm int64 (n,): slot -> position in the elimination order; r_struct (a
-cholmod_sparse column over r_ptr int32 (2,), r_idx int32 (n,), r_val float64 (n,)):
-the work space of a row addition; perm int64 (n,): position in the elimination
-order -> slot. Function addresses are runtime arguments, called
-through ``_call4`` / ``_call_solve2`` (LLVM inttoptr), so these functions cache like
-any other compiled code.
+ptrs int64 (PTRS,): the cholmod_factor and cholmod_common addresses, the addresses of the
+CHOLMOD functions (FN_* below, from ``functions``) and ALIVE (1 until ``free``);
+handles int64 (3,): X, Y, E of cholmod_solve2 (kept between calls); rhs float64 (n,) and
+rhs_struct (a cholmod_dense over it); iperm int64 (n,): slot -> position in the
+elimination order; r_struct (a cholmod_sparse column over r_ptr int32 (2,), r_idx int32
+(n,), r_val float64 (n,)): the work space of a row addition; perm int64 (n,): position in
+the elimination order -> slot; common int64: the factor's own started cholmod_common.
+Function addresses are runtime arguments, called through ``_call*`` (LLVM inttoptr),
+so these functions cache like any other compiled code.
 """
 from __future__ import annotations
 
@@ -24,8 +25,27 @@ from numba import types
 from numba.extending import intrinsic
 
 # word offsets in cholmod_factor (as in jamflow.linalg.cholmod)
-_FACTOR_MINOR, _FACTOR_P, _FACTOR_X, _FACTOR_NZ = 1, 6, 8, 10
+_FACTOR_MINOR, _FACTOR_PERM, _FACTOR_P, _FACTOR_X, _FACTOR_NZ = 1, 2, 6, 8, 10
 FACTOR_WORDS = 12
+# cholmod_core.h constants and cholmod_common byte offsets (CHOLMOD 3.0, see jamflow.linalg.cholmod)
+CHOLMOD_INT, CHOLMOD_REAL, CHOLMOD_DOUBLE = 0, 1, 0
+CHOLMOD_SIMPLICIAL, CHOLMOD_SUPERNODAL, CHOLMOD_GIVEN = 0, 2, 1
+COMMON_WORDS = (1 << 16) // 8
+"""int64 words reserved for cholmod_common (its real size in 3.0.x is a few kB)."""
+_COMMON_SUPERNODAL, _COMMON_FINAL_ASIS, _COMMON_FINAL_SUPER, _COMMON_FINAL_LL = 48, 52, 56, 60
+_COMMON_FINAL_PACK, _COMMON_FINAL_RESYMBOL, _COMMON_PRINT, _COMMON_NMETHODS = 64, 72, 144, 168
+_COMMON_METHOD0_ORDERING = 184 + 132  # method[0].ordering (method[] at 184, 168 bytes each)
+_COMMON_POSTORDER = 184 + 10 * 168  # int postorder, after method[CHOLMOD_MAXMETHODS + 1]
+SPARSE_WORDS, DENSE_WORDS = 11, 7
+"""cholmod_sparse: nrow, ncol, nzmax, p, i, nz, x, z (8-byte words), then six ints;
+cholmod_dense: nrow, ncol, nzmax, d, x, z (8-byte words), xtype, dtype (ints)."""
+# ptrs: the factor, its common, the functions (in FUNCTIONS order), alive
+FUNCTIONS = ("cholmod_solve2", "cholmod_rowadd", "cholmod_rowdel", "cholmod_start", "cholmod_finish",
+             "cholmod_amd", "cholmod_analyze_p", "cholmod_factorize", "cholmod_free_factor", "cholmod_free_dense")
+FN_SOLVE2, FN_ROWADD, FN_ROWDEL, FN_START, FN_FINISH, FN_AMD, FN_ANALYZE_P, FN_FACTORIZE, FN_FREE_FACTOR, \
+    FN_FREE_DENSE = range(2, 2 + len(FUNCTIONS))
+ALIVE = 2 + len(FUNCTIONS)
+PTRS = ALIVE + 1
 
 
 @intrinsic
@@ -37,6 +57,68 @@ def _call4(typingctx, fn, a, b, c, d):
         i64 = ir.IntType(64)
         fnty = ir.FunctionType(ir.IntType(32), [i64] * 4)
         return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
+
+    return sig, codegen
+
+
+@intrinsic
+def _call1(typingctx, fn, a):
+    """int fn(size_t) at address fn (int64)."""
+    sig = types.int32(types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(64)])
+        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
+
+    return sig, codegen
+
+
+@intrinsic
+def _call2(typingctx, fn, a, b):
+    """int fn(size_t, size_t) at address fn (int64)."""
+    sig = types.int32(types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(64)] * 2)
+        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
+
+    return sig, codegen
+
+
+@intrinsic
+def _call3(typingctx, fn, a, b, c):
+    """int fn(size_t, size_t, size_t) at address fn (int64)."""
+    sig = types.int32(types.int64, types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(64)] * 3)
+        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
+
+    return sig, codegen
+
+
+@intrinsic
+def _call5(typingctx, fn, a, b, c, d, e):
+    """int fn(five size_t) at address fn (int64)."""
+    sig = types.int32(types.int64, types.int64, types.int64, types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(64)] * 5)
+        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
+
+    return sig, codegen
+
+
+@intrinsic
+def _call5_pointer(typingctx, fn, a, b, c, d, e):
+    """void *fn(five size_t) at address fn (int64), the pointer as int64."""
+    sig = types.int64(types.int64, types.int64, types.int64, types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        i64 = ir.IntType(64)
+        fnty = ir.FunctionType(ir.IntType(8).as_pointer(), [i64] * 5)
+        out = builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
+        return builder.ptrtoint(out, i64)
 
     return sig, codegen
 
@@ -154,3 +236,120 @@ def factor_arrays(h):
     size = p[n]
     return (p.copy(), nb.carray(_int32_at(w[_FACTOR_P + 1]), size).copy(),
             nb.carray(_float64_at(w[_FACTOR_X]), size).copy(), nb.carray(_int32_at(w[_FACTOR_NZ]), n).copy())
+
+
+@nb.njit(cache=True)
+def sparse_struct(nrow, ncol, indptr, indices, data, stype):
+    """A packed, sorted, real cholmod_sparse (int64 words, SPARSE_WORDS) over int32 indptr
+    (ncol + 1,), int32 indices and float64 data, which the caller keeps alive. stype: 0
+    unsymmetric, -1 symmetric stored as its lower triangle."""
+    s = np.zeros(SPARSE_WORDS, dtype=np.int64)
+    s[0], s[1], s[2] = nrow, ncol, data.size
+    s[3], s[4], s[6] = indptr.ctypes.data, indices.ctypes.data, data.ctypes.data
+    ints = s.view(np.int32)  # from word 8: stype, itype, xtype, dtype, sorted, packed
+    ints[16], ints[17], ints[18], ints[19], ints[20], ints[21] = stype, CHOLMOD_INT, CHOLMOD_REAL, CHOLMOD_DOUBLE, 1, 1
+    return s
+
+
+@nb.njit(cache=True)
+def dense_struct(values):
+    """A real cholmod_dense column (int64 words, DENSE_WORDS) over float64 values (n,)."""
+    d = np.zeros(DENSE_WORDS, dtype=np.int64)
+    d[0], d[1], d[2], d[3] = values.size, 1, values.size, values.size
+    d[4] = values.ctypes.data
+    ints = d.view(np.int32)  # from word 6: xtype, dtype
+    ints[12], ints[13] = CHOLMOD_REAL, CHOLMOD_DOUBLE
+    return d
+
+
+@nb.njit(cache=True)
+def start_common(fns, supernodal):
+    """A started cholmod_common (int64 words, COMMON_WORDS) for a given elimination order and a
+    factor the Modify routines can change: nothing printed, no postorder (it would move the
+    spare slots), the zeros of relaxed supernodes dropped, columns left room to grow;
+    ``supernodal``: factorise in supernodes (BLAS), then convert to the simplicial L D L^t
+    that Modify needs. fns: int64 addresses of FUNCTIONS. Empty if cholmod_start failed."""
+    common = np.zeros(COMMON_WORDS, dtype=np.int64)
+    if not _call1(fns[FN_START - 2], common.ctypes.data):
+        return np.zeros(0, dtype=np.int64)
+    raw = common.view(np.int32)
+    raw[_COMMON_PRINT // 4] = 0
+    raw[_COMMON_NMETHODS // 4] = 1
+    raw[_COMMON_METHOD0_ORDERING // 4] = CHOLMOD_GIVEN
+    raw[_COMMON_POSTORDER // 4] = 0
+    raw[_COMMON_FINAL_RESYMBOL // 4] = 1
+    if supernodal:
+        raw[_COMMON_SUPERNODAL // 4] = CHOLMOD_SUPERNODAL
+        raw[_COMMON_FINAL_ASIS // 4] = 0
+        raw[_COMMON_FINAL_SUPER // 4] = 0
+        raw[_COMMON_FINAL_LL // 4] = 0
+    else:
+        raw[_COMMON_SUPERNODAL // 4] = CHOLMOD_SIMPLICIAL
+    raw[_COMMON_FINAL_PACK // 4] = 0
+    return common
+
+
+@nb.njit(cache=True)
+def amd(fns, common, n, indptr, indices):
+    """AMD's elimination order (n,) int64 of the symmetric matrix whose lower triangle has the
+    CSC pattern (indptr int32 (n + 1,), indices int32) (cholmod_amd); empty if it failed."""
+    ones = np.ones(indices.size)
+    a = sparse_struct(n, n, indptr, indices, ones, -1)
+    perm = np.zeros(n, dtype=np.int32)
+    if not _call5(fns[FN_AMD - 2], a.ctypes.data, 0, 0, perm.ctypes.data, common.ctypes.data):
+        return np.zeros(0, dtype=np.int64)
+    return perm.astype(np.int64)
+
+
+@nb.njit(cache=True)
+def new_factor(fns, n, indptr, indices, data, perm, supernodal):
+    """(ok, handle) of the simplicial L D L^t factor of the n-by-n symmetric matrix whose lower
+    triangle is the CSC (indptr int32 (n + 1,), sorted int32 indices, data), in the elimination
+    order perm int32 (n,) (kept as given), with its own started Common (start_common). ok is
+    False when a CHOLMOD call failed (nothing is then allocated); a factorisation that met a
+    non-positive pivot is ok, with its minor (factor_words(h)[1]) below n."""
+    ptrs = np.zeros(PTRS, dtype=np.int64)
+    ptrs[2:ALIVE] = fns
+    common = start_common(fns, supernodal)
+    handles = np.zeros(3, dtype=np.int64)
+    rhs = np.zeros(n)
+    r_ptr = np.zeros(2, dtype=np.int32)
+    r_idx = np.zeros(n, dtype=np.int32)
+    r_val = np.zeros(n)
+    h = (ptrs, handles, rhs, dense_struct(rhs), np.zeros(n, dtype=np.int64),
+             sparse_struct(n, 1, r_ptr, r_idx, r_val, 0), r_ptr, r_idx, r_val, np.zeros(n, dtype=np.int64), common)
+    if common.size == 0:
+        return False, h
+    ptrs[1] = common.ctypes.data
+    a = sparse_struct(n, n, indptr, indices, data, -1)
+    L = _call5_pointer(fns[FN_ANALYZE_P - 2], a.ctypes.data, perm.ctypes.data, 0, 0, ptrs[1])
+    if L == 0:
+        _call1(fns[FN_FINISH - 2], ptrs[1])
+        return False, h
+    ptrs[0] = L
+    ptrs[ALIVE] = 1
+    if not _call3(fns[FN_FACTORIZE - 2], a.ctypes.data, L, ptrs[1]):
+        free(h)
+        return False, h
+    words = nb.carray(_int64_at(L), FACTOR_WORDS)
+    order = nb.carray(_int32_at(words[_FACTOR_PERM]), n)
+    perm_out, iperm = h[9], h[4]
+    for k in range(n):
+        perm_out[k] = order[k]
+        iperm[order[k]] = k
+    return True, h
+
+
+@nb.njit(cache=True)
+def free(h) -> None:
+    """Free the factor, the solve's work space and the Common of a handle (idempotent: ALIVE)."""
+    ptrs, handles, common = h[0], h[1], h[10]
+    if not ptrs[ALIVE]:
+        return
+    for slot in range(3):
+        if handles[slot]:
+            _call2(ptrs[FN_FREE_DENSE], handles.ctypes.data + 8 * slot, ptrs[1])
+    if ptrs[0]:
+        _call2(ptrs[FN_FREE_FACTOR], ptrs.ctypes.data, ptrs[1])  # &ptrs[0]: CHOLMOD zeroes it
+    _call1(ptrs[FN_FINISH], common.ctypes.data)
+    ptrs[ALIVE] = 0
