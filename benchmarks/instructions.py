@@ -18,8 +18,9 @@ pinned to one thread before numpy loads: a spinning OpenBLAS thread counts as wo
 
 Needs ``perf`` (Debian: linux-perf) and a CPU whose counters the VM exposes; says so in one
 line otherwise. Cases: s64 (3D N = 64 phi 0.62, strain 0.02 -> 0.42 from the isotropic
-start), s128 (3D N = 128 phi 0.628, 0.02 -> 0.17), d256 (2D N = 256 phi 0.80, 0.02 -> 0.32),
-w3 / w2 (the saved 3D / 2D N = 1000 windows of tests/data, 300 steps after 20).
+start), s128 (3D N = 128 phi 0.628, 0.02 -> 0.17), s256 (3D N = 256 phi 0.63, 0.02 -> 0.07),
+d256 (2D N = 256 phi 0.80, 0.02 -> 0.32), w3 / w2 (the saved 3D / 2D N = 1000 windows of
+tests/data, 300 steps after 20).
 """
 from __future__ import annotations
 
@@ -33,7 +34,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-CASES = {"s64": (3, 64, 0.62, 0.4), "s128": (3, 128, 0.628, 0.15), "d256": (2, 256, 0.80, 0.3),
+CASES = {"s64": (3, 64, 0.62, 0.4), "s128": (3, 128, 0.628, 0.15), "s256": (3, 256, 0.63, 0.05),
+         "d256": (2, 256, 0.80, 0.3),
          "w3": "flow_3d_n1000.npz", "w2": "flow_2d_n1000.npz"}
 BLAS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 

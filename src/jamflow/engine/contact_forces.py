@@ -29,11 +29,12 @@ import numba as nb
 import numpy as np
 import scipy.sparse as sp
 
-from jamflow.core.contact_operator import ContactOperator, subset_positions, subset_product
+from jamflow.core.contact_operator import ContactOperator, abs_product, subset_positions, subset_product
 from jamflow.core.errors import LCPError
 from jamflow.engine.settings import LCPTolerances
+from jamflow.linalg import cholmod_kernels as ck
 from jamflow.linalg import factor_kernels as fk
-from jamflow.linalg.factor import DENSE_LIMIT, FactorCache, SPDFactor
+from jamflow.linalg.factor import DENSE_LIMIT, FactorCache, SPDFactor, spare_slots
 
 
 @dataclass
@@ -167,25 +168,53 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
     nc = N.shape[0]
     fixed = np.zeros(nc, dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool).copy()
     active = np.zeros(nc, dtype=bool) if warm is None else np.asarray(warm, dtype=bool).copy()
-    active |= fixed
-    excluded = np.zeros(nc, dtype=bool)
-    gscale = float(np.abs(g).max()) if nc and np.abs(g).max() > 0 else 1.0
-    f = np.zeros(nc)
-    if guess is not None:
-        guess = np.asarray(guess, dtype=np.float64)
-        f[active] = np.where(fixed, guess, np.clip(guess, 0.0, None))[active]
-    start = f.copy()  # CG start: the last solution on a nearby set
-    n_redundant = 0
-    choices = _ActiveSetChoices(nc, may_exclude=bool(fixed.any()))
     limit = tol.max_iter + 2 * nc
     compiled = cache is not None and not isinstance(N, np.ndarray)
+    g = np.ascontiguousarray(g, dtype=np.float64)
+    guess = np.zeros(0) if guess is None else np.ascontiguousarray(guess, dtype=np.float64)
     if compiled:
         N = N if isinstance(N, ContactOperator) else ContactOperator.assembled(N)
         keys = np.ascontiguousarray(keys, dtype=np.int64)
-    iteration = -1
+        if cache.sparse():  # the common case: the whole solve in one compiled call
+            out = solve_compiled(limit, N.op, g, keys, fixed, active, guess, tol.force, tol.rate, tol.cg_rtol,
+                                 tol.cg_atol, tol.pivot, *cache.compiled_sets(), *cache.kernel_args())
+            status, resume, iteration, f, start, releases, excluded, w, active, kkt, made, refactorised = out
+            if refactorised:
+                cache.adopt(*made)
+            if status == SOLVED:
+                res = LCPResult(forces=f, active=active, rates=w, jammed=False, null_vector=None,
+                                kkt=kkt_dict(kkt, iteration))
+                check_backward(res, g, fixed, tol, kkt[3])
+                return res
+            choices = _ActiveSetChoices(nc, may_exclude=bool(fixed.any()))
+            choices.releases = releases
+            choices.cycling = bool((releases >= CYCLE_TOGGLES).any())
+            return _general_path(N, g, f, start, active, excluded, fixed, choices, iteration, limit, tol, apply_T,
+                                 keys, cache, compiled, resume=resume)
+    active |= fixed
+    excluded = np.zeros(nc, dtype=bool)
+    f = np.zeros(nc)
+    _warm_forces(f, active, fixed, guess)
+    start = f.copy()  # CG start: the last solution on a nearby set
+    choices = _ActiveSetChoices(nc, may_exclude=bool(fixed.any()))
+    return _general_path(N, g, f, start, active, excluded, fixed, choices, -1, limit, tol, apply_T, keys, cache,
+                         compiled)
+
+
+def _general_path(N, g, f, start, active, excluded, fixed, choices, iteration, limit, tol, apply_T, keys, cache,
+                  compiled, resume: bool = False) -> LCPResult:
+    """The active-set loop of solve_contact_forces after ``iteration`` (its state: the
+    iterate f, the CG starts, the active and excluded sets, the anti-cycling choices), with
+    fresh factorisations and the exact singular analysis where the factor cache cannot serve;
+    ``resume``: at ``iteration`` itself, which solve_compiled handed over."""
+    nc = g.size
+    gscale = float(np.abs(g).max()) if nc and np.abs(g).max() > 0 else 1.0
+    n_redundant = 0
     while True:
-        iteration += 1
-        if compiled and not choices.cycling and cache.usable():
+        resumed, resume = resume, False
+        if not resumed:
+            iteration += 1
+        if not resumed and compiled and not choices.cycling and cache.usable():
             # the iterations that need no new factorisation run compiled (_iterate); the others,
             # and all once the set cycles, take the general path below
             iteration, w = _iterate(iteration, limit, N.op, g, keys, fixed, active, excluded, f, start,
@@ -264,6 +293,165 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
 
 
 @nb.njit(cache=True)
+def _warm_forces(f, active, fixed, guess):
+    """The first feasible iterate: f_a = guess_a on the active set (clipped to >= 0 where
+    free; NaN stays NaN, as np.clip), f unchanged elsewhere; an empty guess (none) leaves f."""
+    if guess.size == 0:
+        return
+    for a in range(f.size):
+        if active[a]:
+            f[a] = guess[a] if fixed[a] or not guess[a] < 0.0 else 0.0
+
+
+SOLVED, GENERAL = 0, 1
+"""Status of solve_compiled: the forces are found, or the general path must go on."""
+
+
+def kkt_dict(kkt, iterations: int) -> dict:
+    """LCPResult.kkt of a compiled solve from (min_f, min_w, max_fw, ...): no redundant or
+    excluded contacts there; backward NaN until check_backward stores it."""
+    return {"min_f": float(kkt[0]), "min_w": float(kkt[1]), "max_fw": float(kkt[2]), "iterations": iterations,
+            "n_redundant": 0, "n_excluded": 0, "backward": float("nan")}
+
+
+@nb.njit(cache=True)
+def solve_compiled(limit, op, g, keys, fixed, warm, guess, force_tol, rate_tol, rtol, atol, pivot_tol,
+                   refactor_below, supernodal, h, state, fill_growth, pivot_floor, slot_keys, sorted_keys,
+                   sorted_slots):
+    """solve_contact_forces with a sparse factor cache (its kernel_args last), as far as no
+    exact singular analysis is needed and the set does not cycle. Where the cache refuses a
+    set of more than DENSE_LIMIT and fewer than ``refactor_below`` contacts it is
+    refactorised here (factor_kernels.refactorise, in supernodes if ``supernodal``; the old
+    factor freed), as the general path does (FactorCache.compiled_sets gives both).
+    Returns (status, resume, iteration, f, start, releases, excluded, w, active, kkt, made,
+    refactorised). SOLVED: f the forces (tolerated small negative ones zeroed), w = N f + g,
+    active the contacts carrying force or fixed, kkt (min_f, min_w, max_fw,
+    backward_residual). GENERAL: the state (iterate f, CG starts, releases, excluded,
+    active) from which the general path goes on, at ``iteration`` itself when ``resume``,
+    else after it; w and kkt are then empty. made: (h, slot_keys, sorted_keys,
+    sorted_slots, n, pivot_ratio) of the last factor made here, for FactorCache.adopt when
+    ``refactorised``."""
+    nc = g.size
+    active = warm.copy()
+    for a in range(nc):
+        active[a] |= fixed[a]
+    excluded = np.zeros(nc, dtype=np.bool_)
+    gmax = 0.0
+    for a in range(nc):
+        gmax = _nan_max(gmax, abs(g[a]))
+    rate_floor = rate_tol * (gmax if gmax > 0 else 1.0)
+    f = np.zeros(nc)
+    _warm_forces(f, active, fixed, guess)
+    start = f.copy()
+    releases = np.zeros(nc, dtype=np.int64)
+    refactorised = False
+    made_n, made_ratio = 0, 0.0
+    iteration = 0
+    while True:
+        iteration, w = _iterate(iteration, limit, op, g, keys, fixed, active, excluded, f, start, releases, force_tol,
+                                rate_floor, rtol, atol, h, state, fill_growth, pivot_floor, slot_keys, sorted_keys,
+                                sorted_slots)
+        if w.size or nc == 0:
+            break
+        made = (h, slot_keys, sorted_keys, sorted_slots, made_n, made_ratio)
+        if iteration >= limit or (releases >= CYCLE_TOGGLES).any():
+            return GENERAL, True, iteration, f, start, releases, excluded, w, active, np.empty(0), made, refactorised
+        idx = np.flatnonzero(active)
+        m = idx.size
+        if m <= DENSE_LIMIT or m >= refactor_below:
+            return GENERAL, True, iteration, f, start, releases, excluded, w, active, np.empty(0), made, refactorised
+        rhs = np.empty(m)
+        x0 = np.empty(m)
+        for t in range(m):
+            rhs[t] = -g[idx[t]]
+            x0[t] = start[idx[t]]
+        z = np.empty(m)
+        if fk.cache_solve(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, op, idx,
+                          subset_positions(idx, nc), rhs, keys[idx], rtol, atol, x0, z) != fk.SOLVED:
+            ok, h2, sk, so, ss, ratio = fk.refactorise(h, state, op, idx, keys[idx], spare_slots(m), pivot_tol,
+                                                    supernodal)
+            if not ok:  # the exact singular analysis of the general path decides
+                return (GENERAL, True, iteration, f, start, releases, excluded, w, active, np.empty(0), made,
+                        refactorised)
+            h, slot_keys, sorted_keys, sorted_slots = h2, sk, so, ss
+            refactorised, made_n, made_ratio = True, m, ratio
+            b = np.zeros(slot_keys.size)
+            b[:m] = rhs
+            x = np.empty(slot_keys.size)
+            if not ck.solve_into(h, b, x):
+                raise RuntimeError("cholmod_solve2 failed")
+            z[:] = x[:m]
+        zmax = 0.0
+        for t in range(m):
+            start[idx[t]] = z[t]
+            zmax = max(zmax, abs(z[t]))
+        pulling = np.zeros(m, dtype=np.bool_)
+        for t in range(m):
+            pulling[t] = not fixed[idx[t]] and z[t] < -force_tol * zmax
+        if pulling.any():
+            for a in _step_towards(f, idx, z, pulling, False):
+                active[a] = False
+                releases[a] += 1
+            if (releases >= CYCLE_TOGGLES).any():  # the general path goes on after this iteration
+                made = (h, slot_keys, sorted_keys, sorted_slots, made_n, made_ratio)
+                return (GENERAL, False, iteration, f, start, releases, excluded, w, active, np.empty(0), made,
+                        refactorised)
+            iteration += 1
+            continue
+        f[:] = 0.0
+        for t in range(m):
+            f[idx[t]] = z[t]
+        w = np.empty(nc)
+        every = np.arange(nc)
+        subset_product(op, every, every, f, w)
+        best = -1
+        for a in range(nc):
+            w[a] += g[a]
+            if not active[a] and not excluded[a] and w[a] < -rate_floor and (best < 0 or w[a] < w[best]):
+                best = a
+        if best < 0:
+            break
+        active[best] = True
+        iteration += 1
+    forces, changed, min_free = _tolerated(f, fixed)
+    if changed:
+        every = np.arange(nc)
+        subset_product(op, every, every, forces, w)
+        for a in range(nc):
+            w[a] += g[a]
+    kkt = np.empty(4)
+    kkt[0], kkt[1], kkt[2] = _kkt_residuals(forces, w, g, fixed, min_free)
+    on = np.empty(nc, dtype=np.bool_)
+    for a in range(nc):
+        on[a] = forces[a] > 0 or fixed[a]
+        active[a] &= on[a]
+    kkt[3] = _backward_compiled(op, g, forces, w, on, gmax)
+    made = (h, slot_keys, sorted_keys, sorted_slots, made_n, made_ratio)
+    return SOLVED, False, iteration, forces, start, releases, excluded, w, active, kkt, made, refactorised
+
+
+@nb.njit(cache=True)
+def _backward_compiled(op, g, f, w, on, gmax):
+    """backward_residual of an operator tuple (gmax = max |g|, NaN propagating)."""
+    found = False
+    resid = 0.0
+    for a in range(f.size):
+        if on[a]:
+            resid = _nan_max(resid, abs(w[a])) if found else abs(w[a])
+            found = True
+    if not found:
+        return 0.0
+    scale = abs_product(op, f)
+    smax = scale[0]
+    for a in range(1, scale.size):
+        smax = _nan_max(smax, scale[a])
+    denom = smax + gmax
+    if denom > 0:
+        return resid / denom
+    return np.inf if resid > 0 else 0.0
+
+
+@nb.njit(cache=True)
 def _iterate(iteration, limit, op, g, keys, fixed, active, excluded, f, start, releases, force_tol, rate_floor,
              rtol, atol, h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots):
     """Active-set iterations of solve_contact_forces from ``iteration`` on, with the
@@ -323,13 +511,19 @@ def _iterate(iteration, limit, op, g, keys, fixed, active, excluded, f, start, r
 
 
 def _check_backward(res: LCPResult, N, g: np.ndarray, fixed: np.ndarray, tol: LCPTolerances) -> None:
-    """Store the backward error of the forces in res.kkt (unless tol.backward is
-    infinite) and raise LCPError beyond tol.backward: fail loudly, never return
-    wrong forces."""
+    """check_backward with the backward error computed here."""
+    if np.isfinite(tol.backward):
+        check_backward(res, g, fixed, tol, backward_residual(N, g, res.forces, res.rates, (res.forces > 0) | fixed))
+
+
+def check_backward(res: LCPResult, g: np.ndarray, fixed: np.ndarray, tol: LCPTolerances, backward: float) -> None:
+    """Store the backward error ``backward`` of the forces (backward_residual) in res.kkt
+    (unless tol.backward is infinite) and raise LCPError beyond tol.backward: fail loudly,
+    never return wrong forces."""
     if not np.isfinite(tol.backward):
         return
     on = (res.forces > 0) | fixed
-    res.kkt["backward"] = backward_residual(N, g, res.forces, res.rates, on)
+    res.kkt["backward"] = float(backward)
     if not res.kkt["backward"] <= tol.backward:
         raise LCPError(f"contact forces leave a backward error {res.kkt['backward']:.2e} above the tolerance "
                        f"{tol.backward:.0e} ({g.size} closed contacts, {int(on.sum())} carrying force)")

@@ -19,7 +19,6 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, replace
 
-import numba as nb
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -29,7 +28,9 @@ from jamflow.core.errors import EngineError
 from jamflow.core.geometry import Box, neighbour_pairs, separations, wrap
 from jamflow.core.keys import lookup, member, positions_in
 from jamflow.core.network import apply_T, contact_operator
-from jamflow.engine.contact_forces import LCPResult, solve_contact_forces
+from jamflow.engine import compiled_step
+from jamflow.engine.compiled_step import collision_time, max_speeds
+from jamflow.engine.contact_forces import LCPResult, kkt_dict, solve_contact_forces
 from jamflow.engine.pair_selection import select_pairs
 from jamflow.engine.settings import EngineConfig
 from jamflow.linalg.cholmod import library
@@ -77,45 +78,6 @@ class StepInfo:
     kkt: dict
 
 
-@nb.njit(cache=True)
-def _collision_time(r, vel, pairs, sigma, skip, t_max, rate):
-    """Smallest t in (0, t_max] with |r_a + u_a t| = sigma_a over pairs not skipped.
-
-    r: (P, D) separations, vel: (N, D) non-affine velocities, rate: the shear
-    rate (+1 or -1), u_a = rate r_a,y e_x + V_j - V_i.
-    Returns (t, index) with index -1 when no collision happens before t_max.
-    """
-    best = t_max
-    which = -1
-    dim = r.shape[1]
-    for a in range(r.shape[0]):
-        if skip[a]:
-            continue
-        i, j = pairs[a, 0], pairs[a, 1]
-        aa = 0.0
-        bb = 0.0
-        cc = -sigma[a] * sigma[a]
-        for k in range(dim):
-            u = vel[j, k] - vel[i, k]
-            if k == 0:
-                u += rate * r[a, 1]
-            aa += u * u
-            bb += r[a, k] * u
-            cc += r[a, k] * r[a, k]
-        if bb >= 0.0 or aa == 0.0:
-            continue
-        disc = bb * bb - aa * cc
-        if disc <= 0.0:
-            continue
-        t = cc / (-bb + np.sqrt(disc))  # smaller root, cancellation-free
-        if t < 0.0:
-            t = 0.0
-        if t <= best:  # a collision exactly at the cap still counts as an event
-            best = t
-            which = a
-    return best, which
-
-
 @dataclass
 class ForceSolve:
     """The contact-force solve at the current positions.
@@ -137,29 +99,6 @@ class ForceSolve:
     keys: np.ndarray
     idx: np.ndarray
     at: tuple
-
-
-@nb.njit(cache=True)
-def _max_speeds(vel, r, pairs, rate):
-    """(largest |V_i| over particles, largest relative speed |rate r_y e_x + V_j - V_i|
-    over contacts): vel (N, D) velocities, r (Nc, D) and pairs (Nc, 2) the contacts."""
-    vmax2 = 0.0
-    for i in range(vel.shape[0]):
-        v2 = 0.0
-        for k in range(vel.shape[1]):
-            v2 += vel[i, k] * vel[i, k]
-        vmax2 = max(vmax2, v2)
-    umax2 = 0.0
-    for a in range(pairs.shape[0]):
-        i, j = pairs[a, 0], pairs[a, 1]
-        u2 = 0.0
-        for k in range(vel.shape[1]):
-            u = vel[j, k] - vel[i, k]
-            if k == 0:
-                u += rate * r[a, 1]
-            u2 += u * u
-        umax2 = max(umax2, u2)
-    return np.sqrt(vmax2), np.sqrt(umax2)
 
 
 def _row_norms(a: np.ndarray) -> np.ndarray:
@@ -213,6 +152,8 @@ class Simulation:
         self._projection_tol = replace(config.lcp, cg_rtol=PROJECTION_CG_RTOL, backward=np.inf,
                                        cg_atol=PROJECTION_CG_ATOL * PROJECTION_SETTLED * config.gap_tol)
         self.projection_passes = 0
+        self._settings = self._step_settings()
+        self.compiled = True  # steps by compiled_step where it can (False: every step here, for tests)
         self.jam_close: dict = {}  # what close_jam did (after a shear jam)
         self.time_solve = 0.0
         self.time_search = 0.0
@@ -308,7 +249,12 @@ class Simulation:
         return pairs, r, res
 
     def step(self, strain_limit: float = np.inf) -> StepInfo:
-        """Advance by one step (to the next collision, a cap, or strain_limit)."""
+        """Advance by one step (to the next collision, a cap, or strain_limit): in one compiled
+        call where it can (compiled_step.step), else here."""
+        if self.compiled and self.cache is not None and self.cache.sparse() and not self._solved_here():
+            info = self._compiled_step(strain_limit)
+            if info is not None:
+                return info
         cfg = self.config
         pairs, r_closed, res = self.forces()
         dist_closed = self.last.dist
@@ -322,7 +268,7 @@ class Simulation:
         if np.isfinite(res.kkt["backward"]):  # unchecked with LCPTolerances(backward=inf)
             self.max_kkt["backward"] = max(self.max_kkt["backward"], res.kkt["backward"])
         vel = self.last.velocities
-        vmax, urel = _max_speeds(vel, r_closed, pairs, cfg.shear_rate)  # fastest particle, fastest contact
+        vmax, urel = max_speeds(vel, r_closed, pairs, cfg.shear_rate)  # fastest particle, fastest contact
         t_cap = min(cfg.max_strain_step, strain_limit - self.strain)
         umax = max(vmax, urel)
         if umax > 0:
@@ -334,7 +280,7 @@ class Simulation:
         start = (self.x, self.strain, self._disp_since_build, self.pending_key)
         for _ in range(STEP_RETRIES):
             t0 = time.perf_counter()
-            dt, which = _collision_time(r_all, vel, self.nbr, self.nbr_sigma, closed, t_cap, cfg.shear_rate)
+            dt, which = collision_time(r_all, vel, self.nbr, self.nbr_sigma, closed, t_cap, cfg.shear_rate)
             self.time_search += time.perf_counter() - t0
             # move: affine flow from the start-of-step y, plus the non-affine velocity
             disp = vel * dt
@@ -361,6 +307,65 @@ class Simulation:
         info.dt = dt
         info.collision = which >= 0
         return info
+
+    def _solved_here(self) -> bool:
+        """Whether the last force solve was made at the current state (forces() returns it)."""
+        last = self.last
+        return last is not None and last.at[0] is self.x and last.at[1] == self.strain and last.at[2] is self.nbr
+
+    def _step_settings(self) -> np.ndarray:
+        """The tolerances compiled_step.step reads, in its order."""
+        cfg, tol, proj = self.config, self.config.lcp, self._projection_tol
+        return np.array([cfg.gap_tol, cfg.hold_tol, cfg.overlap_tol, cfg.max_strain_step, cfg.max_displacement,
+                         tol.force, tol.rate, tol.cg_rtol, tol.cg_atol, tol.backward, proj.cg_rtol, proj.cg_atol,
+                         PROJECTION_SETTLED, PROJECTION_AMPLIFICATION, tol.pivot])
+
+    def _compiled_step(self, strain_limit: float) -> StepInfo | None:
+        """Simulation.step by compiled_step.step; None (and nothing changed but the factor cache)
+        where that cannot make the step."""
+        t0 = time.perf_counter()
+        cfg, last = self.config, self.last
+        guess_keys, guess_forces = ((last.keys, last.result.forces) if last is not None and not last.result.jammed
+                                    else (np.zeros(0, dtype=np.int64), np.zeros(0)))
+        status, made, refactorised, out, solve = compiled_step.step(
+            self.x, self.strain, self._strain0, self.lengths, cfg.shear_rate, self.nbr, self.nbr_sigma,
+            self.nbr_keys, self.active_keys, self.pending_key, guess_keys, guess_forces, *self._last_projection,
+            self._disp_since_build, strain_limit, self._settings, cfg.lcp.max_iter, PROJECTION_PASSES,
+            *self.cache.kernel_args(), *self.cache.compiled_sets())
+        if refactorised:
+            self.cache.adopt(*made)
+        if status != compiled_step.DONE:
+            self.time_solve += time.perf_counter() - t0
+            return None
+        mask, idx, pairs, r, dist, forces, active, rates, vel, keys, kkt, iterations, h_min, max_gap, r_all = solve
+        res = LCPResult(forces=forces, active=active, rates=rates, jammed=False, null_vector=None,
+                        kkt=kkt_dict(kkt, iterations))
+        if np.isfinite(cfg.lcp.backward):
+            res.kkt["backward"] = float(kkt[3])
+        self.max_overlap = max(self.max_overlap, -h_min)
+        self.max_gap_closed = max(self.max_gap_closed, max_gap)
+        self.last = ForceSolve(pairs, r, dist, res, mask, r_all, vel, keys, idx, (self.x, self.strain, self.nbr))
+        for key in ("min_f", "min_w"):
+            self.max_kkt[key] = min(self.max_kkt[key], res.kkt[key])
+        self.max_kkt["max_fw"] = max(self.max_kkt["max_fw"], res.kkt["max_fw"])
+        if np.isfinite(res.kkt["backward"]):
+            self.max_kkt["backward"] = max(self.max_kkt["backward"], res.kkt["backward"])
+        p = float(dist @ forces) / (self.dim * np.prod(self.lengths))
+        x, strain, dt, which, pending, disp, passes, fallbacks, proj_keys, proj_forces = out
+        self.x, self.strain, self._disp_since_build, self.pending_key = x, strain, disp, int(pending)
+        self.projection_passes += passes
+        self.projection_fallbacks += fallbacks
+        self._last_projection = (proj_keys, proj_forces)
+        held_keys = keys[active]
+        self.events += which >= 0
+        self.active_keys = np.append(held_keys, self.pending_key) if which >= 0 else held_keys
+        self.steps += 1
+        self.time_solve += time.perf_counter() - t0
+        if self.at_resync:
+            self.resync()
+        else:
+            self._maybe_rebuild()
+        return StepInfo(dt, which >= 0, False, p, pairs.shape[0], int(active.sum()), res.kkt)
 
     def _project(self, held: np.ndarray):
         """Remove the gap drift of constant-velocity moves.

@@ -28,8 +28,7 @@ from jamflow.core.errors import CholmodError, CholmodUnavailable
 from jamflow.linalg import cholmod_kernels as kernels
 
 # word (8-byte) offsets in cholmod_factor (the rest are in jamflow.linalg.cholmod_kernels)
-_FACTOR_MINOR, _FACTOR_PERM, _FACTOR_NSUPER, _FACTOR_SUPER = 1, 2, 13, 18
-_COMMON_POSTORDER = kernels._COMMON_POSTORDER
+_FACTOR_MINOR = 1
 
 
 def library_path() -> str:
@@ -142,34 +141,12 @@ def supernodes(n: int, indptr: np.ndarray, indices: np.ndarray, perm: np.ndarray
     of its elimination tree (the same fill) and the first column of each of the s
     supernodes of CHOLMOD's supernodal analysis in that order (a symbolic analysis of
     the symmetric matrix whose lower triangle has the CSC pattern (indptr, indices))."""
-    lib = library()
-    common = _started(True)
-    common.view(np.int32)[_COMMON_POSTORDER // 4] = 1
-    ptr, idx = np.ascontiguousarray(indptr, dtype=np.int32), np.ascontiguousarray(indices, dtype=np.int32)
-    user = np.ascontiguousarray(perm, dtype=np.int32)
-    a = kernels.sparse_struct(n, n, ptr, idx, np.ones(idx.size), -1)
-    handle = np.array([lib.cholmod_analyze_p(a.ctypes.data, user.ctypes.data, 0, 0, common.ctypes.data)],
-                      dtype=np.int64)
-    try:
-        if not handle[0]:
-            raise CholmodError(f"cholmod_analyze_p failed on a {n}-by-{n} matrix")
-        words = _view(int(handle[0]), np.int64, _FACTOR_SUPER + 1)
-        order = _view(int(words[_FACTOR_PERM]), np.int32, n).astype(np.int64)
-        nsuper = int(words[_FACTOR_NSUPER])
-        starts = _view(int(words[_FACTOR_SUPER]), np.int32, nsuper + 1).astype(np.int64)
-    finally:
-        if handle[0]:
-            lib.cholmod_free_factor(handle.ctypes.data, common.ctypes.data)
-        lib.cholmod_finish(common.ctypes.data)
+    ok, order, starts = kernels.supernodes(functions(), n, np.ascontiguousarray(indptr, dtype=np.int32),
+                                           np.ascontiguousarray(indices, dtype=np.int32),
+                                           np.ascontiguousarray(perm, dtype=np.int64))
+    if not ok:
+        raise CholmodError(f"cholmod_analyze_p failed on a {n}-by-{n} matrix")
     return order, starts
-
-
-def _view(address: int, dtype, count: int) -> np.ndarray:
-    """A numpy view of ``count`` items at a C address (owned by CHOLMOD)."""
-    if count == 0:
-        return np.zeros(0, dtype=dtype)
-    ctype = np.ctypeslib.as_ctypes_type(np.dtype(dtype))
-    return np.ctypeslib.as_array((ctype * count).from_address(address))
 
 
 class SlotFactor:

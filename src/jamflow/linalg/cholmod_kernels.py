@@ -25,7 +25,7 @@ from numba import types
 from numba.extending import intrinsic
 
 # word offsets in cholmod_factor (as in jamflow.linalg.cholmod)
-_FACTOR_MINOR, _FACTOR_PERM, _FACTOR_P, _FACTOR_X, _FACTOR_NZ = 1, 2, 6, 8, 10
+_FACTOR_MINOR, _FACTOR_PERM, _FACTOR_P, _FACTOR_X, _FACTOR_NZ, _FACTOR_NSUPER, _FACTOR_SUPER = 1, 2, 6, 8, 10, 13, 18
 FACTOR_WORDS = 12
 # cholmod_core.h constants and cholmod_common byte offsets (CHOLMOD 3.0, see jamflow.linalg.cholmod)
 CHOLMOD_INT, CHOLMOD_REAL, CHOLMOD_DOUBLE = 0, 1, 0
@@ -353,3 +353,30 @@ def free(h) -> None:
         _call2(ptrs[FN_FREE_FACTOR], ptrs.ctypes.data, ptrs[1])  # &ptrs[0]: CHOLMOD zeroes it
     _call1(ptrs[FN_FINISH], common.ctypes.data)
     ptrs[ALIVE] = 0
+
+
+@nb.njit(cache=True)
+def supernodes(fns, n, indptr, indices, perm):
+    """(ok, order (n,), starts (s + 1,)) of CHOLMOD's supernodal analysis of the symmetric
+    matrix whose lower triangle has the CSC pattern (indptr int32, indices int32) in the
+    elimination order perm: that order followed by a postorder of its elimination tree
+    (the same fill), and the first column of each of the s supernodes in it."""
+    common = start_common(fns, True)
+    if common.size == 0:
+        return False, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    common.view(np.int32)[_COMMON_POSTORDER // 4] = 1
+    ones = np.ones(indices.size)
+    a = sparse_struct(n, n, indptr, indices, ones, -1)
+    user = perm.astype(np.int32)
+    factor = np.zeros(1, dtype=np.int64)
+    factor[0] = _call5_pointer(fns[FN_ANALYZE_P - 2], a.ctypes.data, user.ctypes.data, 0, 0, common.ctypes.data)
+    if factor[0] == 0:
+        _call1(fns[FN_FINISH - 2], common.ctypes.data)
+        return False, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    words = nb.carray(_int64_at(factor[0]), _FACTOR_SUPER + 1)
+    order = nb.carray(_int32_at(words[_FACTOR_PERM]), n).astype(np.int64)
+    nsuper = words[_FACTOR_NSUPER]
+    starts = nb.carray(_int32_at(words[_FACTOR_SUPER]), nsuper + 1).astype(np.int64)
+    _call2(fns[FN_FREE_FACTOR - 2], factor.ctypes.data, common.ctypes.data)
+    _call1(fns[FN_FINISH - 2], common.ctypes.data)
+    return True, order, starts

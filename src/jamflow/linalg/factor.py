@@ -56,7 +56,7 @@ nearly a combination of the set's rows: a self-stress) stops the cache from
 following the set: the caller then factorises it afresh and analyses it exactly."""
 
 
-SUPERNODAL_FILL = 30
+SUPERNODAL_FILL = 50
 """A factor whose last refresh had at least this many entries of L per contact is factorised in
 supernodes (then converted to the simplicial form the row changes need), with its spare slots
 at supernode boundaries; sparser ones (2D, and 3D up to N ~ 128) directly in simplicial form,
@@ -69,6 +69,7 @@ SPARE_EVERY = 16
 in the elimination order (see interleave_spares)."""
 
 
+@nb.njit(cache=True)
 def spare_slots(n: int) -> int:
     """Identity slots a factor of n contacts keeps for contacts that join later."""
     return max(32, n // SPARE_EVERY)
@@ -82,28 +83,11 @@ def interleave_spares(order: np.ndarray, spare: int, starts: np.ndarray | None =
     ``order``, and n) a spare goes at the first supernode boundary after every
     n // spare contacts, so that no supernode is split; without, after every n // spare
     contacts. Spares that do not fit go last."""
-    order = np.asarray(order, dtype=np.int64)
-    n = order.size
+    order = np.ascontiguousarray(order, dtype=np.int64)
     if spare == 0:
         return order
-    every = max(1, n // spare)
-    if starts is None:  # positions in order after which a spare goes: every `every` contacts
-        cuts = np.arange(every, n + 1, every, dtype=np.int64)[:spare]
-    else:  # the first supernode boundary at least `every` after the last cut
-        cuts, last = [], 0
-        for bound in np.asarray(starts[1:], dtype=np.int64):
-            if bound - last >= every and len(cuts) < spare:
-                cuts.append(bound)
-                last = bound
-        cuts = np.array(cuts, dtype=np.int64)
-    out = np.empty(n + spare, dtype=np.int64)
-    i = np.arange(n)
-    out[i + np.searchsorted(cuts, i, side="right")] = order
-    s = np.arange(spare)
-    positions = n + s  # the spares that do not fit, last
-    positions[:cuts.size] = cuts + s[:cuts.size]
-    out[positions] = n + s
-    return out
+    starts = np.zeros(0, dtype=np.int64) if starts is None else np.ascontiguousarray(starts, dtype=np.int64)
+    return fk.interleave(order, int(spare), starts)
 
 
 class SPDFactor:
@@ -164,6 +148,26 @@ class SPDFactor:
             self.pivot_ratio = float(piv.min() / piv.max()) if piv.size else 1.0
         self.slots = fac
         self.fill = fac.fill() - self.spare
+
+    @classmethod
+    def adopted(cls, slots: SlotFactor, n: int, pivot_ratio: float) -> "SPDFactor":
+        """The SPDFactor of a factor made by compiled code for n contacts (slots 0..n-1, the
+        rest spare, in AMD order): its matrix is rebuilt from L D L^t when asked for."""
+        fac = cls.__new__(cls)
+        fac.dense, fac.method, fac.slots, fac.n = False, "cholmod", slots, int(n)
+        fac.spare = slots.n - fac.n
+        fac.order = slots.perm[slots.perm < fac.n]
+        fac.pivot_ratio = float(pivot_ratio)
+        fac.fill = slots.fill() - fac.spare
+        fac._matrix = fac._factored_matrix
+        return fac
+
+    def _factored_matrix(self) -> sp.csc_matrix:
+        """L D L^t on the n contact slots (the factorised matrix, to rounding)."""
+        L, d = self.slots.lower_factor()
+        product = (L @ sp.diags(d) @ L.T).tocsr()
+        iperm = self.slots.iperm[:self.n]
+        return product[iperm][:, iperm].tocsc()
 
     @property
     def matrix(self):
@@ -252,7 +256,6 @@ class FactorCache:
         self.state[fk.MAX_CHANGES], self.state[fk.REFRESH_AFTER] = max_changes, refresh_after
         self.factor: SPDFactor | None = None
         self.ordering = ContactOrdering()
-        self.n_factor = 0
         self.fill_per_contact: float | None = None  # of the last sparse factor stored (SUPERNODAL_FILL)
 
     max_changes = property(lambda self: int(self.state[fk.MAX_CHANGES]))
@@ -261,6 +264,7 @@ class FactorCache:
     pcg_iterations = property(lambda self: int(self.state[fk.PCG_ITERATIONS]))
     n_rowadd = property(lambda self: int(self.state[fk.N_ROWADD]))
     n_rowdel = property(lambda self: int(self.state[fk.N_ROWDEL]))
+    n_factor = property(lambda self: int(self.state[fk.N_FACTOR]))
 
     @property
     def stale(self) -> bool:
@@ -315,7 +319,7 @@ class FactorCache:
         """Make ``factor`` (of N on contacts ``keys``, in that order) the current one."""
         self.factor = factor
         self.stale = False
-        self.n_factor += 1
+        self.state[fk.N_FACTOR] += 1
         if factor.dense:
             return
         size = factor.n + factor.spare
@@ -326,6 +330,28 @@ class FactorCache:
         fk.index_slots(self.slot_keys, self._sorted_keys, self._sorted_slots, self.state)
         self.state[fk.FILL0] = factor.slots.fill()
         self.fill_per_contact = factor.fill / max(factor.n, 1)
+
+    def compiled_sets(self) -> tuple[int, bool]:
+        """(limit, supernodal): sets of fewer contacts than limit (and more than DENSE_LIMIT)
+        may be refactorised by compiled code (factor_kernels.refactorise, AMD order), in
+        supernodes or not as ``factorise`` would; limit 0 while there is no sparse factor,
+        else the size where nested dissection may pay."""
+        if self.factor is None or self.factor.dense or self.fill_per_contact is None:
+            return 0, False
+        limit = self.ordering.min_contacts if self.ordering.pays is not False else np.iinfo(np.int64).max
+        return limit, self.fill_per_contact >= SUPERNODAL_FILL
+
+    def adopt(self, h: tuple, slot_keys: np.ndarray, sorted_keys: np.ndarray, sorted_slots: np.ndarray,
+              n: int, pivot_ratio: float) -> None:
+        """Make the factor that compiled code refactorised (factor_kernels.refactorise, which
+        stored it in the state) the current one: handle h, n contacts, its slot arrays."""
+        self.factor = SPDFactor.adopted(SlotFactor.adopt(h), n, pivot_ratio)
+        self.slot_keys, self._sorted_keys, self._sorted_slots = slot_keys, sorted_keys, sorted_slots
+        self.fill_per_contact = self.factor.fill / max(n, 1)
+
+    def sparse(self) -> bool:
+        """Whether the current factor is a sparse one (stale or not)."""
+        return self.factor is not None and not self.factor.dense
 
     def usable(self) -> bool:
         """Whether the next sparse solve can try the current factor (a sparse one, not stale)."""

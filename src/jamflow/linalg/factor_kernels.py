@@ -14,7 +14,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from jamflow.core.contact_operator import subset_column, subset_product
+from jamflow.core.contact_operator import subset_column, subset_lower, subset_product
 from jamflow.core.keys import positions_in
 from jamflow.linalg import cholmod_kernels as ck
 
@@ -27,7 +27,9 @@ STALE_COUNTS = N_TOO_MANY + 1
 """state[STALE] is 0 for a usable factor, else why it went stale (a code above);
 state[STALE_COUNTS + code] counts each reason, state[N_TOO_MANY] the sets refused
 for more than state[MAX_CHANGES] changes."""
-STATE_SIZE = STALE_COUNTS + max(STALE_REASONS) + 1
+N_FACTOR = STALE_COUNTS + max(STALE_REASONS) + 1
+"""state[N_FACTOR] counts the factors stored (by FactorCache.store or refactorise)."""
+STATE_SIZE = N_FACTOR + 1
 
 SOLVED, REFUSED = 1, 0
 
@@ -241,3 +243,89 @@ def cache_solve(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sort
     if iterations > state[REFRESH_AFTER]:
         _go_stale(state, STALE_ITERATIONS)
     return SOLVED
+
+
+@nb.njit(cache=True)
+def interleave(order, spare, starts):
+    """factor.interleave_spares: the elimination order (n + spare,) of the n contacts
+    ``order`` and ``spare`` identity slots (rows n..). With supernode ``starts`` (the first
+    position of each supernode in order, and n) a spare goes at the first supernode boundary
+    at least n // spare contacts after the last; with empty starts, after every n // spare
+    contacts. Spares that do not fit go last."""
+    n = order.size
+    out = np.empty(n + spare, dtype=np.int64)
+    if spare == 0:
+        out[:] = order
+        return out
+    every = max(1, n // spare)
+    cuts = np.empty(spare, dtype=np.int64)
+    count = 0
+    if starts.size == 0:
+        count = min(spare, n // every)
+        for s in range(count):
+            cuts[s] = every * (s + 1)
+    else:
+        last = 0
+        for q in range(1, starts.size):
+            if starts[q] - last >= every and count < spare:
+                cuts[count] = starts[q]
+                last = starts[q]
+                count += 1
+    u = 0  # cuts at or before position i
+    for i in range(n):
+        while u < count and cuts[u] <= i:
+            u += 1
+        out[i + u] = order[i]
+    for s in range(spare):
+        out[n + s if s >= count else cuts[s] + s] = n + s
+    return out
+
+
+@nb.njit(cache=True)
+def refactorise(h, state, op, idx, keys, spare, pivot_tol, supernodal):
+    """A fresh factor of N_SS (S: the contacts idx (m,) ascending of the operator op, keys
+    (m,)) in AMD order with ``spare`` identity slots, as SPDFactor makes it (``supernodal``:
+    factorised in supernodes, the order postordered and the spares at supernode
+    boundaries), made the cache's current one as FactorCache.store does (slot s < m holds
+    contact idx[s]; the old factor h is freed):
+    (True, h, slot_keys, sorted_keys, sorted_slots, pivot_ratio). (False, h, ...) with
+    the old h untouched when the set is not positive definite to a pivot ratio pivot_tol
+    (the caller's exact singular analysis decides then) or a CHOLMOD call failed."""
+    m = idx.size
+    size = m + spare
+    ptr, rows, vals = subset_lower(op, idx, spare)
+    fns = h[0][2:ck.ALIVE].copy()
+    order = ck.amd(fns, h[10], m, ptr[:m + 1], rows[:ptr[m]])
+    slot_keys = np.full(size, -1, dtype=np.int64)
+    sorted_keys = np.zeros(size, dtype=np.int64)
+    sorted_slots = np.zeros(size, dtype=np.int64)
+    if order.size != m:
+        return False, h, slot_keys, sorted_keys, sorted_slots, 0.0
+    starts = np.zeros(0, dtype=np.int64)
+    if supernodal:
+        ok, order, starts = ck.supernodes(fns, m, ptr[:m + 1], rows[:ptr[m]], order)
+        if not ok:
+            return False, h, slot_keys, sorted_keys, sorted_slots, 0.0
+    ok, new = ck.new_factor(fns, size, ptr, rows, vals, interleave(order, spare, starts).astype(np.int32), supernodal)
+    if not ok:
+        return False, h, slot_keys, sorted_keys, sorted_slots, 0.0
+    lo, hi = np.inf, 0.0
+    if ck.factor_words(new)[1] < size:  # broke down: not positive definite
+        lo = 0.0
+    else:
+        piv = ck.pivots(new)
+        for s in range(m):
+            lo = min(lo, piv[s])
+            hi = max(hi, piv[s])
+    ratio = lo / hi if m and hi > 0 else (1.0 if m == 0 else 0.0)
+    if not ratio >= pivot_tol:
+        ck.free(new)
+        return False, h, slot_keys, sorted_keys, sorted_slots, ratio
+    ck.free(h)
+    for s in range(m):
+        slot_keys[s] = keys[s]
+    index_slots(slot_keys, sorted_keys, sorted_slots, state)
+    state[STALE] = 0
+    state[FILL0] = ck.fill(new)
+    state[N_FACTOR] += 1
+    return True, new, slot_keys, sorted_keys, sorted_slots, ratio

@@ -1,0 +1,266 @@
+"""One engine step in a single compiled call, for the common case: the contact-force solve,
+the move to the next collision and the gap projection (Simulation.step's fast path).
+
+``step`` does what Simulation.forces, Simulation.step and Simulation._project do, with the
+same floating-point operations, as long as every solve is one that contact_forces.
+solve_compiled finishes (the factor cache serves it, refactorising where the general path
+would) on a sparse set (more than DENSE_LIMIT contacts), and nothing unusual happens (an
+overlap beyond overlap_tol, a backward error beyond its tolerance, a projection that does
+not settle in PROJECTION_PASSES passes). Otherwise it returns BAIL having changed nothing
+but the factor cache (row changes and refactorisations, deterministic: a seed still gives
+one trajectory), and the caller makes the step in Python from the same state. Units as in
+jamflow.engine.simulation (d = xi0 = gammadot = 1).
+"""
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from jamflow.core.geometry import _pair_separations, _wrap_inplace
+from jamflow.core.keys import lookup, member
+from jamflow.core.network import _apply_T, _incidence
+from jamflow.engine.contact_forces import SOLVED, solve_compiled
+from jamflow.engine.pair_selection import _select
+from jamflow.linalg.factor import DENSE_LIMIT
+
+DONE, BAIL = 0, 1
+"""Status of ``step``: the step is made, or the caller must make it in Python."""
+
+
+@nb.njit(cache=True)
+def le_offset(box_strain, lengths):
+    """Box.le_offset of the box at ``box_strain``: np.mod(box_strain L_y, L_x) with NumPy's
+    floating-point remainder (fmod, then the sign of the divisor)."""
+    a = box_strain * lengths[1]
+    b = lengths[0]
+    mod = np.fmod(a, b)
+    if mod != 0.0:
+        if (b < 0) != (mod < 0):
+            mod += b
+    else:
+        mod = math.copysign(0.0, b)
+    return mod
+
+
+@nb.njit(cache=True)
+def row_norms(a):
+    """|a_i| (M,) of a (M, D), D = 2 or 3, summed as numpy.einsum('ij,ij->i') sums them
+    (x^2 + z^2, then + y^2, in 3D), so that compiled and NumPy norms agree bit for bit."""
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        if a.shape[1] == 3:
+            out[i] = np.sqrt((a[i, 0] * a[i, 0] + a[i, 2] * a[i, 2]) + a[i, 1] * a[i, 1])
+        else:
+            out[i] = np.sqrt(a[i, 0] * a[i, 0] + a[i, 1] * a[i, 1])
+    return out
+
+
+@nb.njit(cache=True)
+def box_offset(strain, strain0, rate, lengths):
+    """The Lees-Edwards offset at elapsed strain ``strain`` (Simulation.box_at)."""
+    return le_offset(strain if rate > 0 else 2.0 * strain0 - strain, lengths)
+
+
+@nb.njit(cache=True)
+def max_speeds(vel, r, pairs, rate):
+    """(largest |V_i| over particles, largest relative speed |rate r_y e_x + V_j - V_i|
+    over contacts): vel (N, D) velocities, r (Nc, D) and pairs (Nc, 2) the contacts."""
+    vmax2 = 0.0
+    for i in range(vel.shape[0]):
+        v2 = 0.0
+        for k in range(vel.shape[1]):
+            v2 += vel[i, k] * vel[i, k]
+        vmax2 = max(vmax2, v2)
+    umax2 = 0.0
+    for a in range(pairs.shape[0]):
+        i, j = pairs[a, 0], pairs[a, 1]
+        u2 = 0.0
+        for k in range(vel.shape[1]):
+            u = vel[j, k] - vel[i, k]
+            if k == 0:
+                u += rate * r[a, 1]
+            u2 += u * u
+        umax2 = max(umax2, u2)
+    return np.sqrt(vmax2), np.sqrt(umax2)
+
+
+@nb.njit(cache=True)
+def collision_time(r, vel, pairs, sigma, skip, t_max, rate):
+    """Smallest t in (0, t_max] with |r_a + u_a t| = sigma_a over pairs not skipped.
+
+    r: (P, D) separations, vel: (N, D) non-affine velocities, rate: the shear
+    rate (+1 or -1), u_a = rate r_a,y e_x + V_j - V_i.
+    Returns (t, index) with index -1 when no collision happens before t_max.
+    """
+    best = t_max
+    which = -1
+    dim = r.shape[1]
+    for a in range(r.shape[0]):
+        if skip[a]:
+            continue
+        i, j = pairs[a, 0], pairs[a, 1]
+        aa = 0.0
+        bb = 0.0
+        cc = -sigma[a] * sigma[a]
+        for k in range(dim):
+            u = vel[j, k] - vel[i, k]
+            if k == 0:
+                u += rate * r[a, 1]
+            aa += u * u
+            bb += r[a, k] * u
+            cc += r[a, k] * r[a, k]
+        if bb >= 0.0 or aa == 0.0:
+            continue
+        disc = bb * bb - aa * cc
+        if disc <= 0.0:
+            continue
+        t = cc / (-bb + np.sqrt(disc))  # smaller root, cancellation-free
+        if t < 0.0:
+            t = 0.0
+        if t <= best:  # a collision exactly at the cap still counts as an event
+            best = t
+            which = a
+    return best, which
+
+
+@nb.njit(cache=True)
+def _through_T(pairs, normals, n):
+    """The operator tuple of jamflow.core.contact_operator.ContactOperator.through_T."""
+    start, contact, sign = _incidence(pairs, n)
+    return (np.zeros(0, dtype=np.int32), np.zeros(0, dtype=np.int32), np.zeros(0), pairs, normals, start, contact,
+            sign, np.empty(n * normals.shape[1]))
+
+
+@nb.njit(cache=True)
+def _max_abs(a):
+    out = 0.0
+    for v in a.ravel():
+        out = max(out, abs(v))
+    return out
+
+
+@nb.njit(cache=True)
+def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, pending_key, guess_keys, guess_forces,
+         proj_keys, proj_forces, disp, strain_limit, settings, max_iter, passes_max, h, state, fill_growth,
+         pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal):
+    """One step from positions x (N, D) at elapsed ``strain``: the state Simulation.step reads
+    (guess_*: the last force solve's keys and forces, empty for none; proj_*: the last
+    projection's multipliers; disp: the displacement since the neighbour list was built),
+    ``settings`` float64 (15,) as Simulation._step_settings, the factor cache's kernel_args
+    and FactorCache.compiled_sets. Returns (status, made, refactorised,
+    out, solve): made / refactorised as solve_compiled's (for FactorCache.adopt), and when
+    DONE out = (x, strain, dt, which, pending key, disp, projection passes, projection
+    fallbacks, proj_keys, proj_forces) and solve the force solve: (mask, idx, pairs, r, dist,
+    forces, active, rates, velocities, keys, kkt, iterations, h_min, max |gap| closed, r_all)."""
+    (gap_tol, hold_tol, overlap_tol, max_strain_step, max_displacement, force_tol, rate_tol, cg_rtol, cg_atol,
+     backward_tol, proj_rtol, proj_atol, settled_fraction, amplification) = (
+        settings[0], settings[1], settings[2], settings[3], settings[4], settings[5], settings[6], settings[7],
+        settings[8], settings[9], settings[10], settings[11], settings[12], settings[13])
+    n, dim = x.shape
+    offset = box_offset(strain, strain0, rate, lengths)
+    r_all = _pair_separations(x, nbr, lengths, offset)
+    dist_all = row_norms(r_all)
+    was_active = member(nbr_keys, active_keys)
+    held = was_active.copy()
+    for a in range(nbr_keys.size):
+        held[a] |= nbr_keys[a] == pending_key
+    mask, idx, pairs, r, dist, normals, gamma, keys, gaps, _, h_min, _ = _select(
+        r_all, dist_all, sigma, nbr, nbr_keys, held, hold_tol, -1, gap_tol, rate)
+    nc = idx.size
+    warm = np.empty(nc, dtype=np.bool_)
+    for t in range(nc):
+        warm[t] = was_active[idx[t]]
+    guess = lookup(keys, guess_keys, guess_forces) if guess_forces.size else np.zeros(0)
+    made = (h, slot_keys, sorted_keys, sorted_slots, 0, 0.0)
+    refactorised = False
+    vel = np.zeros((n, dim))
+    out = (x, strain, 0.0, -1, pending_key, disp, 0, 0, proj_keys, proj_forces)
+    solve = (mask, idx, pairs, r, dist, np.zeros(nc), warm, np.zeros(nc), vel, keys, np.zeros(4), 0, h_min, 0.0,
+             r_all)
+    if nbr_keys.size == 0 or -h_min > overlap_tol or nc <= DENSE_LIMIT:
+        return BAIL, made, refactorised, out, solve
+    status, _, iterations, forces, _, _, _, rates, active, kkt, made, refactorised = solve_compiled(
+        max_iter + 2 * nc, _through_T(pairs, normals, n), gamma, keys, np.zeros(nc, dtype=np.bool_), warm, guess,
+        force_tol, rate_tol, cg_rtol, cg_atol, settings[14], refactor_below, supernodal, h, state, fill_growth,
+        pivot_floor, slot_keys, sorted_keys, sorted_slots)
+    if status != SOLVED or not kkt[3] <= backward_tol:
+        return BAIL, made, refactorised, out, solve
+    h, slot_keys, sorted_keys, sorted_slots = made[0], made[1], made[2], made[3]
+    vel = _apply_T(pairs, normals, forces, n).reshape(n, dim)
+    solve = (mask, idx, pairs, r, dist, forces, active, rates, vel, keys, kkt, iterations, h_min, _max_abs(gaps),
+             r_all)
+    # the move: to the next collision, or a cap
+    vmax, urel = max_speeds(vel, r, pairs, rate)
+    t_cap = min(max_strain_step, strain_limit - strain)
+    umax = max(vmax, urel)
+    if umax > 0:
+        t_cap = min(t_cap, max_displacement / umax)
+    dt, which = collision_time(r_all, vel, nbr, sigma, mask, t_cap, rate)
+    moved = np.empty_like(x)
+    for i in range(n):
+        for k in range(dim):
+            d = vel[i, k] * dt
+            if k == 0:
+                d += rate * x[i, 1] * dt
+            moved[i, k] = x[i, k] + d
+    new_strain = strain + dt
+    offset = box_offset(new_strain, strain0, rate, lengths)
+    _wrap_inplace(moved, lengths, offset)
+    disp += vmax * dt
+    new_pending = nbr_keys[which] if which >= 0 else -1
+    # the gap projection (Simulation._project): the contacts active in the force solve are held
+    proj = np.zeros(nbr_keys.size, dtype=np.bool_)
+    for t in range(nc):
+        if active[t]:
+            proj[idx[t]] = True
+    for a in range(nbr_keys.size):
+        proj[a] |= nbr_keys[a] == new_pending
+    settled = settled_fraction * gap_tol
+    new_proj_keys, new_proj_forces = proj_keys, proj_forces
+    passes = 0
+    fallbacks = 0
+    for attempt in range(passes_max + 1):
+        p_r = _pair_separations(moved, nbr, lengths, offset)
+        p_dist = row_norms(p_r)
+        sel = _select(p_r, p_dist, sigma, nbr, nbr_keys, proj, np.inf, new_pending, gap_tol, rate)
+        if sel[11] < settled and sel[10] > -settled:
+            out = (moved, new_strain, dt, which, new_pending, disp, passes, fallbacks, new_proj_keys, new_proj_forces)
+            return DONE, made, refactorised, out, solve
+        if attempt == passes_max:
+            break
+        if attempt >= 2 and proj.any():
+            proj[:] = False
+            sel = _select(p_r, p_dist, sigma, nbr, nbr_keys, proj, np.inf, new_pending, gap_tol, rate)
+        p_pairs, p_normals, p_keys, p_h, fixed = sel[2], sel[5], sel[7], sel[8], sel[9]
+        m = p_keys.size
+        if m <= DENSE_LIMIT:
+            break
+        p_warm = np.empty(m, dtype=np.bool_)
+        for t in range(m):
+            p_warm[t] = fixed[t] or p_h[t] < 0
+        p_guess = lookup(p_keys, proj_keys, proj_forces) if attempt == 0 else np.zeros(0)
+        status, _, _, lam, _, _, _, _, _, _, latest, again = solve_compiled(
+            max_iter + 2 * m, _through_T(p_pairs, p_normals, n), p_h, p_keys, fixed, p_warm, p_guess, force_tol,
+            rate_tol, proj_rtol, proj_atol, settings[14], refactor_below, supernodal, h, state, fill_growth,
+            pivot_floor, slot_keys, sorted_keys, sorted_slots)
+        if again:
+            made, refactorised = latest, True
+        h, slot_keys, sorted_keys, sorted_slots = latest[0], latest[1], latest[2], latest[3]
+        if status != SOLVED:
+            break
+        if attempt == 0:
+            new_proj_keys, new_proj_forces = p_keys, lam
+        dx = _apply_T(p_pairs, p_normals, lam, n).reshape(n, dim)
+        if fixed.any() and _max_abs(dx) > amplification * _max_abs(p_h):
+            proj[:] = False  # nearly redundant held contacts: release them, only remove overlaps
+            fallbacks += 1
+            continue
+        for i in range(n):
+            for k in range(dim):
+                moved[i, k] += dx[i, k]
+        _wrap_inplace(moved, lengths, offset)
+        disp += row_norms(dx).max()
+        passes += 1
+    return BAIL, made, refactorised, out, solve
