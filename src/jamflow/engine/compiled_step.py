@@ -181,7 +181,7 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
              r_all)
     if nbr_keys.size == 0 or -h_min > overlap_tol or nc <= DENSE_LIMIT:
         return BAIL, made, refactorised, out, solve
-    status, _, iterations, forces, _, _, _, rates, active, kkt, made, refactorised = solve_compiled(
+    status, iterations, forces, _, _, _, rates, active, kkt, made, refactorised = solve_compiled(
         max_iter + 2 * nc, _through_T(pairs, normals, n), gamma, keys, np.zeros(nc, dtype=np.bool_), warm, guess,
         force_tol, rate_tol, cg_rtol, cg_atol, settings[14], refactor_below, supernodal, h, state, fill_growth,
         pivot_floor, slot_keys, sorted_keys, sorted_slots)
@@ -241,7 +241,7 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
         for t in range(m):
             p_warm[t] = fixed[t] or p_h[t] < 0
         p_guess = lookup(p_keys, proj_keys, proj_forces) if attempt == 0 else np.zeros(0)
-        status, _, _, lam, _, _, _, _, _, _, latest, again = solve_compiled(
+        status, _, lam, _, _, _, _, _, _, latest, again = solve_compiled(
             max_iter + 2 * m, _through_T(p_pairs, p_normals, n), p_h, p_keys, fixed, p_warm, p_guess, force_tol,
             rate_tol, proj_rtol, proj_atol, settings[14], refactor_below, supernodal, h, state, fill_growth,
             pivot_floor, slot_keys, sorted_keys, sorted_slots)

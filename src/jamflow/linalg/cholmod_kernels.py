@@ -13,7 +13,7 @@ rhs_struct (a cholmod_dense over it); iperm int64 (n,): slot -> position in the
 elimination order; r_struct (a cholmod_sparse column over r_ptr int32 (2,), r_idx int32
 (n,), r_val float64 (n,)): the work space of a row addition; perm int64 (n,): position in
 the elimination order -> slot; common int64: the factor's own started cholmod_common.
-Function addresses are runtime arguments, called through ``_call*`` (LLVM inttoptr),
+Function addresses are runtime arguments, called through ``_call`` (LLVM inttoptr),
 so these functions cache like any other compiled code.
 """
 from __future__ import annotations
@@ -22,6 +22,7 @@ import numba as nb
 import numpy as np
 from llvmlite import ir
 from numba import types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
 # word offsets in cholmod_factor (as in jamflow.linalg.cholmod)
@@ -48,92 +49,29 @@ ALIVE = 2 + len(FUNCTIONS)
 PTRS = ALIVE + 1
 
 
-@intrinsic
-def _call4(typingctx, fn, a, b, c, d):
-    """int fn(size_t, size_t, size_t, size_t) at address fn (int64)."""
-    sig = types.int32(types.int64, types.int64, types.int64, types.int64, types.int64)
+def _c_call(pointer: bool):
+    """An intrinsic ``call(fn, *args)``: the C function at address fn (int64) called with integer
+    arguments of their own widths (pointers as int64); it returns an int (int32), or with
+    ``pointer`` a pointer (as int64)."""
 
-    def codegen(context, builder, signature, args):
-        i64 = ir.IntType(64)
-        fnty = ir.FunctionType(ir.IntType(32), [i64] * 4)
-        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
+    @intrinsic
+    def call(typingctx, fn, *args):
+        arg_types = tuple(args[0]) if len(args) == 1 and isinstance(args[0], types.BaseTuple) else args
 
-    return sig, codegen
+        def codegen(context, builder, signature, llargs):
+            values = cgutils.unpack_tuple(builder, llargs[1])
+            result = ir.IntType(8).as_pointer() if pointer else ir.IntType(32)
+            fnty = ir.FunctionType(result, [ir.IntType(t.bitwidth) for t in arg_types])
+            out = builder.call(builder.inttoptr(llargs[0], fnty.as_pointer()), values)
+            return builder.ptrtoint(out, ir.IntType(64)) if pointer else out
 
+        return (types.int64 if pointer else types.int32)(types.int64, types.StarArgTuple.from_types(arg_types)), codegen
 
-@intrinsic
-def _call1(typingctx, fn, a):
-    """int fn(size_t) at address fn (int64)."""
-    sig = types.int32(types.int64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(64)])
-        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
-
-    return sig, codegen
+    return call
 
 
-@intrinsic
-def _call2(typingctx, fn, a, b):
-    """int fn(size_t, size_t) at address fn (int64)."""
-    sig = types.int32(types.int64, types.int64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(64)] * 2)
-        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
-
-    return sig, codegen
-
-
-@intrinsic
-def _call3(typingctx, fn, a, b, c):
-    """int fn(size_t, size_t, size_t) at address fn (int64)."""
-    sig = types.int32(types.int64, types.int64, types.int64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(64)] * 3)
-        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
-
-    return sig, codegen
-
-
-@intrinsic
-def _call5(typingctx, fn, a, b, c, d, e):
-    """int fn(five size_t) at address fn (int64)."""
-    sig = types.int32(types.int64, types.int64, types.int64, types.int64, types.int64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(64)] * 5)
-        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
-
-    return sig, codegen
-
-
-@intrinsic
-def _call5_pointer(typingctx, fn, a, b, c, d, e):
-    """void *fn(five size_t) at address fn (int64), the pointer as int64."""
-    sig = types.int64(types.int64, types.int64, types.int64, types.int64, types.int64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        i64 = ir.IntType(64)
-        fnty = ir.FunctionType(ir.IntType(8).as_pointer(), [i64] * 5)
-        out = builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
-        return builder.ptrtoint(out, i64)
-
-    return sig, codegen
-
-
-@intrinsic
-def _call_solve2(typingctx, fn, system, a, b, c, d, e, f, g, h):
-    """int cholmod_solve2(int sys, eight pointers) at address fn (int64)."""
-    sig = types.int32(types.int64, types.int32, *([types.int64] * 8))
-
-    def codegen(context, builder, signature, args):
-        i64 = ir.IntType(64)
-        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(32)] + [i64] * 8)
-        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
-
-    return sig, codegen
+_call = _c_call(False)
+_call_pointer = _c_call(True)
 
 
 def _pointer_at(item, llvm_item):
@@ -168,7 +106,7 @@ def solve_into(h, b, out) -> bool:
     ptrs, handles, rhs, rhs_struct = h[0], h[1], h[2], h[3]
     rhs[:] = b
     base = handles.ctypes.data
-    ok = _call_solve2(ptrs[2], np.int32(0), ptrs[0], rhs_struct.ctypes.data, 0, base, 0, base + 8, base + 16,
+    ok = _call(ptrs[2], np.int32(0), ptrs[0], rhs_struct.ctypes.data, 0, base, 0, base + 8, base + 16,
                       ptrs[1])
     if ok == 0:
         return False
@@ -192,14 +130,14 @@ def rowadd(h, k, rows, values) -> bool:
         r_val[t] = values[order[t]]
     r_ptr[1] = m
     r_struct[2] = m  # nzmax; the pointers and int fields were set when the handle was made
-    return _call4(ptrs[3], iperm[k], r_struct.ctypes.data, ptrs[0], ptrs[1]) != 0
+    return _call(ptrs[3], iperm[k], r_struct.ctypes.data, ptrs[0], ptrs[1]) != 0
 
 
 @nb.njit(cache=True)
 def rowdel(h, k) -> bool:
     """Turn slot k into an identity row and column. False if CHOLMOD reports a failure."""
     ptrs, iperm = h[0], h[4]
-    return _call4(ptrs[4], iperm[k], 0, ptrs[0], ptrs[1]) != 0
+    return _call(ptrs[4], iperm[k], 0, ptrs[0], ptrs[1]) != 0
 
 
 @nb.njit(cache=True)
@@ -270,7 +208,7 @@ def start_common(fns, supernodal):
     ``supernodal``: factorise in supernodes (BLAS), then convert to the simplicial L D L^t
     that Modify needs. fns: int64 addresses of FUNCTIONS. Empty if cholmod_start failed."""
     common = np.zeros(COMMON_WORDS, dtype=np.int64)
-    if not _call1(fns[FN_START - 2], common.ctypes.data):
+    if not _call(fns[FN_START - 2], common.ctypes.data):
         return np.zeros(0, dtype=np.int64)
     raw = common.view(np.int32)
     raw[_COMMON_PRINT // 4] = 0
@@ -296,7 +234,7 @@ def amd(fns, common, n, indptr, indices):
     ones = np.ones(indices.size)
     a = sparse_struct(n, n, indptr, indices, ones, -1)
     perm = np.zeros(n, dtype=np.int32)
-    if not _call5(fns[FN_AMD - 2], a.ctypes.data, 0, 0, perm.ctypes.data, common.ctypes.data):
+    if not _call(fns[FN_AMD - 2], a.ctypes.data, 0, 0, perm.ctypes.data, common.ctypes.data):
         return np.zeros(0, dtype=np.int64)
     return perm.astype(np.int64)
 
@@ -322,13 +260,13 @@ def new_factor(fns, n, indptr, indices, data, perm, supernodal):
         return False, h
     ptrs[1] = common.ctypes.data
     a = sparse_struct(n, n, indptr, indices, data, -1)
-    L = _call5_pointer(fns[FN_ANALYZE_P - 2], a.ctypes.data, perm.ctypes.data, 0, 0, ptrs[1])
+    L = _call_pointer(fns[FN_ANALYZE_P - 2], a.ctypes.data, perm.ctypes.data, 0, 0, ptrs[1])
     if L == 0:
-        _call1(fns[FN_FINISH - 2], ptrs[1])
+        _call(fns[FN_FINISH - 2], ptrs[1])
         return False, h
     ptrs[0] = L
     ptrs[ALIVE] = 1
-    if not _call3(fns[FN_FACTORIZE - 2], a.ctypes.data, L, ptrs[1]):
+    if not _call(fns[FN_FACTORIZE - 2], a.ctypes.data, L, ptrs[1]):
         free(h)
         return False, h
     words = nb.carray(_int64_at(L), FACTOR_WORDS)
@@ -348,10 +286,10 @@ def free(h) -> None:
         return
     for slot in range(3):
         if handles[slot]:
-            _call2(ptrs[FN_FREE_DENSE], handles.ctypes.data + 8 * slot, ptrs[1])
+            _call(ptrs[FN_FREE_DENSE], handles.ctypes.data + 8 * slot, ptrs[1])
     if ptrs[0]:
-        _call2(ptrs[FN_FREE_FACTOR], ptrs.ctypes.data, ptrs[1])  # &ptrs[0]: CHOLMOD zeroes it
-    _call1(ptrs[FN_FINISH], common.ctypes.data)
+        _call(ptrs[FN_FREE_FACTOR], ptrs.ctypes.data, ptrs[1])  # &ptrs[0]: CHOLMOD zeroes it
+    _call(ptrs[FN_FINISH], common.ctypes.data)
     ptrs[ALIVE] = 0
 
 
@@ -369,14 +307,14 @@ def supernodes(fns, n, indptr, indices, perm):
     a = sparse_struct(n, n, indptr, indices, ones, -1)
     user = perm.astype(np.int32)
     factor = np.zeros(1, dtype=np.int64)
-    factor[0] = _call5_pointer(fns[FN_ANALYZE_P - 2], a.ctypes.data, user.ctypes.data, 0, 0, common.ctypes.data)
+    factor[0] = _call_pointer(fns[FN_ANALYZE_P - 2], a.ctypes.data, user.ctypes.data, 0, 0, common.ctypes.data)
     if factor[0] == 0:
-        _call1(fns[FN_FINISH - 2], common.ctypes.data)
+        _call(fns[FN_FINISH - 2], common.ctypes.data)
         return False, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     words = nb.carray(_int64_at(factor[0]), _FACTOR_SUPER + 1)
     order = nb.carray(_int32_at(words[_FACTOR_PERM]), n).astype(np.int64)
     nsuper = words[_FACTOR_NSUPER]
     starts = nb.carray(_int32_at(words[_FACTOR_SUPER]), nsuper + 1).astype(np.int64)
-    _call2(fns[FN_FREE_FACTOR - 2], factor.ctypes.data, common.ctypes.data)
-    _call1(fns[FN_FINISH - 2], common.ctypes.data)
+    _call(fns[FN_FREE_FACTOR - 2], factor.ctypes.data, common.ctypes.data)
+    _call(fns[FN_FINISH - 2], common.ctypes.data)
     return True, order, starts

@@ -198,36 +198,6 @@ class SPDFactor:
         return s, float(np.sqrt(max(s @ (self.matrix @ s), 0.0)))
 
 
-@nb.njit(cache=True)
-def _slot_lower_arrays(indptr, indices, data, spare):
-    """(indptr int32 (n + spare + 1,), indices int32, data) of the lower triangle (diagonal
-    included) of the symmetric CSC matrix (indptr, indices, data) with rows sorted in each
-    column, followed by ``spare`` identity rows and columns; stored zeros dropped."""
-    n = indptr.size - 1
-    count = 0
-    for c in range(n):
-        for q in range(indptr[c], indptr[c + 1]):
-            count += indices[q] >= c and data[q] != 0.0
-    out_ptr = np.empty(n + spare + 1, dtype=np.int32)
-    out_idx = np.empty(count + spare, dtype=np.int32)
-    out_val = np.empty(count + spare)
-    u = 0
-    out_ptr[0] = 0
-    for c in range(n):
-        for q in range(indptr[c], indptr[c + 1]):
-            if indices[q] >= c and data[q] != 0.0:
-                out_idx[u] = indices[q]
-                out_val[u] = data[q]
-                u += 1
-        out_ptr[c + 1] = u
-    for s in range(spare):
-        out_idx[u] = n + s
-        out_val[u] = 1.0
-        u += 1
-        out_ptr[n + s + 1] = u
-    return out_ptr, out_idx, out_val
-
-
 def _slot_lower(matrix, spare: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """CSC arrays (indptr, indices, data) of the lower triangle (diagonal included, rows
     sorted) of the sparse symmetric ``matrix`` followed by ``spare`` identity rows and
@@ -237,7 +207,7 @@ def _slot_lower(matrix, spare: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     if not csc.has_canonical_format:  # sorted rows, no duplicate entries (summed)
         csc = csc.copy()
         csc.sum_duplicates()
-    return _slot_lower_arrays(csc.indptr, csc.indices, csc.data, int(spare))
+    return subset_lower(ContactOperator.assembled(csc).op, np.arange(csc.shape[0]), int(spare))
 
 
 class FactorCache:
