@@ -217,11 +217,9 @@ def _general_path(N, g, f, start, active, excluded, fixed, choices, iteration, l
         if not resumed and compiled and not choices.cycling and cache.usable():
             # the iterations that need no new factorisation run compiled (_iterate); the others,
             # and all once the set cycles, take the general path below
-            iteration, w, made, refactorised = _iterate(
-                iteration, limit, N.op, g, keys, fixed, active, excluded, f, start, choices.releases, tol.force,
-                tol.rate * gscale, tol.cg_rtol, tol.cg_atol, tol.pivot, *cache.compiled_sets(), *cache.kernel_args())
-            if refactorised:
-                cache.adopt(*made)
+            iteration, w = _iterate(iteration, limit, N.op, g, keys, fixed, active, excluded, f, start,
+                                    choices.releases, tol.force, tol.rate * gscale, tol.cg_rtol, tol.cg_atol,
+                                    *cache.kernel_args(), np.zeros(0))
             choices.cycling = bool((choices.releases >= CYCLE_TOGGLES).any())
             if w.size:
                 res = _result(N, g, f, active, False, None, iteration, n_redundant, fixed, choices.n_excluded, w)
@@ -320,13 +318,18 @@ def kkt_dict(kkt, iterations: int) -> dict:
 def solve_compiled(limit, op, g, keys, fixed, warm, guess, force_tol, rate_tol, rtol, atol, pivot_tol,
                    refactor_below, supernodal, h, state, fill_growth, pivot_floor, slot_keys, sorted_keys,
                    sorted_slots):
-    """solve_contact_forces with a sparse factor cache (its kernel_args last) as far as _iterate
-    goes (refactorising where it can): (status, iteration, f, start, releases, excluded, w,
-    active, kkt, made, refactorised). SOLVED: f the forces (tolerated small negative ones
+    """solve_contact_forces with a sparse factor cache (its kernel_args last), as far as no
+    exact singular analysis is needed and the set does not cycle. Where the cache refuses a
+    set of more than DENSE_LIMIT and fewer than ``refactor_below`` contacts it is
+    refactorised here (factor_kernels.refactorise, in supernodes if ``supernodal``; the old
+    factor freed) and solved exactly, as the general path does (FactorCache.compiled_sets
+    gives both). Returns (status, iteration, f, start, releases, excluded, w, active, kkt,
+    made, refactorised). SOLVED: f the forces (tolerated small negative ones
     zeroed), w = N f + g, active the contacts carrying force or fixed, kkt (min_f, min_w,
     max_fw, backward_residual). GENERAL: the state (iterate f, CG starts, releases,
     excluded, active) from which the general path goes on at ``iteration`` itself; w and kkt
-    are then empty. made, refactorised: as _iterate's."""
+    are then empty. made: (h, slot_keys, sorted_keys, sorted_slots, n, pivot_ratio) of the
+    last factor made here, for FactorCache.adopt when ``refactorised``."""
     nc = g.size
     active = warm.copy()
     for a in range(nc):
@@ -340,12 +343,35 @@ def solve_compiled(limit, op, g, keys, fixed, warm, guess, force_tol, rate_tol, 
     _warm_forces(f, active, fixed, guess)
     start = f.copy()
     releases = np.zeros(nc, dtype=np.int64)
-    iteration, w, made, refactorised = _iterate(0, limit, op, g, keys, fixed, active, excluded, f, start, releases,
-                                                force_tol, rate_floor, rtol, atol, pivot_tol, refactor_below,
-                                                supernodal, h, state, fill_growth, pivot_floor, slot_keys,
-                                                sorted_keys, sorted_slots)
-    if w.size == 0 and nc > 0:
-        return GENERAL, iteration, f, start, releases, excluded, w, active, np.empty(0), made, refactorised
+    refactorised = False
+    made_n, made_ratio = 0, 0.0
+    iteration = 0
+    z_first = np.zeros(0)
+    while True:
+        iteration, w = _iterate(iteration, limit, op, g, keys, fixed, active, excluded, f, start, releases, force_tol,
+                                rate_floor, rtol, atol, h, state, fill_growth, pivot_floor, slot_keys, sorted_keys,
+                                sorted_slots, z_first)
+        if w.size or nc == 0:
+            break
+        made = (h, slot_keys, sorted_keys, sorted_slots, made_n, made_ratio)
+        idx = np.flatnonzero(active)
+        m = idx.size
+        ok = iteration < limit and not (releases >= CYCLE_TOGGLES).any() and DENSE_LIMIT < m < refactor_below
+        if ok:  # the cache refused this set: a fresh factor and its exact solution, as the general path
+            ok, h2, sk, so, ss, ratio = fk.refactorise(h, state, op, idx, keys[idx], spare_slots(m), pivot_tol,
+                                                    supernodal)
+        if not ok:  # the general path's exact analysis decides
+            return GENERAL, iteration, f, start, releases, excluded, w, active, np.empty(0), made, refactorised
+        h, slot_keys, sorted_keys, sorted_slots = h2, sk, so, ss
+        refactorised, made_n, made_ratio = True, m, ratio
+        b = np.zeros(slot_keys.size)
+        for t in range(m):
+            b[t] = -g[idx[t]]
+        x = np.empty(slot_keys.size)
+        if not ck.solve_into(h, b, x):
+            raise RuntimeError("cholmod_solve2 failed")
+        z_first = x[:m].copy()
+    made = (h, slot_keys, sorted_keys, sorted_slots, made_n, made_ratio)
     forces, changed, min_free = _tolerated(f, fixed)
     if changed:
         every = np.arange(nc)
@@ -385,52 +411,37 @@ def _backward_compiled(op, g, f, w, on, gmax):
 
 @nb.njit(cache=True)
 def _iterate(iteration, limit, op, g, keys, fixed, active, excluded, f, start, releases, force_tol, rate_floor,
-             rtol, atol, pivot_tol, refactor_below, supernodal, h, state, fill_growth, pivot_floor, slot_keys,
-             sorted_keys, sorted_slots):
-    """Active-set iterations of solve_contact_forces from ``iteration`` on, with the factor
-    cache's compiled solves, as long as the set does not cycle. Where the cache refuses a set
-    of more than DENSE_LIMIT and fewer than ``refactor_below`` contacts it is refactorised
-    here (factor_kernels.refactorise, in supernodes if ``supernodal``; the old factor freed)
-    and solved exactly, as the general path does (FactorCache.compiled_sets gives both).
-    Updates active, f, start and releases in place and returns (iteration, w, made,
-    refactorised): w (Nc,) = N f + g once the KKT conditions hold at that iteration, else an
-    empty w and the iteration that needs the general path (a refusal it cannot refactorise:
-    a dense, nested-dissection or singular set; a contact that reached CYCLE_TOGGLES
-    releases; or limit). made: (h, slot_keys, sorted_keys, sorted_slots, n, pivot_ratio) of
-    the last factor made here, for FactorCache.adopt when ``refactorised``.
+             rtol, atol, h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, z_first):
+    """Active-set iterations of solve_contact_forces from ``iteration`` on, with the
+    factor cache's compiled solves, as long as no factorisation is needed and the set
+    does not cycle; z_first (|active|,), when not empty, is the solution on the active set
+    at ``iteration`` (from a fresh factor: solve_compiled). Updates active, f, start and
+    releases in place and returns (iteration, w): w (Nc,) = N f + g once the KKT
+    conditions hold at that iteration, else an empty w and the iteration that needs a
+    new factor or the general path (the cache refused, a contact reached CYCLE_TOGGLES
+    releases, or limit was reached).
     op: N of the closed set (jamflow.core.contact_operator); rate_floor: tol.rate * max|g|."""
     nc = g.size
     w = np.empty(nc)
     every = np.arange(nc)
-    refactorised = False
-    made_n, made_ratio = 0, 0.0
+    given = z_first.size > 0
     while iteration < limit:
         idx = np.flatnonzero(active)
         m = idx.size
         if m:
-            rhs = np.empty(m)
-            x0 = np.empty(m)
-            for t in range(m):
-                rhs[t] = -g[idx[t]]
-                x0[t] = start[idx[t]]
-            z = np.empty(m)
-            if fk.cache_solve(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, op, idx,
-                              subset_positions(idx, nc), rhs, keys[idx], rtol, atol, x0, z) != fk.SOLVED:
-                ok = DENSE_LIMIT < m < refactor_below
-                if ok:
-                    ok, h2, sk, so, ss, ratio = fk.refactorise(h, state, op, idx, keys[idx], spare_slots(m),
-                                                            pivot_tol, supernodal)
-                if not ok:  # the general path's exact analysis decides
-                    return iteration, np.empty(0), (h, slot_keys, sorted_keys, sorted_slots, made_n,
-                                                    made_ratio), refactorised
-                h, slot_keys, sorted_keys, sorted_slots = h2, sk, so, ss
-                refactorised, made_n, made_ratio = True, m, ratio
-                b = np.zeros(slot_keys.size)
-                b[:m] = rhs
-                x = np.empty(slot_keys.size)
-                if not ck.solve_into(h, b, x):
-                    raise RuntimeError("cholmod_solve2 failed")
-                z[:] = x[:m]
+            if given:
+                z = z_first.copy()
+                given = False
+            else:
+                rhs = np.empty(m)
+                x0 = np.empty(m)
+                for t in range(m):
+                    rhs[t] = -g[idx[t]]
+                    x0[t] = start[idx[t]]
+                z = np.empty(m)
+                if fk.cache_solve(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, op, idx,
+                                  subset_positions(idx, nc), rhs, keys[idx], rtol, atol, x0, z) != fk.SOLVED:
+                    return iteration, np.empty(0)
             zmax = 0.0
             for t in range(m):
                 start[idx[t]] = z[t]
@@ -446,7 +457,7 @@ def _iterate(iteration, limit, op, g, keys, fixed, active, excluded, f, start, r
                     releases[a] += 1
                     cycling |= releases[a] >= CYCLE_TOGGLES
                 if cycling:
-                    break
+                    return iteration, np.empty(0)
                 continue
             f[:] = 0.0
             for t in range(m):
@@ -458,10 +469,10 @@ def _iterate(iteration, limit, op, g, keys, fixed, active, excluded, f, start, r
             if not active[a] and not excluded[a] and w[a] < -rate_floor and (best < 0 or w[a] < w[best]):
                 best = a
         if best < 0:
-            return iteration, w, (h, slot_keys, sorted_keys, sorted_slots, made_n, made_ratio), refactorised
+            return iteration, w
         active[best] = True
         iteration += 1
-    return iteration, np.empty(0), (h, slot_keys, sorted_keys, sorted_slots, made_n, made_ratio), refactorised
+    return iteration, np.empty(0)
 
 
 def _check_backward(res: LCPResult, N, g: np.ndarray, fixed: np.ndarray, tol: LCPTolerances) -> None:
