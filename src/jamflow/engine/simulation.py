@@ -60,6 +60,10 @@ STATE_SCALARS = ("strain", "_strain0", "pending_key", "events", "steps", "max_ga
 JAM_CLOSE_PASSES = 4
 """Newton passes of Simulation.close_jam (each squares the gaps' residual)."""
 PROJECTION_AMPLIFICATION = 1e3
+JAM_DENSE_LIMIT = 100
+"""close_jam closes and analyses supports of up to this many contacts densely (LAPACK solve and
+eigh, whatever DENSE_LIMIT the step uses): once per jammed state, where exactness matters more
+than speed."""
 """A projection moving particles by more than this many times the largest gap it
 corrects is ill-conditioned (nearly redundant held contacts) and is not applied."""
 
@@ -533,7 +537,7 @@ class Simulation:
             normals = r / d[:, None]
             gamma = cfg.shear_rate * r[:, 0] * r[:, 1] / d
             near = self.nbr[closed]
-            N = contact_operator(near, normals, self.n, dense=near.shape[0] <= DENSE_LIMIT)
+            N = contact_operator(near, normals, self.n, dense=near.shape[0] <= JAM_DENSE_LIMIT)
             lam = _bordered_solve(N, gamma, -h)
             dstrain = float(gamma @ lam)
             dx = apply_T(near, normals, lam, self.n).reshape(self.n, self.dim)
@@ -548,7 +552,7 @@ class Simulation:
         if overlap > cfg.overlap_tol:
             raise EngineError(f"closing the jammed contacts made an overlap of {overlap:.3e} d")
         normals = r_all[where] / dist_all[where][:, None]
-        N = contact_operator(pairs, normals, self.n, dense=pairs.shape[0] <= DENSE_LIMIT)
+        N = contact_operator(pairs, normals, self.n, dense=pairs.shape[0] <= JAM_DENSE_LIMIT)
         f0, _ = SPDFactor(N).null_vector()
         f0 = f0 if f0.sum() > 0 else -f0
         return f0 / np.linalg.norm(f0)

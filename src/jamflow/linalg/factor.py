@@ -27,11 +27,12 @@ from jamflow.linalg import factor_kernels as fk
 from jamflow.linalg.cholmod import SlotFactor, amd_order, supernodes
 from jamflow.linalg.ordering import ND_GAIN, ContactOrdering
 
-DENSE_LIMIT = 100
-"""Sets up to this size are factorised densely (LAPACK Cholesky) at every solve, larger
-ones by the CHOLMOD factor cache (docs/measurements.md, twelfth session: at 3D N = 64,
-closed sets of 100-190 contacts, the cache is faster; at 3D N = 32, sets of 60-90,
-the dense factor is)."""
+DENSE_LIMIT = 24
+"""Sets up to this size are factorised densely (LAPACK Cholesky) at every solve, larger ones by the
+CHOLMOD factor cache, whose solves and refactorisations run compiled (docs/measurements.md,
+thirteenth session: with the compiled step, a limit of 24 against 100 takes 48 % of the
+instructions per event off 3D N = 32 (closed sets of 60-90) and 59 % off 2D N = 32, and leaves
+3D N = 64 unchanged; the twelfth session's limit of 100 was measured with Python around every solve)."""
 
 SINGULAR_SHIFT = 1e-10
 """A sparse matrix whose Cholesky factorisation breaks down (an exactly singular or
