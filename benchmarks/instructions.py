@@ -17,7 +17,8 @@ pinned to one thread before numpy loads: a spinning OpenBLAS thread counts as wo
                                          # alternate this checkout and another (its src/)
 
 Needs ``perf`` (Debian: linux-perf) and a CPU whose counters the VM exposes; says so in one
-line otherwise. Cases: s64 (3D N = 64 phi 0.62, strain 0.02 -> 0.42 from the isotropic
+line otherwise. Cases: s32 / d32 (3D N = 32 phi 0.61 and 2D N = 32 phi 0.80, strain 0.02 -> 1.02 and
+-> 2.02, the default scene's ensembles), s64 (3D N = 64 phi 0.62, strain 0.02 -> 0.42 from the isotropic
 start), s128 (3D N = 128 phi 0.628, 0.02 -> 0.17), s256 (3D N = 256 phi 0.63, 0.02 -> 0.07),
 d256 (2D N = 256 phi 0.80, 0.02 -> 0.32), w3 / w2 (the saved 3D / 2D N = 1000 windows of
 tests/data, 300 steps after 20).
@@ -34,7 +35,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-CASES = {"s64": (3, 64, 0.62, 0.4), "s128": (3, 128, 0.628, 0.15), "s256": (3, 256, 0.63, 0.05),
+CASES = {"s32": (3, 32, 0.61, 1.0), "d32": (2, 32, 0.80, 2.0), "s64": (3, 64, 0.62, 0.4),
+         "s128": (3, 128, 0.628, 0.15), "s256": (3, 256, 0.63, 0.05),
          "d256": (2, 256, 0.80, 0.3),
          "w3": "flow_3d_n1000.npz", "w2": "flow_2d_n1000.npz"}
 BLAS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
