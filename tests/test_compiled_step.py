@@ -8,7 +8,7 @@ from jamflow.core.contact_operator import ContactOperator
 from jamflow.core.geometry import Box
 from jamflow.engine import compiled_step
 from jamflow.engine.packing import isotropic_packing
-from jamflow.engine.simulation import Simulation, _row_norms
+from jamflow.engine.simulation import Simulation
 from jamflow.linalg import cholmod_kernels as ck
 from jamflow.linalg import factor_kernels as fk
 from jamflow.linalg.factor import FactorCache, SPDFactor, spare_slots
@@ -82,4 +82,4 @@ def test_compiled_offsets_and_norms_are_numpys_bit_for_bit():
         assert compiled_step.le_offset(strain, lengths) == Box(lengths, strain).le_offset
     for dim in (2, 3):
         r = rng.normal(size=(4000, dim))
-        assert np.array_equal(compiled_step.row_norms(r), _row_norms(r))
+        assert np.array_equal(compiled_step.row_norms(r), np.sqrt(np.einsum("ij,ij->i", r, r)))

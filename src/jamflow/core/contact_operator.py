@@ -219,6 +219,14 @@ def subset_lower(op, idx, spare):
     return out_ptr, out_idx[:u], out_val[:u]
 
 
+@nb.njit(cache=True)
+def through_T_op(pairs, normals, n_particles):
+    """The operator tuple through T of contacts pairs (Nc, 2) int64 with unit normals (Nc, D)."""
+    start, contact, sign = _incidence(pairs, n_particles)
+    return (np.zeros(0, dtype=np.int32), np.zeros(0, dtype=np.int32), np.zeros(0), pairs, normals, start, contact,
+            sign, np.empty(n_particles * normals.shape[1]))
+
+
 _NO_CSC = (np.zeros(0, dtype=np.int32), np.zeros(0, dtype=np.int32), np.zeros(0))
 _NOT_THROUGH_T = (np.zeros((0, 2), dtype=np.int64), np.zeros((0, 1)), np.zeros(0, dtype=np.int64),
                   np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
@@ -237,9 +245,7 @@ class ContactOperator:
     def through_T(cls, pairs: np.ndarray, normals: np.ndarray, n_particles: int) -> "ContactOperator":
         """Of the contacts pairs (Nc, 2) with unit normals (Nc, D) among n_particles; nothing assembled."""
         pairs = np.ascontiguousarray(pairs, dtype=np.int64)
-        normals = np.ascontiguousarray(normals, dtype=np.float64)
-        start, contact, sign = _incidence(pairs, n_particles)
-        op = (*_NO_CSC, pairs, normals, start, contact, sign, np.empty(n_particles * normals.shape[1]))
+        op = through_T_op(pairs, np.ascontiguousarray(normals, dtype=np.float64), n_particles)
         return cls(op, (pairs.shape[0], pairs.shape[0]), n_particles=n_particles)
 
     @classmethod

@@ -18,9 +18,10 @@ import math
 import numba as nb
 import numpy as np
 
+from jamflow.core.contact_operator import through_T_op
 from jamflow.core.geometry import _pair_separations, _wrap_inplace
 from jamflow.core.keys import lookup, member
-from jamflow.core.network import _apply_T, _incidence
+from jamflow.core.network import _apply_T
 from jamflow.engine.contact_forces import SOLVED, solve_compiled
 from jamflow.engine.pair_selection import _select
 from jamflow.linalg.factor import DENSE_LIMIT
@@ -126,14 +127,6 @@ def collision_time(r, vel, pairs, sigma, skip, t_max, rate):
 
 
 @nb.njit(cache=True)
-def _through_T(pairs, normals, n):
-    """The operator tuple of jamflow.core.contact_operator.ContactOperator.through_T."""
-    start, contact, sign = _incidence(pairs, n)
-    return (np.zeros(0, dtype=np.int32), np.zeros(0, dtype=np.int32), np.zeros(0), pairs, normals, start, contact,
-            sign, np.empty(n * normals.shape[1]))
-
-
-@nb.njit(cache=True)
 def _max_abs(a):
     out = 0.0
     for v in a.ravel():
@@ -182,7 +175,7 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
     if nbr_keys.size == 0 or -h_min > overlap_tol or nc <= DENSE_LIMIT:
         return BAIL, made, refactorised, out, solve
     status, iterations, forces, _, _, _, rates, active, kkt, made, refactorised = solve_compiled(
-        max_iter + 2 * nc, _through_T(pairs, normals, n), gamma, keys, np.zeros(nc, dtype=np.bool_), warm, guess,
+        max_iter + 2 * nc, through_T_op(pairs, normals, n), gamma, keys, np.zeros(nc, dtype=np.bool_), warm, guess,
         force_tol, rate_tol, cg_rtol, cg_atol, settings[14], refactor_below, supernodal, h, state, fill_growth,
         pivot_floor, slot_keys, sorted_keys, sorted_slots)
     if status != SOLVED or not kkt[3] <= backward_tol:
@@ -242,7 +235,7 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
             p_warm[t] = fixed[t] or p_h[t] < 0
         p_guess = lookup(p_keys, proj_keys, proj_forces) if attempt == 0 else np.zeros(0)
         status, _, lam, _, _, _, _, _, _, latest, again = solve_compiled(
-            max_iter + 2 * m, _through_T(p_pairs, p_normals, n), p_h, p_keys, fixed, p_warm, p_guess, force_tol,
+            max_iter + 2 * m, through_T_op(p_pairs, p_normals, n), p_h, p_keys, fixed, p_warm, p_guess, force_tol,
             rate_tol, proj_rtol, proj_atol, settings[14], refactor_below, supernodal, h, state, fill_growth,
             pivot_floor, slot_keys, sorted_keys, sorted_slots)
         if again:

@@ -29,7 +29,7 @@ from jamflow.core.geometry import Box, neighbour_pairs, separations, wrap
 from jamflow.core.keys import lookup, member, positions_in
 from jamflow.core.network import apply_T, contact_operator
 from jamflow.engine import compiled_step
-from jamflow.engine.compiled_step import collision_time, max_speeds
+from jamflow.engine.compiled_step import collision_time, max_speeds, row_norms
 from jamflow.engine.contact_forces import LCPResult, kkt_dict, solve_contact_forces
 from jamflow.engine.pair_selection import select_pairs
 from jamflow.engine.settings import EngineConfig
@@ -60,12 +60,12 @@ STATE_SCALARS = ("strain", "_strain0", "pending_key", "events", "steps", "max_ga
 JAM_CLOSE_PASSES = 4
 """Newton passes of Simulation.close_jam (each squares the gaps' residual)."""
 PROJECTION_AMPLIFICATION = 1e3
+"""A projection moving particles by more than this many times the largest gap it
+corrects is ill-conditioned (nearly redundant held contacts) and is not applied."""
 JAM_DENSE_LIMIT = 100
 """close_jam closes and analyses supports of up to this many contacts densely (LAPACK solve and
 eigh, whatever DENSE_LIMIT the step uses): once per jammed state, where exactness matters more
 than speed."""
-"""A projection moving particles by more than this many times the largest gap it
-corrects is ill-conditioned (nearly redundant held contacts) and is not applied."""
 
 
 @dataclass
@@ -103,11 +103,6 @@ class ForceSolve:
     keys: np.ndarray
     idx: np.ndarray
     at: tuple
-
-
-def _row_norms(a: np.ndarray) -> np.ndarray:
-    """Euclidean norm of each row of a (M, D), shape (M,)."""
-    return np.sqrt(np.einsum("ij,ij->i", a, a))
 
 
 def _bordered_solve(N, gamma: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -200,7 +195,7 @@ class Simulation:
         memo = self._separation_memo
         if memo is None or memo[0] is not self.x or memo[1] != self.strain or memo[2] is not self.nbr:
             r = separations(self.x, self.nbr, self.box)
-            memo = self._separation_memo = (self.x, self.strain, self.nbr, r, _row_norms(r))
+            memo = self._separation_memo = (self.x, self.strain, self.nbr, r, row_norms(r))
         return memo[3], memo[4]
 
     def _operator(self, pairs: np.ndarray, normals: np.ndarray):
@@ -266,11 +261,7 @@ class Simulation:
         info = StepInfo(0.0, False, res.jammed, p, pairs.shape[0], int(res.active.sum()), res.kkt)
         if res.jammed:
             return info
-        for key in ("min_f", "min_w"):
-            self.max_kkt[key] = min(self.max_kkt[key], res.kkt[key])
-        self.max_kkt["max_fw"] = max(self.max_kkt["max_fw"], res.kkt["max_fw"])
-        if np.isfinite(res.kkt["backward"]):  # unchecked with LCPTolerances(backward=inf)
-            self.max_kkt["backward"] = max(self.max_kkt["backward"], res.kkt["backward"])
+        self._track_kkt(res.kkt)
         vel = self.last.velocities
         vmax, urel = max_speeds(vel, r_closed, pairs, cfg.shear_rate)  # fastest particle, fastest contact
         t_cap = min(cfg.max_strain_step, strain_limit - self.strain)
@@ -301,6 +292,23 @@ class Simulation:
             self.step_rejections += 1
         else:
             raise EngineError(f"gap projection failed after {STEP_RETRIES} step reductions at strain {self.strain:.6f}")
+        self._end_step(held_keys, which)
+        info.dt = dt
+        info.collision = which >= 0
+        return info
+
+    def _track_kkt(self, kkt: dict) -> None:
+        """Fold one force solve's KKT residuals into the run's extremes (max_kkt)."""
+        for key in ("min_f", "min_w"):
+            self.max_kkt[key] = min(self.max_kkt[key], kkt[key])
+        self.max_kkt["max_fw"] = max(self.max_kkt["max_fw"], kkt["max_fw"])
+        if np.isfinite(kkt["backward"]):  # unchecked with LCPTolerances(backward=inf)
+            self.max_kkt["backward"] = max(self.max_kkt["backward"], kkt["backward"])
+
+    def _end_step(self, held_keys: np.ndarray, which: int) -> None:
+        """Count the step (an event if it ended in the collision of neighbour pair ``which``,
+        -1: none), hold the contacts that carried force and the colliding pair, and resync or
+        rebuild the neighbour list where due."""
         self.events += which >= 0
         self.active_keys = np.append(held_keys, self.pending_key) if which >= 0 else held_keys
         self.steps += 1
@@ -308,9 +316,6 @@ class Simulation:
             self.resync()
         else:
             self._maybe_rebuild()
-        info.dt = dt
-        info.collision = which >= 0
-        return info
 
     def _solved_here(self) -> bool:
         """Whether the last force solve was made at the current state (forces() returns it)."""
@@ -349,26 +354,15 @@ class Simulation:
         self.max_overlap = max(self.max_overlap, -h_min)
         self.max_gap_closed = max(self.max_gap_closed, max_gap)
         self.last = ForceSolve(pairs, r, dist, res, mask, r_all, vel, keys, idx, (self.x, self.strain, self.nbr))
-        for key in ("min_f", "min_w"):
-            self.max_kkt[key] = min(self.max_kkt[key], res.kkt[key])
-        self.max_kkt["max_fw"] = max(self.max_kkt["max_fw"], res.kkt["max_fw"])
-        if np.isfinite(res.kkt["backward"]):
-            self.max_kkt["backward"] = max(self.max_kkt["backward"], res.kkt["backward"])
+        self._track_kkt(res.kkt)
         p = float(dist @ forces) / (self.dim * np.prod(self.lengths))
         x, strain, dt, which, pending, disp, passes, fallbacks, proj_keys, proj_forces = out
         self.x, self.strain, self._disp_since_build, self.pending_key = x, strain, disp, int(pending)
         self.projection_passes += passes
         self.projection_fallbacks += fallbacks
         self._last_projection = (proj_keys, proj_forces)
-        held_keys = keys[active]
-        self.events += which >= 0
-        self.active_keys = np.append(held_keys, self.pending_key) if which >= 0 else held_keys
-        self.steps += 1
         self.time_solve += time.perf_counter() - t0
-        if self.at_resync:
-            self.resync()
-        else:
-            self._maybe_rebuild()
+        self._end_step(keys[active], which)
         return StepInfo(dt, which >= 0, False, p, pairs.shape[0], int(active.sum()), res.kkt)
 
     def _project(self, held: np.ndarray):
@@ -437,7 +431,7 @@ class Simulation:
                 self.projection_fallbacks += 1
                 continue
             self.x = wrap(self.x + dx, self.box)
-            self._disp_since_build += float(_row_norms(dx).max())
+            self._disp_since_build += float(row_norms(dx).max())
             self.projection_passes += 1
         self.time_solve += time.perf_counter() - t0
         return converged

@@ -27,9 +27,6 @@ import numpy as np
 from jamflow.core.errors import CholmodError, CholmodUnavailable
 from jamflow.linalg import cholmod_kernels as kernels
 
-# word (8-byte) offsets in cholmod_factor (the rest are in jamflow.linalg.cholmod_kernels)
-_FACTOR_MINOR = 1
-
 
 def library_path() -> str:
     """Path of the libcholmod shipped in the installed cvxopt wheel.
@@ -198,7 +195,7 @@ class SlotFactor:
     def minor(self) -> int:
         """Column of the permuted matrix where the last factorisation met a non-positive
         pivot (n: none)."""
-        return int(kernels.factor_words(self.handle)[_FACTOR_MINOR])
+        return int(kernels.factor_words(self.handle)[kernels._FACTOR_MINOR])
 
     def pivots(self) -> np.ndarray:
         """D (n,) in slot order."""

@@ -262,7 +262,7 @@ class FactorCache:
         if isinstance(matrix, np.ndarray):
             return SPDFactor(matrix)
         spare = spare_slots(matrix.shape[0])
-        supernodal = self.fill_per_contact is None or self.fill_per_contact >= SUPERNODAL_FILL
+        supernodal = self._supernodal()
         order = self.ordering.order(matrix, keys)
         if order is None:
             return SPDFactor(matrix, spare=spare, supernodal=supernodal)
@@ -282,9 +282,13 @@ class FactorCache:
         if m <= DENSE_LIMIT or self.ordering.order_needs_matrix(m):
             return self.factorise(matrix(), keys)
         spare = spare_slots(m)
-        supernodal = self.fill_per_contact is None or self.fill_per_contact >= SUPERNODAL_FILL
         lower = subset_lower(operator.op, np.ascontiguousarray(idx, dtype=np.int64), spare)
-        return SPDFactor(matrix, spare=spare, supernodal=supernodal, lower=lower)
+        return SPDFactor(matrix, spare=spare, supernodal=self._supernodal(), lower=lower)
+
+    def _supernodal(self) -> bool:
+        """Whether the next sparse factor is made in supernodes: the first one, and those after
+        a factor of at least SUPERNODAL_FILL entries of L per contact."""
+        return self.fill_per_contact is None or self.fill_per_contact >= SUPERNODAL_FILL
 
     def store(self, keys: np.ndarray, factor: SPDFactor) -> None:
         """Make ``factor`` (of N on contacts ``keys``, in that order) the current one."""
@@ -310,7 +314,7 @@ class FactorCache:
         if self.factor is None or self.factor.dense or self.fill_per_contact is None:
             return 0, False
         limit = self.ordering.min_contacts if self.ordering.pays is not False else np.iinfo(np.int64).max
-        return limit, self.fill_per_contact >= SUPERNODAL_FILL
+        return limit, self._supernodal()
 
     def adopt(self, h: tuple, slot_keys: np.ndarray, sorted_keys: np.ndarray, sorted_slots: np.ndarray,
               n: int, pivot_ratio: float) -> None:
