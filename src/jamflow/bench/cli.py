@@ -18,8 +18,7 @@ import json
 import os
 import platform
 from pathlib import Path
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from jamflow.core.provenance import CODE_ROOT, config_hash, provenance
 from jamflow.pipeline import scenes as wfc
@@ -27,6 +26,9 @@ from jamflow.pipeline import scenes as wfc
 SCHEMA = Path("workflow") / "schemas" / "benchmarks.schema.yaml"
 CONFIG = Path("config") / "benchmarks.yaml"
 CONFIG_ENV = "JAMFLOW_BENCHMARKS_CONFIG"
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 # ----------------------------------------------------------------------------- config, provenance
@@ -86,6 +88,8 @@ def _log(msg: str) -> None:
 
 def cmd_accuracy(args, cfg, meta) -> int:
     """Accuracy sweep: <stem>.csv (per setting), <stem>.runs.csv (per run)."""
+    import pandas as pd
+
     from jamflow.bench import measure as bm
 
     acc = cfg["accuracy"]
@@ -101,6 +105,8 @@ def cmd_accuracy(args, cfg, meta) -> int:
 
 def cmd_solver(args, cfg, meta) -> int:
     """Factor reuse against fresh factorisations: <stem>.csv, one row per case and seed."""
+    import pandas as pd
+
     from jamflow.bench import measure as bm
 
     sv = cfg["solver"]
@@ -123,12 +129,14 @@ def _jammed_samples(paths) -> dict:
     out: dict = {}
     for path in paths:
         _, state = read_state(path)
-        out.setdefault(state.dim, {})[f"{Path(path).parent.name}/{Path(path).stem}"] = jammed_contacts(state)[0]
+        out.setdefault(state.dim, {})[f"{wfc.ensemble_of(path)}/{Path(path).stem}"] = jammed_contacts(state)[0]
     return out
 
 
 def cmd_statistics(args, cfg, meta) -> int:
     """CI widths against subsample size: <stem>.csv, <stem>.extrapolation.csv, <stem>.subsets.csv."""
+    import pandas as pd
+
     from jamflow.bench import measure as bm
     from jamflow.core.table_files import read_scene_json as load_scene_json
     from jamflow.core.table_files import read_table
@@ -160,6 +168,8 @@ def cmd_statistics(args, cfg, meta) -> int:
 
 def cmd_scaling_point(args, cfg, meta) -> int:
     """Cost of one (D, N) flow window: a CSV of one row."""
+    import pandas as pd
+
     from jamflow.bench import measure as bm
 
     sc = cfg["scaling"]
@@ -183,6 +193,8 @@ REPORT_INPUTS = {"accuracy": ("accuracy",), "solver": ("solver",),
 def cmd_report(args, cfg, meta) -> int:
     """<stem>.md, .pdf, .png of a part from its tables (scaling also gathers its points:
     <stem>.csv and <stem>.exponents.csv)."""
+    import pandas as pd
+
     from jamflow.bench import measure as bm
     from jamflow.bench import report as rep
     from jamflow.core.table_files import read_csv_meta
