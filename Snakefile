@@ -57,6 +57,7 @@ wildcard_constraints:
     scene=r"[A-Za-z0-9_-]+",
     ens=r"D[23]_N\d+_phi[0-9.]+",
     seed=r"\d+",
+    batch=r"\d+-\d+",
     stage=r"[a-z_]+",
 
 include: "workflow/rules/common.smk"

@@ -105,7 +105,7 @@ def test_workflow_steps_refuse_bad_inputs_and_outputs_in_one_line(jammed_file, t
         ["workflow", "if-ok", "--outcome", str(tmp_path / "deep.json"), "prune", str(path), "--out", str(out)],
         ["workflow", "if-ok", "--outcome", str(out), "prune", str(path), "--out", str(out)],
         ["workflow", "outcomes", "--config", str(tmp_path / "empty.json"), "--out", str(out)],
-        ["workflow", "spectra-m", str(path), "--delta-z", "1e308"],
+        ["prune", str(path), "--out", str(out), "--spectra-delta-z", "1e308"],
         ["workflow", "write-json", "--out", str(tmp_path / "w.json"), "--json", "[" * 20000 + "]" * 20000],
         ["workflow", "run", "--outcome", str(tmp_path / "o.h5"), "shear-jam", "--dim", "2", "--n", "16", "--phi",
          "0.82", "--seed", "1", "--max-strain", "0.1", "--out", str(tmp_path / "o.h5")],

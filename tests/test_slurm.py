@@ -84,7 +84,7 @@ shear_jam:
   min_strain: 2.0
   max_strain: 6.0
 """
-SLOW_TARGET = "results/slowrun/runs/jam/D3_N256_phi0.61/seed1.h5"
+SLOW_TARGET = "results/slowrun/runs/jam/D3_N256_phi0.61/seeds1-1"
 
 
 def _slow_scene(repo: Path) -> Path:
@@ -103,7 +103,7 @@ def test_a_run_cut_by_its_time_limit_continues_in_its_next_job(tmp_path, slurm_u
     monkeypatch.setenv("JAMFLOW_CHECKPOINT_EVERY", "5")
     local = _slow_scene(_repo(tmp_path / "local"))
     _snakemake(local, SLOW_TARGET, "--config", "scene=slowrun")
-    wall = float((local / "results/slowrun/benchmarks/jam/D3_N256_phi0.61/seed1.tsv").read_text()
+    wall = float((local / "results/slowrun/benchmarks/jam/D3_N256_phi0.61/seeds1-1.tsv").read_text()
                  .splitlines()[1].split("\t")[0])  # Snakemake's benchmark: s (wall), the first column
     assert wall > 90, f"the run took {wall:.0f} s: too short to be cut by a 1-minute limit"
     slurm = _slow_scene(_repo(tmp_path / "slurm"))
@@ -114,5 +114,5 @@ def test_a_run_cut_by_its_time_limit_continues_in_its_next_job(tmp_path, slurm_u
     log = proc.stdout + proc.stderr
     assert proc.returncode == 0, log[-3000:]
     assert log.count("Trying to restart job") >= 1, log[-3000:]
-    assert not (slurm / (SLOW_TARGET + ".ckpt")).exists()
-    assert_same_state_file(local / SLOW_TARGET, slurm / SLOW_TARGET)
+    assert not (slurm / (SLOW_TARGET + ".partial")).exists()  # the work folder, with its checkpoints
+    assert_same_state_file(local / SLOW_TARGET / "seed1.h5", slurm / SLOW_TARGET / "seed1.h5")

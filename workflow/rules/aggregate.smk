@@ -9,13 +9,13 @@ def _agg(what):
 
 rule agg_constructed:
     input:
-        parts=per_jammed("results/{scene}/prune/{ens}/seed{seed}.csv"),
+        batches=pruned_dirs("prune"),
         config=R + "/config.json",
         src=src("aggregate"),
     output: R + "/tables/constructed.csv"
-    params: **_agg("constructed")
+    params: **_agg("constructed"), files=pruned_files("prune", ".csv")
     log: R + "/logs/agg_constructed.log"
-    shell: AGG
+    shell: AGG.replace("{input.parts:q}", "{params.files}")
 
 
 rule agg_flow:
@@ -32,15 +32,15 @@ rule agg_flow:
 rule agg_jammed_forces:
     """P(f0~/<f0~>) per dimension, theta with bootstrap CI, -1/log fit, mu* statistics (Fig. 1b)."""
     input:
-        parts=per_jammed("results/{scene}/runs/jam/{ens}/seed{seed}.h5"),
+        batches=jammed_dirs,
         config=R + "/config.json",
         src=src("aggregate"),
     output:
         csv=R + "/tables/jammed_forces.csv",
         json=R + "/tables/jammed_forces.json",
-    params: **_agg("jammed-forces")
+    params: **_agg("jammed-forces"), files=jammed_files
     log: R + "/logs/agg_jammed_forces.log"
-    shell: AGG.replace("{output:q}", "{output.csv:q}")
+    shell: AGG.replace("{output:q}", "{output.csv:q}").replace("{input.parts:q}", "{params.files}")
 
 
 rule agg_flow_forces:
@@ -61,7 +61,7 @@ rule agg_flow_forces:
 rule agg_dos:
     """D(omega) per pressure bin, omega p^delta, plateau onsets omega* and delta (Fig. 2)."""
     input:
-        parts=lambda wc: (per_jammed("results/{scene}/spectra/constructed/{ens}/seed{seed}.h5")(wc)
+        parts=lambda wc: (pruned_dirs("spectra/constructed")(wc)
                           if wc.kind == "constructed" else per_flow("results/{scene}/spectra/flow/{ens}/seed{seed}.h5")(wc)),
         config=R + "/config.json",
         src=src("aggregate"),
@@ -69,9 +69,12 @@ rule agg_dos:
         csv=R + "/tables/dos_{kind}.csv",
         json=R + "/tables/dos_{kind}.json",
     wildcard_constraints: kind="constructed|flow"
-    params: what="dos"
+    params:
+        what="dos",
+        files=lambda wc, input: (pruned_files("spectra/constructed", ".h5")(wc) if wc.kind == "constructed"
+                                 else quoted(input.parts)),
     log: R + "/logs/agg_dos_{kind}.log"
-    shell: AGG.replace("{output:q}", "{output.csv:q}")
+    shell: AGG.replace("{output:q}", "{output.csv:q}").replace("{input.parts:q}", "{params.files}")
 
 
 rule fits:

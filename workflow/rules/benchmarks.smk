@@ -84,17 +84,17 @@ rule bench_statistics:
         scene_config=R + "/config.json",
         constructed=R + "/tables/constructed.csv",
         flow=R + "/tables/flow.csv",
-        jammed=per_jammed("results/{scene}/runs/jam/{ens}/seed{seed}.h5"),
+        jammed=jammed_dirs,
         src=sorted(set(MEASURE_SRC + src_files("aggregate"))),
     output:
         csv=f"{BENCH}/statistics_{{scene}}.csv",
         extrapolation=f"{BENCH}/statistics_{{scene}}.extrapolation.csv",
         subsets=f"{BENCH}/statistics_{{scene}}.subsets.csv",
-    params: section=section("statistics")
+    params: section=section("statistics"), jammed=jammed_files
     log: f"{BENCH}/logs/statistics_{{scene}}.log"
     shell:
         ONE_THREAD + BJF + " statistics --scene-config {input.scene_config:q} --constructed {input.constructed:q} "
-        f"--flow {{input.flow:q}} --jammed {{input.jammed:q}} --out {BENCH}/statistics_{{wildcards.scene}} > {{log:q}} 2>&1"
+        f"--flow {{input.flow:q}} --jammed {{params.jammed}} --out {BENCH}/statistics_{{wildcards.scene}} > {{log:q}} 2>&1"
 
 
 rule bench_report:

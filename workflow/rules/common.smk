@@ -10,22 +10,67 @@ def jam_runs(wc):
     return wfc.shear_jam_runs(scene_cfg(wc))
 
 
+def batch_seeds(wc):
+    """The seeds of the shear-jam batch {batch} of ensemble {ens}."""
+    for b in wfc.jam_batches(scene_cfg(wc)):
+        if b["ens"] == wc.ens and b["batch"] == wc.batch:
+            return b["seeds"]
+    raise ValueError(f"scene {wc.scene}: no shear-jam batch seeds{wc.batch} in ensemble {wc.ens}")
+
+
+def jam_dir(scene, run):
+    """The batch folder (rule shear_jam's output) that holds a shear-jam run."""
+    return f"results/{scene}/runs/jam/{run['ens']}/seeds{run['batch']}"
+
+
+def jam_file(scene, run, suffix=".h5"):
+    """A shear-jam run's state file (.h5) or outcome (.json) inside its batch folder."""
+    return f"{jam_dir(scene, run)}/seed{run['seed']}{suffix}"
+
+
+def quoted(paths):
+    return " ".join(shlex.quote(str(p)) for p in paths)
+
+
 def flow_run_list(wc):
     return wfc.flow_runs(scene_cfg(wc))
 
 
 def jammed_runs(wc):
-    """Runs whose outcome is 'jammed' (read after the `outcomes` checkpoint)."""
+    """Runs whose outcome is 'jammed' (read after the `outcomes` checkpoint), with their batch."""
     table = pd.read_csv(checkpoints.outcomes.get(scene=wc.scene).output.csv, comment="#")
     ok = table[table.outcome == "jammed"]
-    return [{"ens": e, "seed": int(s), "dim": int(d)} for e, s, d in zip(ok.ens, ok.seed, ok.dim)]
+    batch = {(r["ens"], r["seed"]): r["batch"] for r in jam_runs(wc)}
+    return [{"ens": e, "seed": int(s), "dim": int(d), "batch": batch[(e, int(s))]}
+            for e, s, d in zip(ok.ens, ok.seed, ok.dim)]
 
 
-def per_jammed(pattern):
-    """Input function: `pattern` (with {scene}, {ens}, {seed}) for every jammed run."""
-    def inner(wc):
-        return [pattern.format(scene=wc.scene, ens=r["ens"], seed=r["seed"]) for r in jammed_runs(wc)]
-    return inner
+def pruned_runs(wc):
+    """The jammed runs of the dimensions the scene prunes (prune.dims)."""
+    dims = scene_cfg(wc)["prune"]["dims"]
+    return [r for r in jammed_runs(wc) if r["dim"] in dims]
+
+
+def pruned_dirs(stage):
+    """Input function: the output folders of `stage` (prune or spectra/constructed: one per
+    shear-jam batch) that hold the pruned runs."""
+    return lambda wc: sorted({f"results/{wc.scene}/{stage}/{r['ens']}/seeds{r['batch']}" for r in pruned_runs(wc)})
+
+
+def pruned_files(stage, suffix):
+    """params: the files of the pruned runs inside pruned_dirs(stage), quoted for a shell command."""
+    return lambda wc: quoted(f"results/{wc.scene}/{stage}/{r['ens']}/seeds{r['batch']}/seed{r['seed']}{suffix}"
+                             for r in pruned_runs(wc))
+
+
+def jammed_dirs(wc):
+    """Input function: the batch folders holding the jammed runs."""
+    return sorted({jam_dir(wc.scene, r) for r in jammed_runs(wc)})
+
+
+def jammed_files(wc):
+    """The state files of the jammed runs (inside jammed_dirs), quoted for a shell command."""
+    return quoted(jam_file(wc.scene, r) for r in jammed_runs(wc))
 
 
 def per_flow(pattern):

@@ -10,17 +10,24 @@ def named(*keys):
     return lambda wc, input: " ".join(shlex.quote(f"{k}={input[k]}") for k in keys)
 
 
-def snapshot_state(wc):
-    """Fig. 1a: the first jammed state of the snapshot dimension (else the first jammed state)."""
+def snapshot_run(wc):
+    """Fig. 1a: the first jammed run of the snapshot dimension (else the first jammed run), or None."""
     runs = jammed_runs(wc)
     dim = scene_cfg(wc).get("snapshot", {}).get("dim", 2)
     pick = [r for r in runs if r["dim"] == dim] or runs
-    return [f"results/{wc.scene}/runs/jam/{pick[0]['ens']}/seed{pick[0]['seed']}.h5"] if pick else []
+    return pick[0] if pick else None
+
+
+def snapshot_named(wc, input):
+    """params of fig1: its named tables and the snapshot's state file (inside input.snapshot_batch)."""
+    run = snapshot_run(wc)
+    snapshot = shlex.quote(f"snapshot={jam_file(wc.scene, run)}") if run else "snapshot="
+    return named("pdf_table", "stats")(wc, input) + " " + snapshot
 
 
 rule fig1:
     input:
-        snapshot=snapshot_state,
+        snapshot_batch=lambda wc: [jam_dir(wc.scene, run) for run in [snapshot_run(wc)] if run],
         pdf_table=R + "/tables/jammed_forces.csv",
         stats=R + "/tables/jammed_forces.json",
         config=R + "/config.json",
@@ -28,7 +35,7 @@ rule fig1:
     output:
         pdf=report(R + "/fig1.pdf", caption="../report/fig1.rst", category="Figures"),
         png=R + "/fig1.png",
-    params: named=named("snapshot", "pdf_table", "stats")
+    params: named=snapshot_named
     log: R + "/logs/fig1.log"
     localrule: True
     shell: FIG

@@ -1,39 +1,40 @@
-# Shear-to-jam runs, one per (D, N, phi, seed), and the checkpoint that reads their outcomes.
+# Shear-to-jam runs, in batches of seeds of one (D, N, phi), and the checkpoint that reads their outcomes.
 
 
 rule shear_jam:
-    """Isotropic start, shear until a shear-jammed state (or max_strain). A start that fails is
-    recorded as outcome 'failed' (never silently dropped)."""
+    """Isotropic start, shear until a shear-jammed state (or max_strain), for each seed of a
+    batch (shear_jam.runs_per_job seeds in one process: jamflow.pipeline.batches). A start that
+    fails is recorded as outcome 'failed' (never silently dropped)."""
     input:
         warm=ancient(R + "/.numba_warm"),
         src=src("runs"),
-    output:
-        h5=R + "/runs/jam/{ens}/seed{seed}.h5",
-        outcome=R + "/runs/jam/{ens}/seed{seed}.json",
+    output: runs=directory(R + "/runs/jam/{ens}/seeds{batch}")
     params:
         ens=lambda wc: wfc.parse_ensemble(wc.ens),
+        seeds=lambda wc: ",".join(str(s) for s in batch_seeds(wc)),
         sj=lambda wc: scene_cfg(wc)["shear_jam"],
         engine=engine_args,
-    log: R + "/logs/jam/{ens}/seed{seed}.log"
-    benchmark: R + "/benchmarks/jam/{ens}/seed{seed}.tsv"  # CPU s and max RSS of the job, measured by Snakemake
+    log: R + "/logs/jam/{ens}/seeds{batch}.log"
+    benchmark: R + "/benchmarks/jam/{ens}/seeds{batch}.tsv"  # CPU s and max RSS of the job, measured by Snakemake
     threads: 1
     resources:
         mem_mb=1000,
-        runtime=60,
+        runtime=lambda wc: 60 * len(batch_seeds(wc)),
     shell:
-        NUMBA_ENV + "{JF} workflow run --outcome {output.outcome:q} shear-jam --out {output.h5:q} "
-        "--dim {params.ens[dim]} --n {params.ens[n]} --phi {params.ens[phi]} --seed {wildcards.seed} "
+        NUMBA_ENV + "{JF} workflow jam-batch --dir {output.runs:q} --seeds {params.seeds} "
+        "--dim {params.ens[dim]} --n {params.ens[n]} --phi {params.ens[phi]} "
         "--min-strain {params.sj[min_strain]} --max-strain {params.sj[max_strain]} {params.engine} > {log:q} 2>&1"
 
 
 checkpoint outcomes:
     """Counts of jammed / jammed_early / unjammed / failed runs; gates everything downstream."""
     input:
-        runs=lambda wc: [f"results/{wc.scene}/runs/jam/{r['ens']}/seed{r['seed']}.json" for r in jam_runs(wc)],
+        batches=lambda wc: sorted({jam_dir(wc.scene, r) for r in jam_runs(wc)}),
         config=R + "/config.json",
     output: csv=R + "/tables/outcomes.csv"
+    params: runs=lambda wc: quoted(jam_file(wc.scene, r, ".json") for r in jam_runs(wc))
     localrule: True
-    shell: "{JF} workflow outcomes {input.runs:q} --config {input.config:q} --out {output.csv:q}"
+    shell: "{JF} workflow outcomes {params.runs} --config {input.config:q} --out {output.csv:q}"
 
 
 rule jamming_strains:

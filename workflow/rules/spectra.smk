@@ -3,22 +3,22 @@
 
 
 rule spectra_constructed:
+    """Full spectra of the constructed configurations nearest to spectra.delta_z, for every
+    jammed run of a shear-jam batch (one folder: seed<s>.csv and seed<s>.h5)."""
     input:
-        h5=R + "/runs/jam/{ens}/seed{seed}.h5",
+        jam=R + "/runs/jam/{ens}/seeds{batch}",
         src=src("spectra"),
-    output:
-        table=R + "/spectra/constructed/{ens}/seed{seed}.csv",
-        spectra=R + "/spectra/constructed/{ens}/seed{seed}.h5",
+    output: directory(R + "/spectra/constructed/{ens}/seeds{batch}")
     params: dz=lambda wc: ",".join(str(v) for v in scene_cfg(wc)["spectra"]["delta_z"])
-    log: R + "/logs/spectra/constructed/{ens}/seed{seed}.log"
-    benchmark: R + "/benchmarks/spectra/constructed/{ens}/seed{seed}.tsv"  # CPU s and max RSS of the job, measured by Snakemake
+    log: R + "/logs/spectra/constructed/{ens}/seeds{batch}.log"
+    benchmark: R + "/benchmarks/spectra/constructed/{ens}/seeds{batch}.tsv"  # CPU s and max RSS of the job, measured by Snakemake
     threads: 1
     resources:
         mem_mb=4000,
         runtime=60,
     shell:
-        NUMBA_ENV + "M=$({JF} workflow spectra-m {input.h5:q} --delta-z {params.dz}) && "
-        "{JF} prune {input.h5:q} --m $M --spectra-m $M --out {output.table:q} --spectra-out {output.spectra:q} > {log:q} 2>&1"
+        NUMBA_ENV + "{JF} workflow prune-batch --batch {input.jam:q} --dir {output:q} --spectra "
+        "--spectra-delta-z {params.dz} > {log:q} 2>&1"
 
 
 rule spectra_flow:

@@ -50,6 +50,13 @@ properties:
       min_strain: {type: number, minimum: 0}
       max_strain: {$ref: "#/definitions/positive"}
       target_jammed: {type: integer, minimum: 0, default: 0}
+      runs_per_job:
+        description: >-
+          consecutive seeds of an ensemble run in one job (one process: saves its ~3 CPU s of start-up
+          per run; a rerun or failure concerns the whole job)
+        type: integer
+        minimum: 1
+        default: 1
   snapshot:
     type: object
     additionalProperties: false
@@ -69,6 +76,15 @@ properties:
       m_dense: {type: integer, minimum: 0, default: 20}
       n_log: {type: integer, minimum: 0, default: 25}
       delta_z_max: {$ref: "#/definitions/positive"}
+      dims:
+        description: >-
+          dimensions whose jammed states are pruned (constructed configurations: Fig. 2, Fig. 3,
+          Table 1); the others serve Fig. 1 only
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: integer, enum: [2, 3]}
+        default: [2, 3]
   spectra:
     type: object
     additionalProperties: false

@@ -70,6 +70,11 @@ def default_m_grid(nc: int, n_prime: int, m_dense: int = 20, n_log: int = 25,
     return np.unique(np.concatenate([dense, logs])).astype(np.int64)
 
 
+def m_for_delta_z(nc: int, n_prime: int, delta_z) -> list[int]:
+    """The sorted distinct m (1 <= m <= Nc - 1) nearest to each requested delta z = 2 m / N'."""
+    return sorted({min(max(1, round(dz * n_prime / 2)), nc - 1) for dz in delta_z})
+
+
 @dataclass(frozen=True)
 class JammedNetwork:
     """The non-rattler contact network of a jammed state, contacts sorted by f0~.

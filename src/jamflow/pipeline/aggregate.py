@@ -95,7 +95,7 @@ def outcomes_table(paths) -> pd.DataFrame:
     rows = []
     for path in paths:
         rec = json.loads(Path(path).read_text())
-        rec["ens"] = Path(path).parent.name
+        rec["ens"] = wfc.ensemble_of(path)
         rows.append(rec)
     cols = ["ens", "dim", "n", "phi", "seed", "outcome", "jam_strain", "long_enough", "mu_star", "isostatic",
             "force_balance", "events", "wall_seconds", "error"]
@@ -117,7 +117,7 @@ def outcome_counts(df: pd.DataFrame) -> dict:
 def _run_labels(path) -> dict:
     path = Path(path)
     seed = int(path.stem.split(".")[0].removeprefix("seed"))
-    ens = path.parent.name
+    ens = wfc.ensemble_of(path)
     return {"ens": ens, "seed": seed, "run": f"{ens}/seed{seed}"} | wfc.parse_ensemble(ens)
 
 

@@ -9,12 +9,13 @@ import json
 
 def prune(file: str, out: str, spectra_out: str | None = None, m_grid: list[int] | None = None,
           spectra_m: list[int] | None = None, m_dense: int = 20, n_log: int = 25, delta_z_max: float = 1.0,
-          singular_tol: float = 1e-12, warm_start: bool = True) -> str:
+          singular_tol: float = 1e-12, warm_start: bool = True, spectra_delta_z: list[float] | None = None) -> str:
     """Constructed configurations of a jammed state file: the m weakest contacts removed for
     each m of ``m_grid`` (default: every m up to m_dense, then n_log log-spaced values up to
     delta z = delta_z_max), one CSV row per m at ``out``; full spectra of N for ``spectra_m``
-    at ``spectra_out``."""
-    from jamflow.analysis.prune import default_m_grid, jammed_network, prune_file
+    at ``spectra_out``. With ``spectra_delta_z``, both the grid and ``spectra_m`` are the m
+    nearest to those delta z (analysis.prune.m_for_delta_z)."""
+    from jamflow.analysis.prune import default_m_grid, jammed_network, m_for_delta_z, prune_file
     from jamflow.core.provenance import provenance
     from jamflow.core.state_file import check_outputs, read_state
     from jamflow.core.table_files import write_outputs
@@ -26,6 +27,8 @@ def prune(file: str, out: str, spectra_out: str | None = None, m_grid: list[int]
         raise ValueError("prune: need m_dense >= 0, n_log >= 0 and delta_z_max > 0")
     _, state = read_state(file)
     jn = jammed_network(state)
+    if spectra_delta_z:
+        m_grid = spectra_m = m_for_delta_z(jn.f0.size, jn.n_prime, spectra_delta_z)
     for name, values in (("m", m_grid or []), ("spectra_m", spectra_m or [])):
         bad = [m for m in values if not 0 <= m < jn.f0.size]
         if bad:

@@ -104,13 +104,19 @@ def add_scan_arguments(p) -> None:
     _engine_flags(p)
 
 
-def add_run_arguments(p) -> None:
-    """The start of a run (D, N, phi, seed), its output, and one flag per engine user setting."""
+def add_run_arguments(p, batch: bool = False) -> None:
+    """The start of a run (D, N, phi, seed), its output, and one flag per engine user setting;
+    with ``batch``, several seeds (--seeds) into one folder (--dir) instead of --seed, --out."""
     p.add_argument("--dim", type=int, required=True, choices=(2, 3), help="dimension D")
     p.add_argument("--n", type=int, required=True, help="number of particles (even)")
     p.add_argument("--phi", type=finite_float, required=True, help="packing fraction")
-    p.add_argument("--seed", type=seed_int, required=True, help="random seed of the isotropic start (0..2**63-1)")
-    p.add_argument("--out", required=True, help="output state file (.h5)")
+    if batch:
+        p.add_argument("--seeds", type=seed_list_arg, required=True, help="comma-separated seeds, one run each")
+        p.add_argument("--dir", required=True, help="batch folder (jamflow.pipeline.batches), must not exist")
+    else:
+        p.add_argument("--seed", type=seed_int, required=True,
+                       help="random seed of the isotropic start (0..2**63-1)")
+        p.add_argument("--out", required=True, help="output state file (.h5)")
     # a string default goes through type=, so a bad JAMFLOW_CHECKPOINT_EVERY is refused like a bad flag
     p.add_argument("--checkpoint-every", type=non_negative_float, metavar="SECONDS",
                    default=os.environ.get("JAMFLOW_CHECKPOINT_EVERY", str(CHECKPOINT_EVERY)),
@@ -126,8 +132,8 @@ def _shear_jam(args) -> str:
                      engine_config(args), args.checkpoint_every)
 
 
-def add_shear_jam(p) -> None:
-    add_run_arguments(p)
+def add_shear_jam(p, batch: bool = False) -> None:
+    add_run_arguments(p, batch)
     p.add_argument("--min-strain", type=finite_float, default=2.0,
                    help="jams before this strain are flagged (paper: 2)")
     p.add_argument("--max-strain", type=finite_float, default=20.0, help="give up (unjammed) after this strain")
@@ -153,14 +159,23 @@ def _prune(args) -> str:
     from jamflow.pipeline.analyses import prune
 
     return prune(args.file, args.out, args.spectra_out, args.m, args.spectra_m, args.m_dense, args.n_log,
-                 args.delta_z_max, args.singular_tol, not args.no_warm_start)
+                 args.delta_z_max, args.singular_tol, not args.no_warm_start, args.spectra_delta_z)
 
 
-def add_prune(p) -> None:
-    p.add_argument("file", help="jammed state file (/state forces = f0~)")
-    p.add_argument("--out", required=True, help="CSV table, one row per m")
-    p.add_argument("--spectra-out", help="HDF5 file with full spectra of N for --spectra-m")
+def add_prune(p, batch: bool = False) -> None:
+    """The prune command's arguments; with ``batch``, the jammed runs of a shear-jam batch
+    folder (--batch) into one folder (--dir) instead of a file and --out, --spectra-out."""
+    if batch:
+        p.add_argument("--batch", required=True, help="shear-jam batch folder (jamflow.pipeline.batches)")
+        p.add_argument("--dir", required=True, help="output folder: seed<s>.csv (+ .h5 with --spectra) per jammed run")
+        p.add_argument("--spectra", action="store_true", help="also write the full spectra (seed<s>.h5)")
+    else:
+        p.add_argument("file", help="jammed state file (/state forces = f0~)")
+        p.add_argument("--out", required=True, help="CSV table, one row per m")
+        p.add_argument("--spectra-out", help="HDF5 file with full spectra of N for --spectra-m")
     p.add_argument("--spectra-m", type=int_list, default=[], help="comma-separated m values for full spectra")
+    p.add_argument("--spectra-delta-z", type=delta_z_list, default=[],
+                   help="comma-separated delta z: the m nearest to each is both the grid and --spectra-m")
     p.add_argument("--m", type=int_list, default=[],
                    help="comma-separated m grid (default: 0..m-dense, then log-spaced)")
     p.add_argument("--m-dense", type=int, default=20, help="every m up to this (default 20)")

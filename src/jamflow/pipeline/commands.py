@@ -3,7 +3,8 @@
 Steps: warm (numba cache), run (a shear-jam / flow run whose expected failures
 become an outcome record), if-ok (an analysis of a run's file unless the run
 failed), write-json (the scene's config.json), digest (a stage's sources),
-outcomes, jamming-strains, spectra-m, aggregate, fits, finite-size, figure, table1,
+jam-batch (shear-jam runs of several seeds in one folder), outcomes, jamming-strains,
+prune-batch (every jammed run of such a folder), aggregate, fits, finite-size, figure, table1,
 summary.
 """
 from __future__ import annotations
@@ -12,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-from jamflow.pipeline.arguments import ANALYSES, RUNS, delta_z_list
+from jamflow.pipeline.arguments import ANALYSES, RUNS, add_prune, add_shear_jam
 
 
 def _expected_error(call, args) -> str | None:
@@ -53,21 +54,38 @@ def cmd_warm(args) -> int:
     return 0
 
 
-def cmd_run(args) -> int:
-    """A shear-jam or flow run whose expected failure becomes a failed-run marker and an outcome."""
+def _recorded_run(args, out: str, outcome: str) -> None:
+    """``args.call(args)`` (a run writing ``out``, its report line printed) and its outcome
+    JSON ``outcome``; an expected failure becomes a failed-run marker at ``out`` and the
+    outcome says why."""
     from jamflow.core.state_file import atomic_write_all, check_outputs
     from jamflow.core.table_files import json_writer, write_json
     from jamflow.pipeline.aggregate import failed_run_writer, run_record
 
-    check_outputs([args.out, args.outcome])  # both, before the run
+    check_outputs([out, outcome])  # both, before the run
     request = {"kind": args.kind, "dim": args.dim, "n": args.n, "phi": args.phi, "seed": args.seed}
     error = _expected_error(args.call, args)
     if error is None:
-        write_json(args.outcome, run_record(args.out, args.kind, error, request))
-        return 0
-    atomic_write_all([(args.out, failed_run_writer(error, request)),
-                      (args.outcome, json_writer(run_record(args.out, args.kind, error, request)))])
+        write_json(outcome, run_record(out, args.kind, error, request))
+        return
+    atomic_write_all([(out, failed_run_writer(error, request)),
+                      (outcome, json_writer(run_record(out, args.kind, error, request)))])
     print(f"jamflow: run failed: {error}", file=sys.stderr)
+
+
+def cmd_run(args) -> int:
+    """A shear-jam or flow run whose expected failure becomes a failed-run marker and an outcome."""
+    _recorded_run(args, args.out, args.outcome)
+    return 0
+
+
+def cmd_jam_batch(args) -> int:
+    """Shear-jam runs of several seeds in one process, into one batch folder
+    (jamflow.pipeline.batches), each recorded as ``workflow run`` records it."""
+    from jamflow.pipeline.batches import run_batch
+
+    made, kept = run_batch(args, _recorded_run)
+    print(f"{args.dir}: {made} runs made, {kept} kept from an interrupted batch")
     return 0
 
 
@@ -165,15 +183,11 @@ def cmd_finite_size(args) -> int:
     return 0
 
 
-def cmd_spectra_m(args) -> int:
-    """Print the comma-separated m values closest to the requested delta z (delta z = 2 m / N')."""
-    from jamflow.analysis.prune import jammed_network
-    from jamflow.core.state_file import read_state
+def cmd_prune_batch(args) -> int:
+    """The prune command on every jammed run of a shear-jam batch folder, into one folder."""
+    from jamflow.pipeline.batches import analyse_batch
 
-    _, state = read_state(args.state)
-    jn = jammed_network(state)
-    ms = sorted({min(max(1, round(dz * jn.n_prime / 2)), jn.f0.size - 1) for dz in args.delta_z})
-    print(",".join(str(m) for m in ms))
+    print(f"{args.dir}: {analyse_batch(args, args.call)} jammed runs pruned")
     return 0
 
 
@@ -219,7 +233,8 @@ def cmd_table1(args) -> int:
     fits = load(args.fits)
     df = table1.table1_frame(fits, load(args.jammed), load(args.flow_forces))
     table1.write_table1(df, ag.provenance_meta(cfg), args.csv, args.md, args.tex,
-                        table1.coordination_markdown(fits.get("flow_coordination", [])))
+                        table1.sources_markdown(fits, load(args.jammed))
+                        + table1.coordination_markdown(fits.get("flow_coordination", [])))
     return 0
 
 
@@ -263,6 +278,9 @@ def add_workflow_parser(sub) -> None:
         kinds = s.add_subparsers(dest="command_name", required=True)
         for name, (add, command_help) in commands.items():
             add(kinds.add_parser(name, help=command_help))
+    s = steps.add_parser("jam-batch", help="shear-jam runs of several seeds into one folder (outcome JSON each)")
+    add_shear_jam(s, batch=True)
+    s.set_defaults(step_func=cmd_jam_batch)
     s = steps.add_parser("write-json", help="write a JSON document (the scene's config.json)")
     s.add_argument("--out", required=True)
     s.add_argument("--json", required=True, help="the JSON text")
@@ -284,10 +302,9 @@ def add_workflow_parser(sub) -> None:
     for name in ("--fits", "--jammed", "--config", "--csv", "--md"):
         s.add_argument(name, required=True)
     s.set_defaults(step_func=cmd_finite_size)
-    s = steps.add_parser("spectra-m", help="m values for the requested delta z of a jammed state")
-    s.add_argument("state")
-    s.add_argument("--delta-z", required=True, type=delta_z_list, help="comma-separated delta z in (0, 2D]")
-    s.set_defaults(step_func=cmd_spectra_m)
+    s = steps.add_parser("prune-batch", help="prune every jammed run of a shear-jam batch folder")
+    add_prune(s, batch=True)
+    s.set_defaults(step_func=cmd_prune_batch)
     s = steps.add_parser("aggregate", help="collect per-run files into one table (+ JSON statistics)")
     s.add_argument("what", choices=("constructed", "flow", "jammed-forces", "flow-forces", "dos"))
     s.add_argument("--config", required=True)

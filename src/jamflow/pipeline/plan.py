@@ -2,12 +2,14 @@
 memory, from the measured costs in ``config/costs.yaml`` (``jamflow plan --scene NAME``).
 
 A run's CPU time is (strain it covers) x (events per unit strain) x (CPU ms per event) at its
-(D, N, phi). Shear-jam runs are counted to their max_strain, an upper bound (a run that jams
-stops earlier); flow runs cover transient + strain exactly. Where a (D, N) is not measured, the
-nearest measured N of that D at the nearest phi is scaled by the measured growth exponents;
-phi is never extrapolated, only taken from the nearest measured point, and every row says
-which point it used. The analyses cost a process start plus their measured seconds per state,
-per spectrum or per snapshot, interpolated in log N between measured sizes. Memory per job:
+(D, N, phi); a shear-jam job holds shear_jam.runs_per_job runs and one process start, and so do
+its prune and spectra jobs (only for the dimensions in prune.dims). Shear-jam runs are counted
+to their max_strain, an upper bound (a run that jams stops earlier); flow runs cover transient +
+strain exactly. Where a (D, N) is not measured, the nearest measured N of that D at the nearest
+phi is scaled by the measured growth exponents; phi is never extrapolated, only taken from the
+nearest measured point, and every row says which point it used. The analyses cost a process
+start plus their measured seconds per state, per spectrum or per snapshot, interpolated in log N
+between measured sizes. Memory per job:
 a measured baseline (interpreter, libraries and compiled kernels: 290-380 MB) plus twice the
 snapshots a flow run holds (the list and the file's in-memory image), N (32 D + 8) bytes each.
 """
@@ -75,17 +77,21 @@ def plan(cfg: dict, costs: dict) -> pd.DataFrame:
     rows = []
     start = float(costs["process_start_s"])
     sj = cfg["shear_jam"]
+    per_job = int(sj.get("runs_per_job", 1))
     for ens in sj["ensembles"]:
-        dim, n, phi, jobs = ens["dim"], ens["n"], ens["phi"], len(seed_list(ens["seeds"]))
+        dim, n, phi = ens["dim"], ens["n"], ens["phi"]
+        jobs = math.ceil(len(seed_list(ens["seeds"])) / per_job)
         events, ms, basis = run_cost(costs, dim, n, phi)
         strain = sj["max_strain"]
-        rows.append(_row("shear_jam (to max_strain)", dim, n, phi, jobs, strain, events * strain,
-                         start + events * strain * ms / 1e3, BASE_MEMORY_MB, basis))
+        rows.append(_row("shear_jam (to max_strain)", dim, n, phi, jobs, per_job * strain, per_job * events * strain,
+                         start + per_job * events * strain * ms / 1e3, BASE_MEMORY_MB, basis))
+        if dim not in cfg["prune"].get("dims", (2, 3)):
+            continue
         spectra = len(cfg["spectra"]["delta_z"])
         for stage, seconds in (("prune (every run jams)", analysis_seconds(costs, n, "prune_s")),
                                ("spectra_constructed", spectra * analysis_seconds(costs, n, "spectra_s"))):
-            rows.append(_row(stage, dim, n, phi, jobs, math.nan, math.nan, start + seconds, BASE_MEMORY_MB,
-                             "config/costs.yaml analyses"))
+            rows.append(_row(stage, dim, n, phi, jobs, math.nan, math.nan, start + per_job * seconds,
+                             BASE_MEMORY_MB, "config/costs.yaml analyses"))
     fl = cfg["flow"]
     samples = int(round(fl["strain"] / fl["sample_every"])) + 1
     for ens in fl["ensembles"]:
@@ -116,5 +122,5 @@ def summary_line(table: pd.DataFrame, cfg: dict) -> str:
     """'N jobs, X CPU h in all (Y CPU h in runs), on C cores ~ W h of wall time' for the scene."""
     runs = table[table.stage.str.startswith(("shear_jam", "flow_run"))]
     return (f"{int(table.jobs.sum())} jobs, {table.cpu_h.sum():.3g} CPU h in all ({runs.cpu_h.sum():.3g} CPU h in "
-            f"{int(runs.jobs.sum())} runs: {len(shear_jam_runs(cfg))} shear-jam, {len(flow_runs(cfg))} flow); "
+            f"{int(runs.jobs.sum())} run jobs: {len(shear_jam_runs(cfg))} shear-jam runs, {len(flow_runs(cfg))} flow); "
             f"longest job {table.cpu_h_per_job.max():.3g} CPU h, largest {table.mem_mb_per_job.max()} MB")

@@ -12,6 +12,7 @@ import ast
 import copy
 import functools
 import math
+import re
 from pathlib import Path
 
 import yaml
@@ -30,9 +31,9 @@ PHI_MAX = {2: math.pi / (2 * math.sqrt(3)), 3: math.pi / (3 * math.sqrt(2))}
 # sources (rule inputs: editing one reruns that stage) are their import closure within the package
 # (stage_sources), found by reading every import statement, those inside functions included.
 STAGE_ENTRIES = {
-    "runs": ["pipeline/runs.py"],
-    "prune": ["pipeline/analyses.py"],
-    "spectra": ["pipeline/analyses.py"],
+    "runs": ["pipeline/runs.py", "pipeline/batches.py"],
+    "prune": ["pipeline/analyses.py", "pipeline/batches.py"],
+    "spectra": ["pipeline/analyses.py", "pipeline/batches.py"],
     "flow_analysis": ["pipeline/analyses.py"],
     "aggregate": ["pipeline/aggregate.py", "analysis/table1.py"],
     "figures": ["pipeline/figures.py"],
@@ -268,10 +269,37 @@ def parse_ensemble(name: str) -> dict:
     return {"dim": int(d[1:]), "n": int(n[1:]), "phi": float(phi[3:])}
 
 
+ENSEMBLE_PATTERN = re.compile(r"D[23]_N\d+_phi[0-9.]+")
+"""An ensemble's folder name (``ensemble_name``)."""
+
+
+def ensemble_of(path) -> str:
+    """The ensemble of a run's file: the name of its nearest folder named like an
+    ensemble (ValueError if none is)."""
+    for folder in Path(path).parents:
+        if ENSEMBLE_PATTERN.fullmatch(folder.name):
+            return folder.name
+    raise ValueError(f"{path}: no folder of the path names an ensemble (like D3_N64_phi0.62)")
+
+
+def jam_batches(cfg: dict) -> list[dict]:
+    """[{ens, dim, n, phi, batch, seeds}, ...]: the scene's shear-jam runs in jobs of
+    ``shear_jam.runs_per_job`` consecutive seeds of an ensemble (jamflow.pipeline.batches);
+    ``batch`` names a job by its first and last seed, e.g. '1-10'."""
+    per_job = int(cfg["shear_jam"].get("runs_per_job", 1))
+    out = []
+    for e in cfg["shear_jam"]["ensembles"]:
+        seeds = seed_list(e["seeds"])
+        for k in range(0, len(seeds), per_job):
+            chunk = seeds[k:k + per_job]
+            out.append({"ens": ensemble_name(e["dim"], e["n"], e["phi"]), "dim": e["dim"], "n": e["n"],
+                        "phi": e["phi"], "batch": f"{chunk[0]}-{chunk[-1]}", "seeds": chunk})
+    return out
+
+
 def shear_jam_runs(cfg: dict) -> list[dict]:
-    """[{ens, dim, n, phi, seed}, ...] of the scene's shear-jam runs."""
-    return [{"ens": ensemble_name(e["dim"], e["n"], e["phi"]), "dim": e["dim"], "n": e["n"], "phi": e["phi"],
-             "seed": s} for e in cfg["shear_jam"]["ensembles"] for s in seed_list(e["seeds"])]
+    """[{ens, dim, n, phi, batch, seed}, ...] of the scene's shear-jam runs (``jam_batches``)."""
+    return [{k: v for k, v in b.items() if k != "seeds"} | {"seed": s} for b in jam_batches(cfg) for s in b["seeds"]]
 
 
 def flow_runs(cfg: dict) -> list[dict]:
