@@ -19,6 +19,8 @@ runs:
      source: "whole flow from the isotropic start to strain 0.8: 40,564 events, 292 CPU s (ninth session)"}
   - {dim: 3, n: 64, phi: 0.615, events_per_strain: 1700, ms_per_event: 1.1,
      source: "jamflow scan --jobs 2, phi 0.612-0.618, 72 runs (46 unjammed by strain 4: 1,697 events per unit strain), 452 CPU s over 412,000 events, the compiled step (thirteenth session)"}
+  - {dim: 3, n: 64, phi: 0.62, events_per_strain: 2250, ms_per_event: 1.2,
+     source: "jamflow scan --jobs 2, max strain 8, 40 runs (17 jammed after strain 2, 1 unjammed): 251.9 CPU s over 2.1e5 events (fourteenth session)"}
   - {dim: 3, n: 128, phi: 0.62, events_per_strain: 4990, ms_per_event: 1.7,
      source: "jamflow scan, 8 runs unjammed by strain 4 (18,900-21,300 events, 30-37 CPU s each), other core busy (twelfth session)"}
   - {dim: 3, n: 1000, phi: 0.644, events_per_strain: 581000, ms_per_event: 8.5,

@@ -113,3 +113,15 @@ def test_flow_exponents_by_coordination_definition():
     assert rows["two"]["omega_min^2 ~ dz^a"] == pytest.approx(0.75, abs=1e-10)
     assert rows["all"]["eta ~ dz^a"] == pytest.approx(-2.5, abs=0.05)
     assert "fewer than D + 1" in coordination_markdown(list(rows.values()))
+
+
+def test_table1_says_which_dimensions_it_comes_from():
+    from jamflow.analysis.table1 import sources_markdown
+
+    jammed = {"theta_for_table": {"dim": 3}, "D3": {"n_states": 120}}
+    only_3d = {"systems": {"constructed": ["D3_N64"], "flow": ["D3_N128"]}}
+    text = sources_markdown(only_3d, jammed)
+    assert "3D states only" in text and "120 jammed 3D states" in text and "D3_N128" in text
+    mixed = {"systems": {"constructed": ["D2_N32", "D3_N64"], "flow": ["D3_N128"]}}
+    assert "3D states only" not in sources_markdown(mixed, jammed)
+    assert "dimensions D2, D3" in sources_markdown(mixed, jammed)

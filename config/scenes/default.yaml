@@ -1,17 +1,19 @@
 # default: what `make reproduce` runs (target <= 30 min on 2 cores).
 # Why these values: docs/benchmarks.md (How the scenes' values were chosen).
 description: >-
-  Small systems (2D N = 32, 3D N = 32), 208 shear-jam runs, and 9 flow runs of 2D N = 256 near
-  jamming; targets about half an hour on 2 cores.
+  3D N = 64 states jammed after strain >= 2 at phi = 0.62 (Table 1, Figs. 2-4), 2D N = 32 states
+  for Fig. 1 (network picture, 2D P(f)), and 3D N = 128 flows at three packing fractions;
+  targets under half an hour on 2 cores.
 shear_jam:
   ensembles:
-    - {dim: 2, n: 32, phi: 0.80, seeds: {first: 1, count: 160}}
-    - {dim: 3, n: 32, phi: 0.61, seeds: {first: 1, count: 48}}
-  min_strain: 1.0
-  max_strain: 4.0
-  target_jammed: 60
+    - {dim: 3, n: 64, phi: 0.62, seeds: {first: 1, count: 300}}
+    - {dim: 2, n: 32, phi: 0.80, seeds: {first: 1, count: 60}}
+  min_strain: 2.0
+  max_strain: 8.0
+  runs_per_job: 10
+  target_jammed: 100
 snapshot: {dim: 2}
-prune: {m_dense: 20, n_log: 10, delta_z_max: 1.0}
+prune: {m_dense: 20, n_log: 10, delta_z_max: 1.0, dims: [3]}
 spectra:
   delta_z: [0.05, 0.1, 0.2, 0.4, 0.8]
   p_bins: 5
@@ -19,7 +21,7 @@ spectra:
   delta: 0.35
 flow:
   ensembles:
-    - {dim: 2, n: 256, phi: [0.825, 0.828, 0.831], seeds: {first: 1, count: 3}}
+    - {dim: 3, n: 128, phi: [0.56, 0.59, 0.615], seeds: {first: 1, count: 4}}
   transient: 0.3
   strain: 1.2
   sample_every: 0.05

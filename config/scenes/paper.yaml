@@ -15,7 +15,7 @@ shear_jam:
   max_strain: 20.0
   target_jammed: 300
 snapshot: {dim: 2}
-prune: {m_dense: 20, n_log: 25, delta_z_max: 1.0}
+prune: {m_dense: 20, n_log: 25, delta_z_max: 1.0, dims: [3]}
 spectra:
   delta_z: [0.01, 0.02, 0.05, 0.1, 0.2, 0.4]
   p_bins: 6

@@ -21,7 +21,29 @@ def scaling(constructed: pd.DataFrame, flow: pd.DataFrame, cfg: dict) -> dict:
         out["flow_coordination"] = coordination_sensitivity(flow, windows, cfg["fits"]["n_boot"])
     out["by_size"] = {name: _fits_by_size(table, windows, cfg["fits"]["n_boot"])
                       for name, table in (("constructed", constructed), ("flow", flow))}
+    out["systems"] = {name: _systems(table) for name, table in (("constructed", constructed), ("flow", flow))}
     return out
+
+
+def _systems(table: pd.DataFrame) -> list[str]:
+    """The system sizes of a constructed or flow table, as 'D<dim>_N<n>'."""
+    if table.empty or not {"dim", "n"} <= set(table.columns):
+        return []
+    return [f"D{int(d)}_N{int(n)}" for d, n in sorted(set(zip(table.dim, table.n)))]
+
+
+def sources_markdown(fits: dict, jammed: dict) -> str:
+    """What Table 1's numbers come from: the dimension of theta's jammed states and the
+    systems of the constructed and flow tables, and whether that is 3D only."""
+    dim = (jammed.get("theta_for_table") or {}).get("dim")
+    n_theta = jammed.get(f"D{dim}", {}).get("n_states") if dim else None
+    systems = fits.get("systems") or {}
+    parts = [f"theta from {n_theta} jammed {dim}D states" if dim else "theta: no jammed states"]
+    parts += [f"{name} from {', '.join(systems.get(name) or ['nothing'])}" for name in ("constructed", "flow")]
+    dims = {s.split("_")[0] for name in ("constructed", "flow") for s in systems.get(name) or []} | (
+        {f"D{dim}"} if dim else set())
+    verdict = "3D states only" if dims == {"D3"} else f"dimensions {', '.join(sorted(dims)) or 'none'}"
+    return f"\n\nComputed from {verdict}: " + "; ".join(parts) + ".\n"
 
 
 def _fits(table: pd.DataFrame, windows: dict, n_boot: int) -> dict:
