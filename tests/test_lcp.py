@@ -382,3 +382,29 @@ def test_kkt_residuals_match_the_numpy_definition():
         got = _kkt_residuals(got_f, w, g, fixed, min_free)
         assert np.array_equal(got_f, want_f, equal_nan=True) and got_changed == want_changed
         assert np.allclose(got, want, rtol=0, atol=0, equal_nan=True), (f, w, g, fixed)
+
+
+def test_inexact_cycling_turns_to_exact_solves_before_blands_rule():
+    """A gap projection of a 3D N = 512 shear-jam run at phi 0.636 (1,432 closed contacts, 707
+    overlapping): its CG solves made contacts cycle at once, and Bland's rule, taken from
+    there, had not finished in 3,364 changes (LCPError, 2 of 3 runs of a scan). Exact solves with
+    the most-violated rule come first now; the solve ends with the KKT conditions met."""
+    from dataclasses import replace
+    from pathlib import Path
+
+    from jamflow.core.contact_operator import ContactOperator
+    from jamflow.engine.settings import EngineConfig
+
+    d = np.load(Path(__file__).parent / "data" / "lcp_bland_3d_n512.npz")
+    cfg = EngineConfig()
+    tol = replace(cfg.lcp, cg_rtol=1e-4, backward=np.inf, cg_atol=0.05 * cfg.gap_tol)  # Simulation's projection
+    N = ContactOperator.through_T(d["pairs"], d["normals"], 512)
+    h = d["h"]
+    res = solve_contact_forces(N, h, h < 0, tol, keys=d["keys"], cache=FactorCache())
+    assert not res.jammed and res.kkt["n_excluded"] == 0
+    assert res.kkt["iterations"] < tol.max_iter + 2 * h.size
+    w = N @ res.forces + h
+    scale = np.abs(h).max()
+    assert res.forces.min() >= 0
+    assert w[~res.active].min() >= -1e-10 * scale
+    assert np.abs(w[res.active]).max() <= 1e-6 * scale  # the projection's CG tolerance, not 1e-10

@@ -86,11 +86,14 @@ def _principal_csc(indptr, indices, data, idx, n):
 
 
 CYCLE_TOGGLES = 3
-"""Anti-cycling. Once a contact has been released this many times in one solve
-(re-admitted in between) the active set is cycling: with CG solutions the sign
-decisions are only as good as cg_rtol, and in a degenerate (singular) set the
-most-violated rule itself can cycle. The rest of the solve then uses exact
-factorisations and least-index choices (Bland's rule). In a problem with
+"""Anti-cycling, in two stages. Once a contact has been released this many times in one
+solve (re-admitted in between) the active set is cycling: with CG solutions the sign
+decisions are only as good as cg_rtol, so the rest of the solve uses exact
+factorisations. In a degenerate (singular) set the most-violated rule itself can
+cycle: once a contact has been released this many times more with exact solves, the
+rest of the solve also takes least-index choices (Bland's rule), which end the cycle
+but can take many more changes (a 3D N = 512 gap projection needed 1,476 with the
+most-violated rule and did not finish in 3,364 with Bland's). In a problem with
 equalities (a gap projection) a contact released twice as often is left out of
 the rest of the solve: admitting it creates a self-stress with the held contacts
 that only its own release removes. Its w < 0 stays in the result (kkt min_w,
@@ -100,11 +103,19 @@ n_excluded); the force solve never excludes and raises LCPError instead."""
 class _ActiveSetChoices:
     """Which contact enters or leaves the active set, with the anti-cycling rule."""
 
-    def __init__(self, nc: int, may_exclude: bool):
+    def __init__(self, nc: int, may_exclude: bool, exact: bool):
         self.releases = np.zeros(nc, dtype=np.int64)
+        self.exact_releases = np.zeros(nc, dtype=np.int64)  # those made with exact solves
         self.may_exclude = may_exclude
-        self.cycling = False
+        self.exact = exact  # exact factorisations from now on (no factor cache, no CG)
+        self.cycling = False  # least-index choices from now on
         self.n_excluded = 0
+
+    def after_inexact(self, releases: np.ndarray) -> None:
+        """Take the release counts of the compiled iterations (CG solves): exact solves
+        from now on if a contact reached CYCLE_TOGGLES."""
+        self.releases = releases
+        self.exact |= bool((releases >= CYCLE_TOGGLES).any())
 
     def pick(self, candidates: np.ndarray, score: np.ndarray) -> int:
         """Among sorted contact indices, the one of lowest score (lowest index once cycling)."""
@@ -113,7 +124,11 @@ class _ActiveSetChoices:
     def release(self, a: int, active: np.ndarray, excluded: np.ndarray) -> None:
         active[a] = False
         self.releases[a] += 1
-        self.cycling |= bool(self.releases[a] >= CYCLE_TOGGLES)
+        if self.exact:
+            self.exact_releases[a] += 1
+            self.cycling |= bool(self.exact_releases[a] >= CYCLE_TOGGLES)
+        else:
+            self.exact |= bool(self.releases[a] >= CYCLE_TOGGLES)
         if self.may_exclude and self.releases[a] >= 2 * CYCLE_TOGGLES:
             excluded[a] = True
             self.n_excluded += 1
@@ -186,9 +201,8 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
                                 kkt=kkt_dict(kkt, iteration))
                 check_backward(res, g, fixed, tol, kkt[3])
                 return res
-            choices = _ActiveSetChoices(nc, may_exclude=bool(fixed.any()))
-            choices.releases = releases
-            choices.cycling = bool((releases >= CYCLE_TOGGLES).any())
+            choices = _ActiveSetChoices(nc, may_exclude=bool(fixed.any()), exact=False)
+            choices.after_inexact(releases)
             return _general_path(N, g, f, start, active, excluded, fixed, choices, iteration, limit, tol, apply_T,
                                  keys, cache, compiled, resume=True)
     active |= fixed
@@ -196,7 +210,7 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
     f = np.zeros(nc)
     _warm_forces(f, active, fixed, guess)
     start = f.copy()  # CG start: the last solution on a nearby set
-    choices = _ActiveSetChoices(nc, may_exclude=bool(fixed.any()))
+    choices = _ActiveSetChoices(nc, may_exclude=bool(fixed.any()), exact=cache is None)
     return _general_path(N, g, f, start, active, excluded, fixed, choices, -1, limit, tol, apply_T, keys, cache,
                          compiled)
 
@@ -214,13 +228,13 @@ def _general_path(N, g, f, start, active, excluded, fixed, choices, iteration, l
         resumed, resume = resume, False
         if not resumed:
             iteration += 1
-        if not resumed and compiled and not choices.cycling and cache.usable():
+        if not resumed and compiled and not choices.exact and cache.usable():
             # the iterations that need no new factorisation run compiled (_iterate); the others,
             # and all once the set cycles, take the general path below
             iteration, w = _iterate(iteration, limit, N.op, g, keys, fixed, active, excluded, f, start,
                                     choices.releases, tol.force, tol.rate * gscale, tol.cg_rtol, tol.cg_atol,
                                     *cache.kernel_args(), np.zeros(0))
-            choices.cycling = bool((choices.releases >= CYCLE_TOGGLES).any())
+            choices.after_inexact(choices.releases)
             if w.size:
                 res = _result(N, g, f, active, False, None, iteration, n_redundant, fixed, choices.n_excluded, w)
                 _check_backward(res, N, g, fixed, tol)
@@ -229,7 +243,7 @@ def _general_path(N, g, f, start, active, excluded, fixed, choices, iteration, l
             break
         idx = np.flatnonzero(active)
         free = ~fixed[idx]
-        if choices.cycling:
+        if choices.exact:
             cache, compiled = None, False  # exact solves from now on
         if idx.size:
             z = (cache.solve(N, -g[idx], keys[idx], tol.cg_rtol, start[idx], tol.cg_atol, idx=idx)
