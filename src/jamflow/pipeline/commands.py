@@ -260,6 +260,15 @@ def cmd_figure(args) -> int:
     return 0
 
 
+def _add_step(steps, name: str, helptext: str, func, required=()):
+    """A ``jamflow workflow`` step whose options ``required`` are all required."""
+    s = steps.add_parser(name, help=helptext)
+    for flag in required:
+        s.add_argument(flag, required=True)
+    s.set_defaults(step_func=func)
+    return s
+
+
 def add_workflow_parser(sub) -> None:
     """Register ``jamflow workflow ...`` on the main parser's subparsers."""
     p = sub.add_parser("workflow", help="steps called by the Snakemake workflow (see Snakefile)")
@@ -294,14 +303,10 @@ def add_workflow_parser(sub) -> None:
     s.add_argument("--config", required=True)
     s.add_argument("--out", required=True)
     s.set_defaults(step_func=cmd_outcomes)
-    s = steps.add_parser("jamming-strains", help="fractions jammed early / after min_strain / not, per (D, N, phi)")
-    for name in ("--outcomes", "--config", "--csv", "--md"):
-        s.add_argument(name, required=True)
-    s.set_defaults(step_func=cmd_jamming_strains)
-    s = steps.add_parser("finite-size", help="each measured quantity per system size (D, N), beside the paper's")
-    for name in ("--fits", "--jammed", "--config", "--csv", "--md"):
-        s.add_argument(name, required=True)
-    s.set_defaults(step_func=cmd_finite_size)
+    _add_step(steps, "jamming-strains", "fractions jammed early / after min_strain / not, per (D, N, phi)",
+              cmd_jamming_strains, ("--outcomes", "--config", "--csv", "--md"))
+    _add_step(steps, "finite-size", "each measured quantity per system size (D, N), beside the paper's",
+              cmd_finite_size, ("--fits", "--jammed", "--config", "--csv", "--md"))
     s = steps.add_parser("prune-batch", help="prune every jammed run of a shear-jam batch folder")
     add_prune(s, batch=True)
     s.set_defaults(step_func=cmd_prune_batch)
@@ -312,20 +317,14 @@ def add_workflow_parser(sub) -> None:
     s.add_argument("--inputs", nargs="*", default=[])
     s.add_argument("--table", help="flow table (flow-forces)")
     s.set_defaults(step_func=cmd_aggregate)
-    s = steps.add_parser("fits", help="scaling fits of the constructed and flow tables")
-    for name in ("--constructed", "--flow", "--config", "--out"):
-        s.add_argument(name, required=True)
-    s.set_defaults(step_func=cmd_fits)
-    s = steps.add_parser("table1", help="Table 1 as CSV, Markdown and LaTeX")
-    for name in ("--fits", "--jammed", "--flow-forces", "--config", "--csv", "--md", "--tex"):
-        s.add_argument(name, required=True)
-    s.set_defaults(step_func=cmd_table1)
-    s = steps.add_parser("summary", help="summary.json")
-    for name in ("--outcomes", "--jammed", "--fits", "--flow-forces", "--config", "--out"):
-        s.add_argument(name, required=True)
+    _add_step(steps, "fits", "scaling fits of the constructed and flow tables", cmd_fits,
+              ("--constructed", "--flow", "--config", "--out"))
+    _add_step(steps, "table1", "Table 1 as CSV, Markdown and LaTeX", cmd_table1,
+              ("--fits", "--jammed", "--flow-forces", "--config", "--csv", "--md", "--tex"))
+    s = _add_step(steps, "summary", "summary.json", cmd_summary,
+                  ("--outcomes", "--jammed", "--fits", "--flow-forces", "--config", "--out"))
     s.add_argument("--dos", nargs="*", default=[])
     s.add_argument("--flow-runs", nargs="*", default=[])
-    s.set_defaults(step_func=cmd_summary)
     s = steps.add_parser("figure", help="draw one figure (fig1..fig4, jamming_strains, finite_size) as PDF and PNG")
     s.add_argument("name", choices=("fig1", "fig2", "fig3", "fig4", "jamming_strains", "finite_size"))
     s.add_argument("--config", required=True)
