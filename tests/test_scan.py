@@ -73,3 +73,28 @@ def test_scan_refuses_bad_requests():
         jamming_scan(2, 16, [1.5], [1], 0.0, 1.0)
     assert main(["scan", "--dim", "2", "--n", "16", "--phi", "nan", "--seeds", "1", "--max-strain", "1",
                  "--out", "x.csv"]) == 2
+
+
+def test_a_stopped_scan_stops_its_workers(tmp_path):
+    """SIGTERM to `jamflow scan` ends it and its workers within seconds (it used to wait for
+    the running runs to end), exit 128 + 15, no traceback."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cmd = [sys.executable, "-m", "jamflow", "scan", "--dim", "3", "--n", "64", "--phi", "0.58", "--seeds", "1,2",
+           "--min-strain", "0", "--max-strain", "50", "--jobs", "2", "--out", str(tmp_path / "s.csv")]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    time.sleep(5.0)
+    assert proc.poll() is None, "the scan finished before it could be stopped"
+    children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+    assert len(children) == 2, children
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=15)
+    assert proc.returncode == 128 + signal.SIGTERM
+    assert "Traceback" not in err, err
+    time.sleep(0.5)
+    alive = [c for c in children if subprocess.run(["kill", "-0", c], capture_output=True).returncode == 0]
+    assert alive == [], "workers left running"
+    assert not (tmp_path / "s.csv").exists()
