@@ -1,6 +1,8 @@
 # Aggregation tables (CSV with a '# key: value' provenance header) and fits.
 
 AGG = NUMBA_ENV + "{JF} workflow aggregate {params.what} --config {input.config:q} --out {output:q} --inputs {input.parts:q} > {log:q} 2>&1"
+# inputs that are files inside batch folders: the folders are the rule's inputs, the files its params
+AGG_IN_BATCHES = AGG.replace("{input.parts:q}", "{params.files}")
 
 
 def _agg(what):
@@ -9,13 +11,13 @@ def _agg(what):
 
 rule agg_constructed:
     input:
-        batches=pruned_dirs("prune"),
+        batches=batch_dirs("prune", pruned_runs),
         config=R + "/config.json",
         src=src("aggregate"),
     output: R + "/tables/constructed.csv"
-    params: **_agg("constructed"), files=pruned_files("prune", ".csv")
+    params: **_agg("constructed"), files=batch_files("prune", pruned_runs, ".csv")
     log: R + "/logs/agg_constructed.log"
-    shell: AGG.replace("{input.parts:q}", "{params.files}")
+    shell: AGG_IN_BATCHES
 
 
 rule agg_flow:
@@ -32,15 +34,15 @@ rule agg_flow:
 rule agg_jammed_forces:
     """P(f0~/<f0~>) per dimension, theta with bootstrap CI, -1/log fit, mu* statistics (Fig. 1b)."""
     input:
-        batches=jammed_dirs,
+        batches=batch_dirs("runs/jam", jammed_runs),
         config=R + "/config.json",
         src=src("aggregate"),
     output:
         csv=R + "/tables/jammed_forces.csv",
         json=R + "/tables/jammed_forces.json",
-    params: **_agg("jammed-forces"), files=jammed_files
+    params: **_agg("jammed-forces"), files=batch_files("runs/jam", jammed_runs, ".h5")
     log: R + "/logs/agg_jammed_forces.log"
-    shell: AGG.replace("{output:q}", "{output.csv:q}").replace("{input.parts:q}", "{params.files}")
+    shell: AGG_IN_BATCHES.replace("{output:q}", "{output.csv:q}")
 
 
 rule agg_flow_forces:
@@ -61,7 +63,7 @@ rule agg_flow_forces:
 rule agg_dos:
     """D(omega) per pressure bin, omega p^delta, plateau onsets omega* and delta (Fig. 2)."""
     input:
-        parts=lambda wc: (pruned_dirs("spectra/constructed")(wc)
+        parts=lambda wc: (batch_dirs("spectra/constructed", pruned_runs)(wc)
                           if wc.kind == "constructed" else per_flow("results/{scene}/spectra/flow/{ens}/seed{seed}.h5")(wc)),
         config=R + "/config.json",
         src=src("aggregate"),
@@ -71,10 +73,10 @@ rule agg_dos:
     wildcard_constraints: kind="constructed|flow"
     params:
         what="dos",
-        files=lambda wc, input: (pruned_files("spectra/constructed", ".h5")(wc) if wc.kind == "constructed"
+        files=lambda wc, input: (batch_files("spectra/constructed", pruned_runs, ".h5")(wc) if wc.kind == "constructed"
                                  else quoted(input.parts)),
     log: R + "/logs/agg_dos_{kind}.log"
-    shell: AGG.replace("{output:q}", "{output.csv:q}").replace("{input.parts:q}", "{params.files}")
+    shell: AGG_IN_BATCHES.replace("{output:q}", "{output.csv:q}")
 
 
 rule fits:

@@ -84,13 +84,13 @@ rule bench_statistics:
         scene_config=R + "/config.json",
         constructed=R + "/tables/constructed.csv",
         flow=R + "/tables/flow.csv",
-        jammed=jammed_dirs,
+        jammed=batch_dirs("runs/jam", jammed_runs),
         src=sorted(set(MEASURE_SRC + src_files("aggregate"))),
     output:
         csv=f"{BENCH}/statistics_{{scene}}.csv",
         extrapolation=f"{BENCH}/statistics_{{scene}}.extrapolation.csv",
         subsets=f"{BENCH}/statistics_{{scene}}.subsets.csv",
-    params: section=section("statistics"), jammed=jammed_files
+    params: section=section("statistics"), jammed=batch_files("runs/jam", jammed_runs, ".h5")
     log: f"{BENCH}/logs/statistics_{{scene}}.log"
     shell:
         ONE_THREAD + BJF + " statistics --scene-config {input.scene_config:q} --constructed {input.constructed:q} "

@@ -18,14 +18,25 @@ def batch_seeds(wc):
     raise ValueError(f"scene {wc.scene}: no shear-jam batch seeds{wc.batch} in ensemble {wc.ens}")
 
 
-def jam_dir(scene, run):
-    """The batch folder (rule shear_jam's output) that holds a shear-jam run."""
-    return f"results/{scene}/runs/jam/{run['ens']}/seeds{run['batch']}"
+def batch_dir(scene, stage, run):
+    """The folder of `stage` (runs/jam: rule shear_jam's output; prune, spectra/constructed)
+    for the shear-jam batch of a run."""
+    return f"results/{scene}/{stage}/{run['ens']}/seeds{run['batch']}"
 
 
-def jam_file(scene, run, suffix=".h5"):
-    """A shear-jam run's state file (.h5) or outcome (.json) inside its batch folder."""
-    return f"{jam_dir(scene, run)}/seed{run['seed']}{suffix}"
+def batch_file(scene, stage, run, suffix):
+    """A run's file (seed<s><suffix>) inside its batch_dir."""
+    return f"{batch_dir(scene, stage, run)}/seed{run['seed']}{suffix}"
+
+
+def batch_dirs(stage, runs):
+    """Input function: the batch folders of `stage` that hold the runs `runs(wc)`."""
+    return lambda wc: sorted({batch_dir(wc.scene, stage, r) for r in runs(wc)})
+
+
+def batch_files(stage, runs, suffix):
+    """params: the files of the runs `runs(wc)` inside batch_dirs(stage, runs), quoted for a shell command."""
+    return lambda wc: quoted(batch_file(wc.scene, stage, r, suffix) for r in runs(wc))
 
 
 def quoted(paths):
@@ -49,28 +60,6 @@ def pruned_runs(wc):
     """The jammed runs of the dimensions the scene prunes (prune.dims)."""
     dims = scene_cfg(wc)["prune"]["dims"]
     return [r for r in jammed_runs(wc) if r["dim"] in dims]
-
-
-def pruned_dirs(stage):
-    """Input function: the output folders of `stage` (prune or spectra/constructed: one per
-    shear-jam batch) that hold the pruned runs."""
-    return lambda wc: sorted({f"results/{wc.scene}/{stage}/{r['ens']}/seeds{r['batch']}" for r in pruned_runs(wc)})
-
-
-def pruned_files(stage, suffix):
-    """params: the files of the pruned runs inside pruned_dirs(stage), quoted for a shell command."""
-    return lambda wc: quoted(f"results/{wc.scene}/{stage}/{r['ens']}/seeds{r['batch']}/seed{r['seed']}{suffix}"
-                             for r in pruned_runs(wc))
-
-
-def jammed_dirs(wc):
-    """Input function: the batch folders holding the jammed runs."""
-    return sorted({jam_dir(wc.scene, r) for r in jammed_runs(wc)})
-
-
-def jammed_files(wc):
-    """The state files of the jammed runs (inside jammed_dirs), quoted for a shell command."""
-    return quoted(jam_file(wc.scene, r) for r in jammed_runs(wc))
 
 
 def per_flow(pattern):

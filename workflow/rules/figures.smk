@@ -21,13 +21,13 @@ def snapshot_run(wc):
 def snapshot_named(wc, input):
     """params of fig1: its named tables and the snapshot's state file (inside input.snapshot_batch)."""
     run = snapshot_run(wc)
-    snapshot = shlex.quote(f"snapshot={jam_file(wc.scene, run)}") if run else "snapshot="
+    snapshot = shlex.quote("snapshot=" + batch_file(wc.scene, "runs/jam", run, ".h5")) if run else "snapshot="
     return named("pdf_table", "stats")(wc, input) + " " + snapshot
 
 
 rule fig1:
     input:
-        snapshot_batch=lambda wc: [jam_dir(wc.scene, run) for run in [snapshot_run(wc)] if run],
+        snapshot_batch=lambda wc: [batch_dir(wc.scene, "runs/jam", run) for run in [snapshot_run(wc)] if run],
         pdf_table=R + "/tables/jammed_forces.csv",
         stats=R + "/tables/jammed_forces.json",
         config=R + "/config.json",

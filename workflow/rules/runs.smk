@@ -29,10 +29,10 @@ rule shear_jam:
 checkpoint outcomes:
     """Counts of jammed / jammed_early / unjammed / failed runs; gates everything downstream."""
     input:
-        batches=lambda wc: sorted({jam_dir(wc.scene, r) for r in jam_runs(wc)}),
+        batches=batch_dirs("runs/jam", jam_runs),
         config=R + "/config.json",
     output: csv=R + "/tables/outcomes.csv"
-    params: runs=lambda wc: quoted(jam_file(wc.scene, r, ".json") for r in jam_runs(wc))
+    params: runs=batch_files("runs/jam", jam_runs, ".json")
     localrule: True
     shell: "{JF} workflow outcomes {params.runs} --config {input.config:q} --out {output.csv:q}"
 

@@ -41,6 +41,21 @@ def _request(args: argparse.Namespace) -> dict:
     return {k: v for k, v in sorted(vars(args).items()) if k not in _NOT_REQUEST}
 
 
+def _refuse_existing(folder: Path, again: str) -> None:
+    """ValueError if the output folder exists (a batch folder is written once, whole)."""
+    if os.path.lexists(folder):
+        raise ValueError(f"{folder} exists: remove it to {again}")
+
+
+def _empty_folder(work: Path) -> None:
+    """``work`` as a new empty folder, whatever was there (a folder, a file, a link)."""
+    if work.is_dir() and not work.is_symlink():
+        shutil.rmtree(work)
+    elif os.path.lexists(work):
+        work.unlink()
+    work.mkdir(parents=True)
+
+
 def _prepare(work: Path, request: dict) -> None:
     """Make ``work``, or keep it when it was made for ``request``; anything else there goes."""
     stamp = work / STAMP
@@ -51,9 +66,7 @@ def _prepare(work: Path, request: dict) -> None:
             same = False
         if same:
             return
-    if work.is_dir() or work.exists():
-        shutil.rmtree(work) if work.is_dir() else work.unlink()
-    work.mkdir(parents=True)
+    _empty_folder(work)
     from jamflow.core.table_files import write_json
 
     write_json(stamp, request)
@@ -66,8 +79,7 @@ def run_batch(args: argparse.Namespace, run_one) -> tuple[int, int]:
     kept from an interrupted batch). ``args.dir`` must not exist yet (ValueError): a batch
     is written once, whole."""
     folder = Path(args.dir)
-    if os.path.lexists(folder):
-        raise ValueError(f"batch folder {folder} exists: remove it to run the batch again")
+    _refuse_existing(folder, "run the batch again")
     work = work_folder(folder)
     _prepare(work, _request(args))
     made = kept = 0
@@ -99,12 +111,9 @@ def analyse_batch(args: argparse.Namespace, call) -> int:
     a work folder renamed at the end (a left-over one is discarded); returns the number of
     runs analysed. ``args.dir`` must not exist yet (ValueError)."""
     folder = Path(args.dir)
-    if os.path.lexists(folder):
-        raise ValueError(f"output folder {folder} exists: remove it to analyse the batch again")
+    _refuse_existing(folder, "analyse the batch again")
     work = work_folder(folder)
-    if os.path.lexists(work):
-        shutil.rmtree(work) if work.is_dir() else work.unlink()
-    work.mkdir(parents=True)
+    _empty_folder(work)
     seeds = jammed_seeds(args.batch)
     for seed in seeds:
         one = {"file": str(seed_file(args.batch, seed, ".h5")), "out": str(seed_file(work, seed, ".csv")),

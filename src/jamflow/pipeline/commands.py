@@ -287,9 +287,8 @@ def add_workflow_parser(sub) -> None:
         kinds = s.add_subparsers(dest="command_name", required=True)
         for name, (add, command_help) in commands.items():
             add(kinds.add_parser(name, help=command_help))
-    s = steps.add_parser("jam-batch", help="shear-jam runs of several seeds into one folder (outcome JSON each)")
-    add_shear_jam(s, batch=True)
-    s.set_defaults(step_func=cmd_jam_batch)
+    add_shear_jam(_add_step(steps, "jam-batch", "shear-jam runs of several seeds into one folder (outcome JSON each)",
+                            cmd_jam_batch), batch=True)
     s = steps.add_parser("write-json", help="write a JSON document (the scene's config.json)")
     s.add_argument("--out", required=True)
     s.add_argument("--json", required=True, help="the JSON text")
@@ -307,9 +306,8 @@ def add_workflow_parser(sub) -> None:
               cmd_jamming_strains, ("--outcomes", "--config", "--csv", "--md"))
     _add_step(steps, "finite-size", "each measured quantity per system size (D, N), beside the paper's",
               cmd_finite_size, ("--fits", "--jammed", "--config", "--csv", "--md"))
-    s = steps.add_parser("prune-batch", help="prune every jammed run of a shear-jam batch folder")
-    add_prune(s, batch=True)
-    s.set_defaults(step_func=cmd_prune_batch)
+    add_prune(_add_step(steps, "prune-batch", "prune every jammed run of a shear-jam batch folder", cmd_prune_batch),
+              batch=True)
     s = steps.add_parser("aggregate", help="collect per-run files into one table (+ JSON statistics)")
     s.add_argument("what", choices=("constructed", "flow", "jammed-forces", "flow-forces", "dos"))
     s.add_argument("--config", required=True)
