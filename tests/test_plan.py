@@ -40,6 +40,16 @@ def test_the_plan_of_a_scene_is_the_arithmetic_of_its_runs():
     assert flow.mem_mb_per_job >= 400
 
 
+def test_a_short_last_batch_costs_its_own_runs_only():
+    cfg = load_scene({"scene": "smoke"}, ROOT)
+    cfg["shear_jam"]["ensembles"] = [{"dim": 3, "n": 100, "phi": 0.64, "seeds": [1, 2, 3]}]
+    cfg["shear_jam"]["runs_per_job"] = 2  # jobs of seeds 1-2 and 3
+    cfg["flow"]["ensembles"] = [{"dim": 3, "n": 100, "phi": [0.62], "seeds": [1]}]
+    jam = plan(cfg, COSTS).set_index("stage").loc["shear_jam (to max_strain)"]
+    strain = cfg["shear_jam"]["max_strain"]
+    assert jam.jobs == 2 and jam.cpu_h == pytest.approx((2 * 3.0 + 3 * 8000 * strain * 3e-3) / 3600)
+
+
 def test_plan_command_for_every_shipped_scene(capsys):
     for scene in ("smoke", "default", "paper"):
         assert main(["plan", "--scene", scene]) == 0

@@ -20,7 +20,15 @@ import math
 import numpy as np
 import pandas as pd
 
-from jamflow.pipeline.scenes import ConfigError, flow_runs, read_yaml, seed_list, shear_jam_runs
+from jamflow.pipeline.scenes import (
+    ConfigError,
+    ensemble_name,
+    flow_runs,
+    jam_batches,
+    read_yaml,
+    seed_list,
+    shear_jam_runs,
+)
 
 BASE_MEMORY_MB = 400
 """Baseline resident memory of a run or analysis job [MB] (measured 288-378 MB)."""
@@ -77,10 +85,11 @@ def plan(cfg: dict, costs: dict) -> pd.DataFrame:
     rows = []
     start = float(costs["process_start_s"])
     sj = cfg["shear_jam"]
-    per_job = int(sj.get("runs_per_job", 1))
+    batches = jam_batches(cfg)
     for ens in sj["ensembles"]:
         dim, n, phi = ens["dim"], ens["n"], ens["phi"]
-        jobs = math.ceil(len(seed_list(ens["seeds"])) / per_job)
+        sizes = [len(b["seeds"]) for b in batches if b["ens"] == ensemble_name(dim, n, phi)]
+        jobs, per_job = len(sizes), sum(sizes) / len(sizes)  # runs per job on average (the last job may be short)
         events, ms, basis = run_cost(costs, dim, n, phi)
         strain = sj["max_strain"]
         rows.append(_row("shear_jam (to max_strain)", dim, n, phi, jobs, per_job * strain, per_job * events * strain,
