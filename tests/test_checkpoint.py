@@ -25,19 +25,22 @@ from jamflow.pipeline import runs
 
 kind, out, kill_after, resync, kill_at = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
 saved = []  # steps at which checkpoints were written
-save, step = Checkpoints.save, Simulation.step
+windows = []  # runs of steps (Simulation.advance) ended after the kill_at-th checkpoint
+save, advance = Checkpoints.save, Simulation.advance
 
 def save_and_count(self, sim, progress):
     save(self, sim, progress)
     saved.append(sim.steps)
 
-def step_or_die(self, *args):  # SIGKILL kill_after steps after the kill_at-th checkpoint
-    info = step(self, *args)
-    if kill_after >= 0 and len(saved) >= kill_at and self.steps >= saved[kill_at - 1] + kill_after:
-        os.kill(os.getpid(), signal.SIGKILL)
+def advance_or_die(self, *args):  # SIGKILL at the end of the (kill_after + 1)-th window after the kill_at-th checkpoint
+    info = advance(self, *args)
+    if kill_after >= 0 and len(saved) >= kill_at:
+        windows.append(self.steps)
+        if len(windows) > kill_after:
+            os.kill(os.getpid(), signal.SIGKILL)
     return info
 
-Checkpoints.save, Simulation.step = save_and_count, step_or_die
+Checkpoints.save, Simulation.advance = save_and_count, advance_or_die
 engine = EngineConfig(resync_steps=resync)
 if kind == "shear-jam":
     print(runs.shear_jam(out, 2, 256, 0.83, 5, 0.0, 0.03, engine, checkpoint_every=0))
@@ -53,7 +56,7 @@ def _run(kind, out, kill_after, resync=RESYNC, kill_at=KILL_AT):
 
 
 @pytest.mark.parametrize("kind", ["shear-jam", "flow"])
-@pytest.mark.parametrize("kill_after", [0, 3])
+@pytest.mark.parametrize("kill_after", [0, 2])
 def test_a_killed_run_resumes_to_the_uninterrupted_result(tmp_path, kind, kill_after):
     whole, resumed = tmp_path / "whole.h5", tmp_path / "resumed.h5"
     done = _run(kind, whole, -1)

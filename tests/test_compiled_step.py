@@ -15,36 +15,42 @@ from jamflow.linalg.factor import FactorCache, SPDFactor, spare_slots
 from test_lcp import random_operator
 
 
-def _run(dim, n, phi, strain, compiled):
+def _run(dim, n, phi, strain, compiled, every=None):
+    """A run to ``strain`` by step() (every None) or by advance(..., every)."""
     sim = Simulation(*isotropic_packing(dim, n, phi, 3)[:3])
     sim.compiled = compiled
-    calls = {"done": 0}
-    original = compiled_step.step
-
-    def counting(*args):
-        out = original(*args)
-        calls["done"] += out[0] == compiled_step.DONE
-        return out
-
-    compiled_step.step = counting
-    try:
-        while sim.strain < strain:
+    while sim.strain < strain:
+        if every is None:
             sim.step()
-    finally:
-        compiled_step.step = original
-    return sim, calls["done"]
+        else:
+            sim.advance(np.inf, strain, every)
+    return sim
+
+
+def _same_trajectory(a, b):
+    assert (a.steps, a.events) == (b.steps, b.events)
+    assert np.array_equal(a.x, b.x) and a.strain == b.strain
+    assert a.cache.n_factor == b.cache.n_factor and a.cache.pcg_iterations == b.cache.pcg_iterations
+    assert a.max_kkt == b.max_kkt and a.max_overlap == b.max_overlap < 1e-9
+    assert a.max_gap_closed == b.max_gap_closed and a.projection_passes == b.projection_passes
+    assert np.array_equal(a.active_keys, b.active_keys)
 
 
 @pytest.mark.parametrize("dim, n, phi, strain", [(3, 64, 0.62, 0.12), (2, 128, 0.80, 0.15)])
 def test_compiled_steps_make_the_python_trajectory_bit_for_bit(dim, n, phi, strain):
-    fast, done = _run(dim, n, phi, strain, compiled=True)
-    slow, none = _run(dim, n, phi, strain, compiled=False)
-    assert none == 0 and done > 0.5 * fast.steps  # most steps compiled (the others: dense sets)
-    assert (fast.steps, fast.events) == (slow.steps, slow.events)
-    assert np.array_equal(fast.x, slow.x) and fast.strain == slow.strain
-    assert fast.cache.n_factor == slow.cache.n_factor and fast.cache.pcg_iterations == slow.cache.pcg_iterations
-    assert fast.max_kkt == slow.max_kkt and fast.max_overlap == slow.max_overlap < 1e-9
-    assert np.array_equal(fast.active_keys, slow.active_keys)
+    fast = _run(dim, n, phi, strain, compiled=True)
+    slow = _run(dim, n, phi, strain, compiled=False)
+    assert slow.compiled_steps == 0 and fast.compiled_steps > 0.5 * fast.steps  # the others: dense sets
+    _same_trajectory(fast, slow)
+
+
+@pytest.mark.parametrize("every", [7, 50, 10**9])
+def test_windows_of_compiled_steps_make_the_step_by_step_trajectory(every):
+    one = _run(3, 64, 0.62, 0.12, compiled=True)
+    windows = _run(3, 64, 0.62, 0.12, compiled=True, every=every)
+    assert windows.compiled_steps == one.compiled_steps
+    _same_trajectory(windows, one)
+    assert np.array_equal(windows.last.result.forces, one.last.result.forces)
 
 
 @pytest.mark.parametrize("supernodal", [False, True])

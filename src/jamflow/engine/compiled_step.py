@@ -257,3 +257,67 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
         disp += row_norms(dx).max()
         passes += 1
     return BAIL, made, refactorised, out, solve
+
+
+@nb.njit(cache=True)
+def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, pending_key, guess_keys,
+           guess_forces, proj_keys, proj_forces, disp, strain_limit, settings, max_iter, passes_max, h, state,
+           fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal, steps, until,
+           every, resync_steps, reach, strain_at_build, skin, check_backward, extremes):
+    """Steps of ``step`` (arguments as there) from one state, each continuing from the last as
+    Simulation.step would, until one of them is not DONE (it changed nothing but the factor
+    cache), refactorises (the cache must adopt the factor before the next), or leaves the
+    count of steps (``steps`` before the first) a multiple of ``every`` or of ``resync_steps``,
+    the strain at or above ``until``, or the neighbour list due for a rebuild (Simulation.
+    _maybe_rebuild: reach |strain - strain_at_build| + 2 disp > 0.9 skin).
+
+    ``extremes`` float64 (6,): the run's min_f, min_w, max_fw, backward (folded only when
+    ``check_backward``), largest overlap and largest closed gap, folded in place over the
+    steps made as Simulation folds them. Returns (status of the last attempt, steps made,
+    events among them, projection passes, projection fallbacks, active keys after them, and
+    step's made, refactorised of the last attempt, and out, solve, the positions and the strain
+    it started from of the last step made; those four are undefined when no step was made)."""
+    made_steps = 0
+    events = 0
+    passes = 0
+    fallbacks = 0
+    status, made, refactorised, out, solve = step(
+        x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, pending_key, guess_keys, guess_forces,
+        proj_keys, proj_forces, disp, strain_limit, settings, max_iter, passes_max, h, state, fill_growth, pivot_floor,
+        slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal)
+    last_out, last_solve, x_before, strain_before = out, solve, x, strain
+    while status == DONE:
+        last_out, last_solve, x_before, strain_before = out, solve, x, strain
+        x, strain, dt, which, pending_key, disp, n_passes, n_fallbacks, proj_keys, proj_forces = out
+        keys, forces, active, kkt, h_min, max_gap = solve[9], solve[5], solve[6], solve[10], solve[12], solve[13]
+        for k in range(3):  # min_f, min_w: the smaller; max_fw: the larger (as Simulation._track_kkt)
+            if (kkt[k] < extremes[k]) if k < 2 else (kkt[k] > extremes[k]):
+                extremes[k] = kkt[k]
+        if check_backward and np.isfinite(kkt[3]) and kkt[3] > extremes[3]:
+            extremes[3] = kkt[3]
+        if -h_min > extremes[4]:
+            extremes[4] = -h_min
+        if max_gap > extremes[5]:
+            extremes[5] = max_gap
+        passes += n_passes
+        fallbacks += n_fallbacks
+        held = keys[active]
+        if which >= 0:
+            events += 1
+            active_keys = np.empty(held.size + 1, dtype=np.int64)
+            active_keys[:held.size] = held
+            active_keys[held.size] = pending_key
+        else:
+            active_keys = held
+        made_steps += 1
+        count = steps + made_steps
+        if (refactorised or count % every == 0 or count % resync_steps == 0 or not strain < until
+                or reach * abs(strain - strain_at_build) + 2.0 * disp > 0.9 * skin):
+            break
+        guess_keys, guess_forces = keys, forces
+        status, made, refactorised, out, solve = step(
+            x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, pending_key, guess_keys,
+            guess_forces, proj_keys, proj_forces, disp, strain_limit, settings, max_iter, passes_max, h, state,
+            fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal)
+    return (status, made_steps, events, passes, fallbacks, active_keys, made, refactorised, last_out, last_solve,
+            x_before, strain_before)

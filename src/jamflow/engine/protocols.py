@@ -118,7 +118,7 @@ def shear_to_jam(sim: Simulation, min_strain: float, max_strain: float, progress
     t0 = time.perf_counter()
     jammed = False
     while sim.strain < start + max_strain:
-        info = sim.step(start + max_strain)
+        info = sim.advance(start + max_strain, start + max_strain, record_every)
         if sim.steps % record_every == 0 or info.jammed:
             record.add(sim, info.p, info.n_closed, info.n_active)
         if progress:
@@ -193,7 +193,7 @@ def sample_flow(sim: Simulation, strain: float, transient: float, sample_every: 
             samples.append(_flow_snapshot(sim))
             next_sample += sample_every
             continue
-        info = sim.step(target)
+        info = sim.advance(target, min(target - 1e-15, end - 1e-12), record_every)
         if sim.steps % record_every == 0:
             record.add(sim, info.p, info.n_closed, info.n_active)
         if progress:

@@ -153,6 +153,7 @@ class Simulation:
         self.projection_passes = 0
         self._settings = self._step_settings()
         self.compiled = True  # steps by compiled_step where it can (False: every step here, for tests)
+        self.compiled_steps = 0  # of self.steps, those made by compiled_step
         self.jam_close: dict = {}  # what close_jam did (after a shear jam)
         self.time_solve = 0.0
         self.time_search = 0.0
@@ -248,12 +249,28 @@ class Simulation:
         return pairs, r, res
 
     def step(self, strain_limit: float = np.inf) -> StepInfo:
-        """Advance by one step (to the next collision, a cap, or strain_limit): in one compiled
-        call where it can (compiled_step.step), else here."""
-        if self.compiled and self.cache is not None and self.cache.sparse() and not self._solved_here():
-            info = self._compiled_step(strain_limit)
-            if info is not None:
+        """Advance by one step (to the next collision, a cap, or strain_limit)."""
+        return self.advance(strain_limit)
+
+    def advance(self, strain_limit: float = np.inf, until: float = np.inf, every: int = 1) -> StepInfo:
+        """Steps, each the one step(strain_limit) makes, until one shear-jams, leaves the strain at
+        or above ``until`` or the step count a multiple of ``every`` (at least one step); returns
+        the last one's StepInfo. Runs of steps are made by one compiled call
+        (compiled_step.window) where they can be, the others here: the same trajectory, bit for
+        bit, whatever ``every`` and ``until`` are."""
+        while True:
+            info, bailed = (self._compiled_window(strain_limit, until, every) if self._window_ready()
+                            else (None, True))
+            if bailed:  # the compiled attempt changed nothing but the factor cache: this step is made here
+                info = self._python_step(strain_limit)
+            if info.jammed or self.steps % every == 0 or not self.strain < until:
                 return info
+
+    def _window_ready(self) -> bool:
+        return self.compiled and self.cache is not None and self.cache.sparse() and not self._solved_here()
+
+    def _python_step(self, strain_limit: float) -> StepInfo:
+        """One step made here (forces, move, projection), whatever the set."""
         cfg = self.config
         pairs, r_closed, res = self.forces()
         dist_closed = self.last.dist
@@ -312,6 +329,10 @@ class Simulation:
         self.events += which >= 0
         self.active_keys = np.append(held_keys, self.pending_key) if which >= 0 else held_keys
         self.steps += 1
+        self._after_steps()
+
+    def _after_steps(self) -> None:
+        """Resync, or rebuild the neighbour list, where due after the last step."""
         if self.at_resync:
             self.resync()
         else:
@@ -329,41 +350,50 @@ class Simulation:
                          tol.force, tol.rate, tol.cg_rtol, tol.cg_atol, tol.backward, proj.cg_rtol, proj.cg_atol,
                          PROJECTION_SETTLED, PROJECTION_AMPLIFICATION, tol.pivot])
 
-    def _compiled_step(self, strain_limit: float) -> StepInfo | None:
-        """Simulation.step by compiled_step.step; None (and nothing changed but the factor cache)
-        where that cannot make the step."""
+    def _compiled_window(self, strain_limit: float, until: float, every: int) -> tuple[StepInfo | None, bool]:
+        """Steps by compiled_step.window from the current state (as advance asks): (the last
+        step's StepInfo, None if none was made; whether the window ended in an attempt that
+        could not be made there, which the caller then makes here next)."""
         t0 = time.perf_counter()
         cfg, last = self.config, self.last
         guess_keys, guess_forces = ((last.keys, last.result.forces) if last is not None and not last.result.jammed
                                     else (np.zeros(0, dtype=np.int64), np.zeros(0)))
-        status, made, refactorised, out, solve = compiled_step.step(
+        extremes = np.array([*(self.max_kkt[k] for k in KKT_KEYS), self.max_overlap, self.max_gap_closed])
+        (status, steps, events, passes, fallbacks, active_keys, made, refactorised, out, solve, x_before,
+         strain_before) = compiled_step.window(
             self.x, self.strain, self._strain0, self.lengths, cfg.shear_rate, self.nbr, self.nbr_sigma,
             self.nbr_keys, self.active_keys, self.pending_key, guess_keys, guess_forces, *self._last_projection,
             self._disp_since_build, strain_limit, self._settings, cfg.lcp.max_iter, PROJECTION_PASSES,
-            *self.cache.kernel_args(), *self.cache.compiled_sets())
+            *self.cache.kernel_args(), *self.cache.compiled_sets(), self.steps, until, every, cfg.resync_steps,
+            2.0 * self.radii.max() + cfg.skin, self._strain_at_build, cfg.skin, bool(np.isfinite(cfg.lcp.backward)),
+            extremes)
         if refactorised:
             self.cache.adopt(*made)
-        if status != compiled_step.DONE:
-            self.time_solve += time.perf_counter() - t0
-            return None
-        mask, idx, pairs, r, dist, forces, active, rates, vel, keys, kkt, iterations, h_min, max_gap, r_all = solve
-        res = LCPResult(forces=forces, active=active, rates=rates, jammed=False, null_vector=None,
-                        kkt=kkt_dict(kkt, iterations))
-        if np.isfinite(cfg.lcp.backward):
-            res.kkt["backward"] = float(kkt[3])
-        self.max_overlap = max(self.max_overlap, -h_min)
-        self.max_gap_closed = max(self.max_gap_closed, max_gap)
-        self.last = ForceSolve(pairs, r, dist, res, mask, r_all, vel, keys, idx, (self.x, self.strain, self.nbr))
-        self._track_kkt(res.kkt)
-        p = float(dist @ forces) / (self.dim * np.prod(self.lengths))
-        x, strain, dt, which, pending, disp, passes, fallbacks, proj_keys, proj_forces = out
-        self.x, self.strain, self._disp_since_build, self.pending_key = x, strain, disp, int(pending)
-        self.projection_passes += passes
-        self.projection_fallbacks += fallbacks
-        self._last_projection = (proj_keys, proj_forces)
+        info = None
+        if steps:
+            mask, idx, pairs, r, dist, forces, active, rates, vel, keys, kkt, iterations, h_min, max_gap, r_all = solve
+            x, strain, dt, which, pending, disp, _, _, proj_keys, proj_forces = out
+            res = LCPResult(forces=forces, active=active, rates=rates, jammed=False, null_vector=None,
+                            kkt=kkt_dict(kkt, iterations))
+            if np.isfinite(cfg.lcp.backward):
+                res.kkt["backward"] = float(kkt[3])
+            self.last = ForceSolve(pairs, r, dist, res, mask, r_all, vel, keys, idx,
+                                   (x_before, strain_before, self.nbr))
+            self.max_kkt = {k: float(v) for k, v in zip(KKT_KEYS, extremes[:4])}
+            self.max_overlap, self.max_gap_closed = float(extremes[4]), float(extremes[5])
+            self.x, self.strain, self._disp_since_build, self.pending_key = x, strain, disp, int(pending)
+            self.projection_passes += passes
+            self.projection_fallbacks += fallbacks
+            self._last_projection = (proj_keys, proj_forces)
+            self.events += events
+            self.steps += steps
+            self.compiled_steps += steps
+            self.active_keys = active_keys
+            self._after_steps()
+            p = float(dist @ forces) / (self.dim * np.prod(self.lengths))
+            info = StepInfo(dt, which >= 0, False, p, pairs.shape[0], int(active.sum()), res.kkt)
         self.time_solve += time.perf_counter() - t0
-        self._end_step(keys[active], which)
-        return StepInfo(dt, which >= 0, False, p, pairs.shape[0], int(active.sum()), res.kkt)
+        return info, status != compiled_step.DONE
 
     def _project(self, held: np.ndarray):
         """Remove the gap drift of constant-velocity moves.
