@@ -23,6 +23,8 @@ runs:
      source: "jamflow scan --jobs 2, max strain 8, 40 runs (17 jammed after strain 2, 1 unjammed): 251.9 CPU s over 2.1e5 events (fourteenth session)"}
   - {dim: 3, n: 128, phi: 0.62, events_per_strain: 4990, ms_per_event: 1.7,
      source: "jamflow scan, 8 runs unjammed by strain 4 (18,900-21,300 events, 30-37 CPU s each), other core busy (twelfth session)"}
+  - {dim: 3, n: 128, phi: 0.625, events_per_strain: 6940, ms_per_event: 1.71,
+     source: "large scene, 160 shear-jam runs to max strain 8 (66 jammed after 2, 60 unjammed): 5.55e6 events in 9,473 run seconds, both cores busy (fifteenth session, aa43fc0)"}
   - {dim: 3, n: 1000, phi: 0.644, events_per_strain: 581000, ms_per_event: 8.5,
      source: "600 events of a state at strain 0.03 from the isotropic start, 7.6 / 9.4 CPU ms per event in two runs, other core busy (twelfth session)"}
 # Growth with N where a (dim, n) is not measured: events per strain ~ N^events_exponent,

@@ -51,7 +51,7 @@ def test_a_short_last_batch_costs_its_own_runs_only():
 
 
 def test_plan_command_for_every_shipped_scene(capsys):
-    for scene in ("smoke", "default", "paper"):
+    for scene in ("smoke", "default", "large", "paper"):
         assert main(["plan", "--scene", scene]) == 0
         first = capsys.readouterr().out.splitlines()[0]
         cfg = load_scene({"scene": scene}, ROOT)

@@ -65,7 +65,7 @@ def repo(tmp_path_factory):
     return _copy_repo(tmp_path_factory.mktemp("wf"))
 
 
-@pytest.mark.parametrize("scene", ["smoke", "default", "paper"])
+@pytest.mark.parametrize("scene", ["smoke", "default", "large", "paper"])
 def test_dag_of_each_scene(repo, scene):
     from jamflow.pipeline import scenes as wfc
 
