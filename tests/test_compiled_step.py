@@ -8,6 +8,7 @@ from jamflow.core.contact_operator import ContactOperator
 from jamflow.core.geometry import Box
 from jamflow.engine import compiled_step
 from jamflow.engine.packing import isotropic_packing
+from jamflow.engine.settings import EngineConfig
 from jamflow.engine.simulation import Simulation
 from jamflow.linalg import cholmod_kernels as ck
 from jamflow.linalg import factor_kernels as fk
@@ -15,15 +16,19 @@ from jamflow.linalg.factor import FactorCache, SPDFactor, spare_slots
 from test_lcp import random_operator
 
 
-def _run(dim, n, phi, strain, compiled, every=None):
-    """A run to ``strain`` by step() (every None) or by advance(..., every)."""
-    sim = Simulation(*isotropic_packing(dim, n, phi, 3)[:3])
+def _run(dim, n, phi, strain, compiled, every=None, config=None):
+    """A run to ``strain`` by step() (every None) or by advance(..., every); the steps after
+    which advance returned at a resync point."""
+    sim = Simulation(*isotropic_packing(dim, n, phi, 3)[:3], config or EngineConfig())
     sim.compiled = compiled
+    sim.resync_returns = []
     while sim.strain < strain:
         if every is None:
             sim.step()
         else:
             sim.advance(np.inf, strain, every)
+        if sim.at_resync:
+            sim.resync_returns.append(sim.steps)
     return sim
 
 
@@ -33,6 +38,7 @@ def _same_trajectory(a, b):
     assert a.cache.n_factor == b.cache.n_factor and a.cache.pcg_iterations == b.cache.pcg_iterations
     assert a.max_kkt == b.max_kkt and a.max_overlap == b.max_overlap < 1e-9
     assert a.max_gap_closed == b.max_gap_closed and a.projection_passes == b.projection_passes
+    assert a.projection_fallbacks == b.projection_fallbacks
     assert np.array_equal(a.active_keys, b.active_keys)
 
 
@@ -46,11 +52,13 @@ def test_compiled_steps_make_the_python_trajectory_bit_for_bit(dim, n, phi, stra
 
 @pytest.mark.parametrize("every", [7, 50, 10**9])
 def test_windows_of_compiled_steps_make_the_step_by_step_trajectory(every):
-    one = _run(3, 64, 0.62, 0.12, compiled=True)
-    windows = _run(3, 64, 0.62, 0.12, compiled=True, every=every)
+    config = EngineConfig(resync_steps=37)  # resync points inside windows of 50 (checkpoints are taken there)
+    one = _run(3, 64, 0.62, 0.12, compiled=True, config=config)
+    windows = _run(3, 64, 0.62, 0.12, compiled=True, every=every, config=config)
     assert windows.compiled_steps == one.compiled_steps
     _same_trajectory(windows, one)
     assert np.array_equal(windows.last.result.forces, one.last.result.forces)
+    assert windows.resync_returns == one.resync_returns == list(range(37, one.steps + 1, 37))
 
 
 @pytest.mark.parametrize("supernodal", [False, True])

@@ -1,7 +1,7 @@
 """One engine step in a single compiled call, for the common case: the contact-force solve,
-the move to the next collision and the gap projection (Simulation.step's fast path).
+the move to the next collision and the gap projection (the fast path of Simulation.advance).
 
-``step`` does what Simulation.forces, Simulation.step and Simulation._project do, with the
+``step`` does what Simulation.forces, Simulation._python_step and Simulation._project do, with the
 same floating-point operations, as long as every solve is one that contact_forces.
 solve_compiled finishes (the factor cache serves it, refactorising where the general path
 would) on a sparse set (more than DENSE_LIMIT contacts), and nothing unusual happens (an
@@ -138,7 +138,7 @@ def _max_abs(a):
 def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, pending_key, guess_keys, guess_forces,
          proj_keys, proj_forces, disp, strain_limit, settings, max_iter, passes_max, h, state, fill_growth,
          pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal):
-    """One step from positions x (N, D) at elapsed ``strain``: the state Simulation.step reads
+    """One step from positions x (N, D) at elapsed ``strain``: the state Simulation._python_step reads
     (guess_*: the last force solve's keys and forces, empty for none; proj_*: the last
     projection's multipliers; disp: the displacement since the neighbour list was built),
     ``settings`` float64 (15,) as Simulation._step_settings, the factor cache's kernel_args
@@ -265,7 +265,7 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
            fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal, steps, until,
            every, resync_steps, reach, strain_at_build, skin, check_backward, extremes):
     """Steps of ``step`` (arguments as there) from one state, each continuing from the last as
-    Simulation.step would, until one of them is not DONE (it changed nothing but the factor
+    step-by-step calls would, until one of them is not DONE (it changed nothing but the factor
     cache), refactorises (the cache must adopt the factor before the next), or leaves the
     count of steps (``steps`` before the first) a multiple of ``every`` or of ``resync_steps``,
     the strain at or above ``until``, or the neighbour list due for a rebuild (Simulation.

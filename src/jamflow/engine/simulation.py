@@ -254,16 +254,16 @@ class Simulation:
 
     def advance(self, strain_limit: float = np.inf, until: float = np.inf, every: int = 1) -> StepInfo:
         """Steps, each the one step(strain_limit) makes, until one shear-jams, leaves the strain at
-        or above ``until`` or the step count a multiple of ``every`` (at least one step); returns
-        the last one's StepInfo. Runs of steps are made by one compiled call
-        (compiled_step.window) where they can be, the others here: the same trajectory, bit for
-        bit, whatever ``every`` and ``until`` are."""
+        or above ``until`` or the step count a multiple of ``every``, or ends at a resync point
+        (where a checkpoint may be due); at least one step. Returns the last one's StepInfo.
+        Runs of steps are made by one compiled call (compiled_step.window) where they can be,
+        the others here: the same trajectory, bit for bit, whatever ``every`` and ``until`` are."""
         while True:
             info, bailed = (self._compiled_window(strain_limit, until, every) if self._window_ready()
                             else (None, True))
             if bailed:  # the compiled attempt changed nothing but the factor cache: this step is made here
                 info = self._python_step(strain_limit)
-            if info.jammed or self.steps % every == 0 or not self.strain < until:
+            if info.jammed or self.steps % every == 0 or not self.strain < until or self.at_resync:
                 return info
 
     def _window_ready(self) -> bool:
@@ -389,10 +389,11 @@ class Simulation:
             self.steps += steps
             self.compiled_steps += steps
             self.active_keys = active_keys
-            self._after_steps()
             p = float(dist @ forces) / (self.dim * np.prod(self.lengths))
             info = StepInfo(dt, which >= 0, False, p, pairs.shape[0], int(active.sum()), res.kkt)
         self.time_solve += time.perf_counter() - t0
+        if steps:
+            self._after_steps()  # timed as time_search, as after a step made here
         return info, status != compiled_step.DONE
 
     def _project(self, held: np.ndarray):
