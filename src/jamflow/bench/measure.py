@@ -166,19 +166,25 @@ def accuracy_summary(runs: pd.DataFrame) -> pd.DataFrame:
 
 # ----------------------------------------------------------------------------- windows, 2. solver
 
+WINDOW_STEPS = 50
+"""Steps per Simulation.advance call of a warm-up or timed window, as the protocols ask
+(their record interval): the windows of compiled steps are what a run pays for."""
+
+
 def warm_up(sim: Simulation, strain: float, max_seconds: float = math.inf) -> dict:
     """Shear ``sim`` (untimed) to ``strain``, or until ``max_seconds`` of wall time:
     {strain reached, seconds, cut (the cap stopped it)}. A shear jam raises RuntimeError."""
     t0 = time.perf_counter()
     while sim.strain < strain and time.perf_counter() - t0 < max_seconds:
-        if sim.step(strain).jammed:
+        if sim.advance(strain, strain, WINDOW_STEPS).jammed:
             raise RuntimeError(f"shear-jammed during the warm-up at strain {sim.strain:.4g}")
     return {"strain": sim.strain, "seconds": time.perf_counter() - t0, "cut": sim.strain < strain}
 
 
 def timed_window(sim: Simulation, strain: float, min_events: int = 0, max_seconds: float = math.inf) -> dict:
     """Time a window of at least ``strain`` and at least ``min_events`` collision events
-    from the current state, cut at ``max_seconds`` of wall time. Returns strain done,
+    from the current state (in runs of up to WINDOW_STEPS steps, so the events may exceed
+    min_events by a few), cut at ``max_seconds`` of wall time. Returns strain done,
     events, steps, wall and CPU seconds, the engine's solve / search seconds of the
     window, whether it shear-jammed and whether the cap cut it."""
     s0, e0, n0, solve0, search0 = sim.strain, sim.events, sim.steps, sim.time_solve, sim.time_search
@@ -186,7 +192,7 @@ def timed_window(sim: Simulation, strain: float, min_events: int = 0, max_second
     jammed = False
     while (sim.strain < s0 + strain or sim.events - e0 < min_events) and time.perf_counter() - w0 < max_seconds:
         limit = s0 + strain if sim.strain < s0 + strain else math.inf
-        if sim.step(limit).jammed:
+        if sim.advance(limit, limit, WINDOW_STEPS).jammed:
             jammed = True
             break
     return {"strain": sim.strain - s0, "events": sim.events - e0, "steps": sim.steps - n0,
