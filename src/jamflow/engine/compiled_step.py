@@ -127,6 +127,14 @@ def collision_time(r, vel, pairs, sigma, skip, t_max, rate):
 
 
 @nb.njit(cache=True)
+def rebuild_due(reach, strain, strain_at_build, disp, skin):
+    """Whether the neighbour list built at strain_at_build must be rebuilt: its pairs can have
+    moved together by reach |strain - strain_at_build| (affine) + 2 disp (the largest
+    non-affine displacement since, twice) beyond 0.9 of the skin. reach: 2 max radius + skin."""
+    return reach * abs(strain - strain_at_build) + 2.0 * disp > 0.9 * skin
+
+
+@nb.njit(cache=True)
 def _max_abs(a):
     out = 0.0
     for v in a.ravel():
@@ -268,8 +276,7 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
     step-by-step calls would, until one of them is not DONE (it changed nothing but the factor
     cache), refactorises (the cache must adopt the factor before the next), or leaves the
     count of steps (``steps`` before the first) a multiple of ``every`` or of ``resync_steps``,
-    the strain at or above ``until``, or the neighbour list due for a rebuild (Simulation.
-    _maybe_rebuild: reach |strain - strain_at_build| + 2 disp > 0.9 skin).
+    the strain at or above ``until``, or the neighbour list due for a rebuild (rebuild_due).
 
     ``extremes`` float64 (6,): the run's min_f, min_w, max_fw, backward (folded only when
     ``check_backward``), largest overlap and largest closed gap, folded in place over the
@@ -312,7 +319,7 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
         made_steps += 1
         count = steps + made_steps
         if (refactorised or count % every == 0 or count % resync_steps == 0 or not strain < until
-                or reach * abs(strain - strain_at_build) + 2.0 * disp > 0.9 * skin):
+                or rebuild_due(reach, strain, strain_at_build, disp, skin)):
             break
         guess_keys, guess_forces = keys, forces
         status, made, refactorised, out, solve = step(

@@ -29,7 +29,7 @@ from jamflow.core.geometry import Box, neighbour_pairs, separations, wrap
 from jamflow.core.keys import lookup, member, positions_in
 from jamflow.core.network import apply_T, contact_operator
 from jamflow.engine import compiled_step
-from jamflow.engine.compiled_step import collision_time, max_speeds, row_norms
+from jamflow.engine.compiled_step import collision_time, max_speeds, rebuild_due, row_norms
 from jamflow.engine.contact_forces import LCPResult, kkt_dict, solve_contact_forces
 from jamflow.engine.pair_selection import select_pairs
 from jamflow.engine.settings import EngineConfig
@@ -133,6 +133,7 @@ class Simulation:
         library()  # fail now, not at the first sparse contact set
         self.config = config
         self.radii = np.ascontiguousarray(radii, dtype=np.float64)
+        self._reach = 2.0 * self.radii.max() + config.skin  # of compiled_step.rebuild_due
         self.lengths = box.lengths.copy()
         self.strain = box.strain
         self._strain0 = box.strain  # box strain = _strain0 + shear_rate * (strain - _strain0)
@@ -184,9 +185,7 @@ class Simulation:
         self.time_search += time.perf_counter() - t0
 
     def _maybe_rebuild(self):
-        reach = 2.0 * self.radii.max() + self.config.skin
-        drift = reach * abs(self.strain - self._strain_at_build) + 2.0 * self._disp_since_build
-        if drift > 0.9 * self.config.skin:
+        if rebuild_due(self._reach, self.strain, self._strain_at_build, self._disp_since_build, self.config.skin):
             self._rebuild_neighbours()
 
     def _neighbour_separations(self):
@@ -365,7 +364,7 @@ class Simulation:
             self.nbr_keys, self.active_keys, self.pending_key, guess_keys, guess_forces, *self._last_projection,
             self._disp_since_build, strain_limit, self._settings, cfg.lcp.max_iter, PROJECTION_PASSES,
             *self.cache.kernel_args(), *self.cache.compiled_sets(), self.steps, until, every, cfg.resync_steps,
-            2.0 * self.radii.max() + cfg.skin, self._strain_at_build, cfg.skin, bool(np.isfinite(cfg.lcp.backward)),
+            self._reach, self._strain_at_build, cfg.skin, bool(np.isfinite(cfg.lcp.backward)),
             extremes)
         if refactorised:
             self.cache.adopt(*made)
