@@ -22,6 +22,7 @@ spectra:
 flow:
   ensembles:
     - {dim: 3, n: 128, phi: [0.56, 0.59, 0.615], seeds: {first: 1, count: 4}}
+    - {dim: 3, n: 256, phi: [0.56, 0.59, 0.615], seeds: {first: 1, count: 13}}
   transient: 0.3
   strain: 1.2
   sample_every: 0.05
