@@ -115,6 +115,24 @@ def test_flow_exponents_by_coordination_definition():
     assert "fewer than D + 1" in coordination_markdown(list(rows.values()))
 
 
+def test_coordination_definitions_per_system_size():
+    """With two system sizes the sensitivity has pooled rows and one set per size, each fitted
+    on that size's snapshots alone."""
+    from jamflow.analysis.table1 import coordination_markdown, coordination_sensitivity
+
+    dz = np.geomspace(0.05, 0.8, 40)
+    one = pd.DataFrame({"state": np.repeat(np.arange(8), 5), "p": dz ** -2.5, "sigma": 0.1 * dz ** -2.5,
+                        "omega_min2": dz ** 1.5, "omega_min": dz ** 0.75, "delta_z": dz, "dim": 3, "n": 128})
+    two = one.assign(p=dz ** -2.0, sigma=0.1 * dz ** -2.0, state=one.state + 8, n=256)
+    two.loc[:9, "delta_z"] = np.nan
+    rows = {(r["system"], r["definition"]): r for r in coordination_sensitivity(pd.concat([one, two]), {}, n_boot=50)}
+    assert set(rows) == {("pooled", "d_plus_1"), ("D3_N128", "d_plus_1"), ("D3_N256", "d_plus_1")}
+    assert rows[("D3_N128", "d_plus_1")]["p ~ dz^a"] == pytest.approx(-2.5, abs=1e-10)
+    assert rows[("D3_N256", "d_plus_1")]["p ~ dz^a"] == pytest.approx(-2.0, abs=1e-10)
+    assert (rows[("pooled", "d_plus_1")]["dropped"], rows[("D3_N256", "d_plus_1")]["snapshots"]) == (10, 40)
+    assert "| D3_N256" in coordination_markdown(list(rows.values()))
+
+
 def test_table1_says_which_dimensions_it_comes_from():
     from jamflow.analysis.table1 import sources_markdown
 

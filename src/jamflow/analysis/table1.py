@@ -78,7 +78,16 @@ def coordination_sensitivity(flow: pd.DataFrame, windows: dict, n_boot: int) -> 
     have no delta z > 0 (dropped from the fits: a rattler removal that empties a snapshot, or
     z >= z_c) and the exponent with its CI of each delta z scaling, fitted as ``fits.scaling_fits``
     fits it (NaN where that scaling cannot be fitted). Definitions whose column the table lacks
-    are left out."""
+    are left out. Rows of all snapshots pooled (``system`` 'pooled') and, when the table holds
+    more than one system size, of each size ('D<dim>_N<n>') as well."""
+    groups = [("pooled", flow)]
+    if {"dim", "n"} <= set(flow.columns) and flow.groupby(["dim", "n"]).ngroups > 1:
+        groups += [(f"D{int(dim)}_N{int(n)}", group) for (dim, n), group in flow.groupby(["dim", "n"])]
+    return [row for system, table in groups for row in _coordination_rows(table, system, windows, n_boot)]
+
+
+def _coordination_rows(flow: pd.DataFrame, system: str, windows: dict, n_boot: int) -> list[dict]:
+    """coordination_sensitivity's rows of one table of snapshots, labelled ``system``."""
     from jamflow.analysis.fits import SCALING_COLUMNS, power_law_fit, regular
 
     rows = []
@@ -87,7 +96,7 @@ def coordination_sensitivity(flow: pd.DataFrame, windows: dict, n_boot: int) -> 
             continue
         dz = pd.to_numeric(flow[column], errors="coerce")
         dropped = int((~(dz > 0)).sum())
-        row = {"definition": name, "rattlers": rattlers, "snapshots": len(flow), "dropped": dropped,
+        row = {"system": system, "definition": name, "rattlers": rattlers, "snapshots": len(flow), "dropped": dropped,
                "fraction_dropped": dropped / len(flow) if len(flow) else float("nan")}
         ok = flow.assign(delta_z=dz)[(dz > 0) & regular(flow)]
         for key, (x, y) in SCALING_COLUMNS.items():
@@ -108,7 +117,8 @@ def coordination_markdown(rows: list[dict]) -> str:
         return ""
     table = pd.DataFrame(rows)
     fits = [c for c in ("p ~ dz^a", "eta ~ dz^a", "omega_min^2 ~ dz^a") if c in table]
-    table = table[["definition", "rattlers", "snapshots", "dropped", "fraction_dropped"]
+    table = table[[c for c in ("system",) if c in table] + ["definition", "rattlers", "snapshots", "dropped",
+                                                            "fraction_dropped"]
                   + [c for key in fits for c in (key, f"{key} ci")]]  # fits.json sorts the keys
     for key in [c for c in table.columns if c.endswith(" ci")]:
         table[key] = [f"[{lo:.2f}, {hi:.2f}]" if lo is not None and hi is not None and np.isfinite([lo, hi]).all()
