@@ -55,6 +55,11 @@ def test_flow_analysis_pressure_from_N_matches_forces(jammed_file, tmp_path):
     table, _ = read_csv_meta(out)
     assert len(table) == 2 and table.phi.iloc[0] == phi
     assert table.p_N.iloc[0] == pytest.approx(table.p.iloc[0], rel=1e-9)
+    # flow coordination (FLOW_RULE): rattlers are the particles without a force-bearing contact
+    touching = np.unique(pairs[bearing]).size
+    assert table.N_prime.iloc[0] == table.N_prime_one.iloc[0] == touching
+    assert table.z.iloc[0] == pytest.approx(2 * bearing.sum() / touching)
+    assert table.N_prime_d_plus_1.iloc[0] < touching  # the static rule removes more
 
 
 @pytest.mark.parametrize("argv, needle", [

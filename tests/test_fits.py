@@ -101,18 +101,18 @@ def test_flow_exponents_by_coordination_definition():
     rng = np.random.default_rng(0)
     dz = np.geomspace(0.05, 0.8, 40)
     flow = pd.DataFrame({"state": np.repeat(np.arange(8), 5), "p": dz ** -2.5, "sigma": 0.1 * dz ** -2.5,
-                         "omega_min2": dz ** 1.5, "omega_min": dz ** 0.75, "delta_z": dz,
+                         "omega_min2": dz ** 1.5, "omega_min": dz ** 0.75, "delta_z_d_plus_1": dz,
                          "delta_z_two": 0.5 * dz ** 2, "delta_z_all": dz + 1e-3 * rng.random(40)})
-    flow.loc[:4, "delta_z"] = np.nan  # 5 snapshots emptied by the default rattler removal
+    flow.loc[:4, "delta_z_d_plus_1"] = np.nan  # 5 snapshots emptied by the static rattler removal
     rows = {r["definition"]: r for r in coordination_sensitivity(flow, {}, n_boot=50)}
-    assert set(rows) == {"d_plus_1", "two", "all"}  # no delta_z_one column: left out
+    assert set(rows) == {"d_plus_1", "two", "all"}  # no delta_z_one column (the flow default): left out
     assert (rows["d_plus_1"]["dropped"], rows["two"]["dropped"], rows["all"]["dropped"]) == (5, 0, 0)
     assert rows["d_plus_1"]["fraction_dropped"] == 5 / 40
     assert rows["d_plus_1"]["p ~ dz^a"] == pytest.approx(-2.5, abs=1e-10)
     assert rows["two"]["p ~ dz^a"] == pytest.approx(-1.25, abs=1e-10)  # p ~ (dz^2)^-1.25
     assert rows["two"]["omega_min^2 ~ dz^a"] == pytest.approx(0.75, abs=1e-10)
     assert rows["all"]["eta ~ dz^a"] == pytest.approx(-2.5, abs=0.05)
-    assert "fewer than D + 1" in coordination_markdown(list(rows.values()))
+    assert "fewer than D + 1, iteratively" in coordination_markdown(list(rows.values()))
 
 
 def test_coordination_definitions_per_system_size():
@@ -122,14 +122,14 @@ def test_coordination_definitions_per_system_size():
 
     dz = np.geomspace(0.05, 0.8, 40)
     one = pd.DataFrame({"state": np.repeat(np.arange(8), 5), "p": dz ** -2.5, "sigma": 0.1 * dz ** -2.5,
-                        "omega_min2": dz ** 1.5, "omega_min": dz ** 0.75, "delta_z": dz, "dim": 3, "n": 128})
+                        "omega_min2": dz ** 1.5, "omega_min": dz ** 0.75, "delta_z_one": dz, "dim": 3, "n": 128})
     two = one.assign(p=dz ** -2.0, sigma=0.1 * dz ** -2.0, state=one.state + 8, n=256)
-    two.loc[:9, "delta_z"] = np.nan
+    two.loc[:9, "delta_z_one"] = np.nan
     rows = {(r["system"], r["definition"]): r for r in coordination_sensitivity(pd.concat([one, two]), {}, n_boot=50)}
-    assert set(rows) == {("pooled", "d_plus_1"), ("D3_N128", "d_plus_1"), ("D3_N256", "d_plus_1")}
-    assert rows[("D3_N128", "d_plus_1")]["p ~ dz^a"] == pytest.approx(-2.5, abs=1e-10)
-    assert rows[("D3_N256", "d_plus_1")]["p ~ dz^a"] == pytest.approx(-2.0, abs=1e-10)
-    assert (rows[("pooled", "d_plus_1")]["dropped"], rows[("D3_N256", "d_plus_1")]["snapshots"]) == (10, 40)
+    assert set(rows) == {("pooled", "one"), ("D3_N128", "one"), ("D3_N256", "one")}
+    assert rows[("D3_N128", "one")]["p ~ dz^a"] == pytest.approx(-2.5, abs=1e-10)
+    assert rows[("D3_N256", "one")]["p ~ dz^a"] == pytest.approx(-2.0, abs=1e-10)
+    assert (rows[("pooled", "one")]["dropped"], rows[("D3_N256", "one")]["snapshots"]) == (10, 40)
     assert "| D3_N256" in coordination_markdown(list(rows.values()))
 
 

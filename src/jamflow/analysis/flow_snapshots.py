@@ -10,12 +10,20 @@ from jamflow.core.errors import StateFileError
 from jamflow.core.network import build_network, coordination, stress
 from jamflow.core.state_file import read_header, read_samples
 
-COORDINATION_RULES = {"two": 2, "one": 1, "all": 0}
-"""Other definitions of a flowing network's coordination beside the default (rattlers: fewer
-than D + 1 contacts, removed iteratively; columns z, delta_z, N_prime): particles with fewer
-than this many force-bearing contacts removed iteratively (0: every particle counts), in the
-columns z_<name>, delta_z_<name>, N_prime_<name>. Flow networks are hypostatic, so the default
-removal can empty a snapshot (N' = 0, delta z undefined); the others never drop more."""
+COORDINATION_RULES = {"d_plus_1": None, "two": 2, "one": 1, "all": 0}
+"""Definitions of a flowing network's coordination: particles with fewer than this many
+force-bearing contacts are rattlers, removed iteratively (None: D + 1, the rule of jammed and
+constructed configurations; 0: every particle counts); columns z_<name>, delta_z_<name>,
+N_prime_<name>."""
+
+FLOW_RULE = "one"
+"""The definition of z, delta_z and N_prime in flow: a particle is a rattler only when it has no
+force-bearing contact. In flow the drag balances the contact forces, so a particle with one or
+two contacts is part of the flowing network and its constrained motion counts; D + 1 is the
+force balance of a static packing without drag. Flow networks are hypostatic, and the D + 1 rule
+empties most of them (N' = 0, delta z undefined: 100 % of the 3D N = 128 and 256 snapshots at phi
+0.56 and 0.59 of the large scene, docs/measurements.md): a selection of the flow fits by
+pressure. Table 1 reports every definition of COORDINATION_RULES beside this one."""
 
 
 def flow_analysis(path, spectra_every: int = 0, force_tol: float = 1e-12,
@@ -23,11 +31,10 @@ def flow_analysis(path, spectra_every: int = 0, force_tol: float = 1e-12,
     """One record per /samples/<k> of a flow file, like a pruning row.
 
     The operator is built on all force-bearing contacts (f > force_tol max f);
-    rattlers are excluded from z, z_c, delta z only (docs/physics.md §2; removing them
-    from N would change f = -N^-1 gamma, and in flow the iterative removal can
-    cascade through most of a hypostatic network). Columns:
-    sample, strain, p (from the LCP forces), mu, sigma, z, z_c, delta_z, N_prime, the same
-    three for each of COORDINATION_RULES (z_<name>, delta_z_<name>, N_prime_<name>), then
+    rattlers (FLOW_RULE) are excluded from z, z_c, delta z only (removing them from N would
+    change f = -N^-1 gamma). Columns:
+    sample, strain, p (from the LCP forces), mu, sigma, z, z_c, delta_z, N_prime (FLOW_RULE),
+    z_<name>, delta_z_<name>, N_prime_<name> for each of COORDINATION_RULES, then
     the ``analyze_operator`` record with p_N = -<r|N^-1|gamma>/(D Omega) (must equal p when
     the LCP active set is exactly the force-bearing set), sample attrs p, z, mu as attr_p,
     attr_z, attr_mu. Spectra (dense) every
@@ -43,13 +50,13 @@ def flow_analysis(path, spectra_every: int = 0, force_tol: float = 1e-12,
         bearing = f > force_tol * (f.max() if f.size else 0.0)
         pairs = st.pairs[bearing]
         net = build_network(st.positions, pairs, st.box)
-        coord = coordination(pairs, st.n, st.dim)
         s = stress(build_network(st.positions, st.pairs, st.box), f)
-        row = {"sample": k, "strain": st.box.strain, "p": s.p, "mu": s.mu, "sigma": s.sigma, "z": coord.z,
-               "z_c": coord.z_c, "delta_z": coord.delta_z, "N_prime": coord.n_nonrattlers}
+        row = {"sample": k, "strain": st.box.strain, "p": s.p, "mu": s.mu, "sigma": s.sigma}
         for name, least in COORDINATION_RULES.items():
-            other = coordination(pairs, st.n, st.dim, min_contacts=least)
-            row.update({f"z_{name}": other.z, f"delta_z_{name}": other.delta_z, f"N_prime_{name}": other.n_nonrattlers})
+            coord = coordination(pairs, st.n, st.dim, min_contacts=least)
+            if name == FLOW_RULE:
+                row.update({"z": coord.z, "z_c": coord.z_c, "delta_z": coord.delta_z, "N_prime": coord.n_nonrattlers})
+            row.update({f"z_{name}": coord.z, f"delta_z_{name}": coord.delta_z, f"N_prime_{name}": coord.n_nonrattlers})
         want = bool(spectra_every) and k % spectra_every == 0
         if net.n_contacts:
             rec, _ = analyze_operator(net.T(), net.dist, net.gamma, st.box.volume, st.dim, singular_tol,

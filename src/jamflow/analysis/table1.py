@@ -64,9 +64,9 @@ def _fits_by_size(table: pd.DataFrame, windows: dict, n_boot: int) -> dict:
     return {f"D{int(dim)}_N{int(n)}": _fits(group, windows, n_boot) for (dim, n), group in table.groupby(["dim", "n"])}
 
 
-COORDINATION_DEFINITIONS = {"d_plus_1": ("delta_z", "fewer than D + 1 contacts, iteratively (default)"),
+COORDINATION_DEFINITIONS = {"one": ("delta_z_one", "no contact (the flow default)"),
+                            "d_plus_1": ("delta_z_d_plus_1", "fewer than D + 1, iteratively (jammed states' rule)"),
                             "two": ("delta_z_two", "fewer than 2 contacts, iteratively"),
-                            "one": ("delta_z_one", "no contact"),
                             "all": ("delta_z_all", "none: every particle counts")}
 """The flow table's delta z columns (jamflow.analysis.flow_snapshots.COORDINATION_RULES) and
 which particles each definition leaves out as rattlers."""
