@@ -15,6 +15,12 @@ runs:
      source: "benchmarks/engine.py, quiet hour (ninth session)"}
   - {dim: 3, n: 256, phi: 0.62, events_per_strain: 9100, ms_per_event: 1.93,
      source: "benchmarks/engine.py, quiet hour (ninth session)"}
+  - {dim: 3, n: 256, phi: 0.56, events_per_strain: 2040, ms_per_event: 2.7,
+     source: "large scene, 13 flow runs of strain 1.5 (transient included): 39,693 events in 107.5 run s, both cores busy (sixteenth session, 547fa73)"}
+  - {dim: 3, n: 256, phi: 0.59, events_per_strain: 3680, ms_per_event: 2.7,
+     source: "large scene, 13 flow runs of strain 1.5: 71,810 events in 195.4 run s, both cores busy (sixteenth session, 547fa73)"}
+  - {dim: 3, n: 256, phi: 0.615, events_per_strain: 8650, ms_per_event: 2.9,
+     source: "large scene, 13 flow runs of strain 1.5: 168,695 events in 488.4 run s, both cores busy (sixteenth session, 547fa73)"}
   - {dim: 3, n: 1000, phi: 0.62, events_per_strain: 50700, ms_per_event: 7.2,
      source: "whole flow from the isotropic start to strain 0.8: 40,564 events, 292 CPU s (ninth session)"}
   - {dim: 3, n: 64, phi: 0.615, events_per_strain: 1700, ms_per_event: 1.1,

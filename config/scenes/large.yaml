@@ -1,8 +1,10 @@
 # large: the default scene plus a second 3D size for the finite-size table (issue 17).
-# N = 128 at phi 0.625: docs/measurements.md (fifteenth session). Cost: 2.6 CPU h of runs beyond the default scene.
+# N = 128 at phi 0.625: docs/measurements.md (fifteenth session); N = 256 flows: sixteenth session.
+# Cost: 2.6 CPU h of shear-jam runs and 0.3 CPU h of N = 256 flows beyond the default scene.
 description: >-
-  The default scene's ensembles plus 3D N = 128 states jammed after strain >= 2 at phi = 0.625,
-  so that the finite-size table has two 3D sizes; hours on 2 cores.
+  The default scene's ensembles plus 3D N = 128 states jammed after strain >= 2 at phi = 0.625
+  and 3D N = 256 flows at the N = 128 flows' packing fractions, so that the finite-size table
+  has two 3D sizes of jammed states and of flows; hours on 2 cores.
 shear_jam:
   ensembles:
     - {dim: 3, n: 64, phi: 0.62, seeds: {first: 1, count: 300}}
