@@ -48,6 +48,32 @@ def test_through_T_equals_the_assembled_operator_on_subsets(dim):
 
 
 @pytest.mark.parametrize("dim", [2, 3])
+def test_product_through_T_keeps_the_rounding_of_a_loop_over_the_components(dim):
+    """The unrolled product is bit for bit a plain loop over D (v = T p, then T^t v), zero
+    entries of p included: a rewrite that changes the rounding changes every trajectory."""
+    n = 80
+    pairs, normals = random_operator(n_contacts=200, n=n, dim=dim, seed=20 + dim)
+    rng = np.random.default_rng(6)
+    idx = np.sort(rng.choice(200, 150, replace=False))
+    p = rng.normal(size=idx.size)
+    p[::7] = 0.0
+    v = np.zeros(n * dim)
+    for t, a in enumerate(idx):
+        for k in range(dim):
+            v[pairs[a, 0] * dim + k] -= normals[a, k] * p[t]
+            v[pairs[a, 1] * dim + k] += normals[a, k] * p[t]
+    expected = np.empty(idx.size)
+    for t, a in enumerate(idx):
+        acc = 0.0
+        for k in range(dim):
+            acc += normals[a, k] * (v[pairs[a, 1] * dim + k] - v[pairs[a, 0] * dim + k])
+        expected[t] = acc
+    out = np.empty(idx.size)
+    subset_product(ContactOperator.through_T(pairs, normals, n).op, idx, subset_positions(idx, 200), p, out)
+    assert np.array_equal(out, expected)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
 def test_subset_lower_is_the_slot_input_of_the_assembled_submatrix(dim):
     """The lower triangle with spare slots, made from the operator without assembling N, is
     bit for bit what the assembled submatrix gives (sorted rows, no stored zeros, spares last)."""

@@ -45,22 +45,57 @@ def subset_product(op, idx, loc, p, out):
                     if r >= 0:
                         out[r] += data[q] * pt
         return
-    dim = normals.shape[1]
+    if normals.shape[1] == 3:
+        _product_through_T3(pairs, normals, idx, p, out, v)
+    else:
+        _product_through_T2(pairs, normals, idx, p, out, v)
+
+
+# The product through T written out per dimension, so that the loops over the components unroll
+# (the floating-point operations of one loop over D): v (N D,) = T p first, then out = T^t v on
+# the subset.
+@nb.njit(cache=True)
+def _product_through_T3(pairs, normals, idx, p, out, v):
     v[:] = 0.0
     for t in range(idx.size):
         pt = p[t]
-        if pt != 0.0:
-            a = idx[t]
-            i, j = pairs[a, 0], pairs[a, 1]
-            for k in range(dim):
-                v[i * dim + k] -= normals[a, k] * pt
-                v[j * dim + k] += normals[a, k] * pt
+        a = idx[t]
+        i, j = 3 * pairs[a, 0], 3 * pairs[a, 1]
+        n0, n1, n2 = normals[a, 0] * pt, normals[a, 1] * pt, normals[a, 2] * pt
+        v[i] -= n0
+        v[i + 1] -= n1
+        v[i + 2] -= n2
+        v[j] += n0
+        v[j + 1] += n1
+        v[j + 2] += n2
     for t in range(idx.size):
         a = idx[t]
-        i, j = pairs[a, 0], pairs[a, 1]
+        i, j = 3 * pairs[a, 0], 3 * pairs[a, 1]
         acc = 0.0
-        for k in range(dim):
-            acc += normals[a, k] * (v[j * dim + k] - v[i * dim + k])
+        acc += normals[a, 0] * (v[j] - v[i])
+        acc += normals[a, 1] * (v[j + 1] - v[i + 1])
+        acc += normals[a, 2] * (v[j + 2] - v[i + 2])
+        out[t] = acc
+
+
+@nb.njit(cache=True)
+def _product_through_T2(pairs, normals, idx, p, out, v):
+    v[:] = 0.0
+    for t in range(idx.size):
+        pt = p[t]
+        a = idx[t]
+        i, j = 2 * pairs[a, 0], 2 * pairs[a, 1]
+        n0, n1 = normals[a, 0] * pt, normals[a, 1] * pt
+        v[i] -= n0
+        v[i + 1] -= n1
+        v[j] += n0
+        v[j + 1] += n1
+    for t in range(idx.size):
+        a = idx[t]
+        i, j = 2 * pairs[a, 0], 2 * pairs[a, 1]
+        acc = 0.0
+        acc += normals[a, 0] * (v[j] - v[i])
+        acc += normals[a, 1] * (v[j + 1] - v[i + 1])
         out[t] = acc
 
 
