@@ -1,7 +1,7 @@
 """Key membership and the compiled selection of neighbour pairs, against plain NumPy."""
 import numpy as np
 
-from jamflow.core.keys import lookup, member
+from jamflow.core.keys import insert_key, lookup, member
 from jamflow.engine.pair_selection import select_pairs
 
 
@@ -20,6 +20,41 @@ def test_member_and_lookup_match_numpy():
         assert np.array_equal(member(keys, ref), np.isin(keys, ref))
         want = np.array([values[ref == k][0] if k in ref else 0.0 for k in keys])
         assert np.array_equal(lookup(keys, ref, values), want)
+
+
+def test_insert_key_keeps_sorted_keys_sorted():
+    keys = np.array([3, 8, 20], dtype=np.int64)
+    assert insert_key(keys, 10).tolist() == [3, 8, 10, 20]
+    assert insert_key(keys, 1).tolist() == [1, 3, 8, 20] and insert_key(keys, 99).tolist() == [3, 8, 20, 99]
+    assert insert_key(np.zeros(0, dtype=np.int64), 5).tolist() == [5]
+    assert insert_key(np.array([9, 2], dtype=np.int64), 5).tolist() == [9, 2, 5]  # unsorted: appended
+    assert keys.tolist() == [3, 8, 20]
+
+
+def test_merged_slot_index_equals_a_fresh_one():
+    """FactorCache's key -> slot index, updated by merge_slots after deletions and additions
+    (a freed slot may take a new contact), equals the one index_slots sorts afresh."""
+    from jamflow.linalg import factor_kernels as fk
+
+    rng = np.random.default_rng(3)
+    size = 300
+    slot_keys = np.full(size, -1, dtype=np.int64)
+    slot_keys[rng.choice(size, 240, replace=False)] = rng.choice(10**6, 240, replace=False)
+    state = np.zeros(fk.STATE_SIZE, dtype=np.int64)
+    sorted_keys, sorted_slots = np.zeros(size, dtype=np.int64), np.zeros(size, dtype=np.int64)
+    fk.index_slots(slot_keys, sorted_keys, sorted_slots, state)
+    for _ in range(20):
+        occupied = np.flatnonzero(slot_keys >= 0)
+        slot_keys[rng.choice(occupied, 3, replace=False)] = -1
+        free = rng.choice(np.flatnonzero(slot_keys < 0), 4, replace=False)
+        added = rng.choice(np.setdiff1d(np.arange(10**6), slot_keys), 4, replace=False)
+        slot_keys[free] = added
+        fk.merge_slots(slot_keys, sorted_keys, sorted_slots, state, added, free.astype(np.int64))
+        ref_keys, ref_slots, ref_state = np.zeros(size, np.int64), np.zeros(size, np.int64), state.copy()
+        fk.index_slots(slot_keys, ref_keys, ref_slots, ref_state)
+        m = int(ref_state[fk.OCCUPIED])
+        assert state[fk.OCCUPIED] == m == (slot_keys >= 0).sum()
+        assert np.array_equal(sorted_keys[:m], ref_keys[:m]) and np.array_equal(sorted_slots[:m], ref_slots[:m])
 
 
 def test_selection_matches_its_definition():

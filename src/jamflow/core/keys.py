@@ -35,6 +35,18 @@ def positions_in(keys, ref):
 
 
 @nb.njit(cache=True)
+def insert_key(keys, key):
+    """keys (P,) with ``key`` added: at its place when keys are ascending (so that member
+    finds them sorted and sorts nothing), else last; keys itself is not changed."""
+    at = np.searchsorted(keys, key) if _ascending(keys) else keys.size
+    out = np.empty(keys.size + 1, dtype=np.int64)
+    out[:at] = keys[:at]
+    out[at] = key
+    out[at + 1:] = keys[at:]
+    return out
+
+
+@nb.njit(cache=True)
 def _ascending(a) -> bool:
     for t in range(1, a.size):
         if a[t] < a[t - 1]:

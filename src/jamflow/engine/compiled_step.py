@@ -20,7 +20,7 @@ import numpy as np
 
 from jamflow.core.contact_operator import through_T_op
 from jamflow.core.geometry import _pair_separations, _wrap_inplace
-from jamflow.core.keys import lookup, member
+from jamflow.core.keys import insert_key, lookup, member
 from jamflow.core.network import _apply_T
 from jamflow.engine.contact_forces import SOLVED, solve_compiled
 from jamflow.engine.pair_selection import _select
@@ -311,9 +311,7 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
         held = keys[active]
         if which >= 0:
             events += 1
-            active_keys = np.empty(held.size + 1, dtype=np.int64)
-            active_keys[:held.size] = held
-            active_keys[held.size] = pending_key
+            active_keys = insert_key(held, pending_key)
         else:
             active_keys = held
         made_steps += 1

@@ -26,7 +26,7 @@ import scipy.sparse.linalg as spla
 from jamflow.core.contact_operator import ContactOperator
 from jamflow.core.errors import EngineError
 from jamflow.core.geometry import Box, neighbour_pairs, separations, wrap
-from jamflow.core.keys import lookup, member, positions_in
+from jamflow.core.keys import insert_key, lookup, member, positions_in
 from jamflow.core.network import apply_T, contact_operator
 from jamflow.engine import compiled_step
 from jamflow.engine.compiled_step import collision_time, max_speeds, rebuild_due, row_norms
@@ -326,7 +326,7 @@ class Simulation:
         -1: none), hold the contacts that carried force and the colliding pair, and resync or
         rebuild the neighbour list where due."""
         self.events += which >= 0
-        self.active_keys = np.append(held_keys, self.pending_key) if which >= 0 else held_keys
+        self.active_keys = insert_key(held_keys, self.pending_key) if which >= 0 else held_keys
         self.steps += 1
         self._after_steps()
 

@@ -54,6 +54,30 @@ def index_slots(slot_keys, sorted_keys, sorted_slots, state):
 
 
 @nb.njit(cache=True)
+def merge_slots(slot_keys, sorted_keys, sorted_slots, state, added_keys, added_slots):
+    """index_slots after row changes in O(S) instead of a sort: the current index without the
+    entries whose slot no longer holds their key, merged with the added (key, slot) pairs
+    (keys absent from the index before). The same arrays as index_slots."""
+    m_old = state[OCCUPIED]
+    old_keys = sorted_keys[:m_old].copy()
+    old_slots = sorted_slots[:m_old].copy()
+    order = np.argsort(added_keys, kind="mergesort")
+    t = u = w = 0
+    while t < m_old or u < order.size:
+        if t < m_old and slot_keys[old_slots[t]] != old_keys[t]:
+            t += 1  # that contact left
+            continue
+        if u < order.size and (t == m_old or added_keys[order[u]] < old_keys[t]):
+            sorted_keys[w], sorted_slots[w] = added_keys[order[u]], added_slots[order[u]]
+            u += 1
+        else:
+            sorted_keys[w], sorted_slots[w] = old_keys[t], old_slots[t]
+            t += 1
+        w += 1
+    state[OCCUPIED] = w
+
+
+@nb.njit(cache=True)
 def slots_of(keys, sorted_keys, sorted_slots, state):
     """Slot of each of keys (n,), -1 where it has none."""
     pos = positions_in(keys, sorted_keys[:state[OCCUPIED]])
@@ -99,6 +123,9 @@ def follow(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_sl
             slot_keys[s] = -1
             state[N_ROWDEL] += 1
     iperm, perm = h[4], h[9]
+    added_keys = np.empty(n_new, dtype=np.int64)
+    added_slots = np.empty(n_new, dtype=np.int64)
+    n_added = 0
     for a in range(keys.size):
         if slot[a] >= 0:
             continue
@@ -138,8 +165,10 @@ def follow(h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_sl
         if not ck.rowadd(h, free, rows, vals):
             raise RuntimeError("cholmod_rowadd failed")
         slot_keys[free] = keys[a]
+        added_keys[n_added], added_slots[n_added] = keys[a], free
+        n_added += 1
         state[N_ROWADD] += 1
-    index_slots(slot_keys, sorted_keys, sorted_slots, state)
+    merge_slots(slot_keys, sorted_keys, sorted_slots, state, added_keys, added_slots)
     if n_new:
         piv = ck.pivots(h)
         lo_p, hi_p = np.inf, 0.0
