@@ -45,57 +45,41 @@ def subset_product(op, idx, loc, p, out):
                     if r >= 0:
                         out[r] += data[q] * pt
         return
-    if normals.shape[1] == 3:
-        _product_through_T3(pairs, normals, idx, p, out, v)
+    if normals.shape[1] == 3:  # a literal flag: one compiled product per dimension
+        _product_through_T(pairs, normals, idx, p, out, v, True)
     else:
-        _product_through_T2(pairs, normals, idx, p, out, v)
+        _product_through_T(pairs, normals, idx, p, out, v, False)
 
 
-# The product through T written out per dimension, so that the loops over the components unroll
-# (the floating-point operations of one loop over D): v (N D,) = T p first, then out = T^t v on
-# the subset.
 @nb.njit(cache=True)
-def _product_through_T3(pairs, normals, idx, p, out, v):
+def _product_through_T(pairs, normals, idx, p, out, v, three):
+    """out = N_SS p through T: v (N D,) = T p, then out = T^t v on the subset, with the
+    components of the normals written out (D = 3 if ``three`` else 2) so that their loops
+    unroll, in the floating-point operations of one loop over D."""
+    three = nb.literally(three)
+    dim = 3 if three else 2
     v[:] = 0.0
     for t in range(idx.size):
         pt = p[t]
         a = idx[t]
-        i, j = 3 * pairs[a, 0], 3 * pairs[a, 1]
-        n0, n1, n2 = normals[a, 0] * pt, normals[a, 1] * pt, normals[a, 2] * pt
-        v[i] -= n0
-        v[i + 1] -= n1
-        v[i + 2] -= n2
-        v[j] += n0
-        v[j + 1] += n1
-        v[j + 2] += n2
-    for t in range(idx.size):
-        a = idx[t]
-        i, j = 3 * pairs[a, 0], 3 * pairs[a, 1]
-        acc = 0.0
-        acc += normals[a, 0] * (v[j] - v[i])
-        acc += normals[a, 1] * (v[j + 1] - v[i + 1])
-        acc += normals[a, 2] * (v[j + 2] - v[i + 2])
-        out[t] = acc
-
-
-@nb.njit(cache=True)
-def _product_through_T2(pairs, normals, idx, p, out, v):
-    v[:] = 0.0
-    for t in range(idx.size):
-        pt = p[t]
-        a = idx[t]
-        i, j = 2 * pairs[a, 0], 2 * pairs[a, 1]
+        i, j = dim * pairs[a, 0], dim * pairs[a, 1]
         n0, n1 = normals[a, 0] * pt, normals[a, 1] * pt
         v[i] -= n0
         v[i + 1] -= n1
         v[j] += n0
         v[j + 1] += n1
+        if three:
+            n2 = normals[a, 2] * pt
+            v[i + 2] -= n2
+            v[j + 2] += n2
     for t in range(idx.size):
         a = idx[t]
-        i, j = 2 * pairs[a, 0], 2 * pairs[a, 1]
+        i, j = dim * pairs[a, 0], dim * pairs[a, 1]
         acc = 0.0
         acc += normals[a, 0] * (v[j] - v[i])
         acc += normals[a, 1] * (v[j + 1] - v[i + 1])
+        if three:
+            acc += normals[a, 2] * (v[j + 2] - v[i + 2])
         out[t] = acc
 
 
