@@ -18,6 +18,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
+from jamflow.analysis.flow_snapshots import FLOW_RULE  # noqa: E402
+from jamflow.analysis.table1 import COORDINATION_DEFINITIONS  # noqa: E402
 from jamflow.core.table_files import provenance_line, read_table  # noqa: E402
 from jamflow.pipeline.aggregate import provenance_meta
 
@@ -144,7 +146,8 @@ def fig3(inputs: dict) -> plt.Figure:
         _scatter_fit(axes[row, 0], table, "p", "omega_min", f.get("omega_min ~ p^a"), f"{name}: omega_min vs p")
         _scatter_fit(axes[row, 1], table, "delta_z", "p", f.get("p ~ dz^a"), f"{name}: p vs delta z")
         axes[row, 0].set(xlabel="p = p_p d^(D-2) / (gammadot xi0)", ylabel="omega_min (dimensionless)")
-        axes[row, 1].set(xlabel="delta z = z_c - z", ylabel="p = p_p d^(D-2) / (gammadot xi0)")
+        rattlers = COORDINATION_DEFINITIONS[FLOW_RULE][1] if name == "flow" else "fewer than D + 1 contacts"
+        axes[row, 1].set(xlabel=f"delta z = z_c - z (rattlers: {rattlers})", ylabel="p = p_p d^(D-2) / (gammadot xi0)")
     for ax, letter in zip(axes.ravel(), "abcd"):
         _label(ax, letter)
     return fig
