@@ -19,7 +19,7 @@ import numba as nb
 import numpy as np
 import scipy.sparse as sp
 
-from jamflow.core.network import _incidence, contact_operator
+from jamflow.core.network import _incidence, contact_operator, operator_entry
 
 
 @nb.njit(cache=True)
@@ -101,7 +101,6 @@ def subset_column(op, idx, loc, t):
                 u += 1
         return rows[:u], vals[:u]
     c = idx[t]
-    dim = normals.shape[1]
     bound = 1
     for side in range(2):
         p = pairs[c, side]
@@ -117,11 +116,8 @@ def subset_column(op, idx, loc, t):
         for q in range(start[p], start[p + 1]):
             b = contact[q]
             if b != c and loc[b] >= 0:
-                dot = 0.0
-                for k in range(dim):
-                    dot += normals[b, k] * normals[c, k]
                 rows[u] = loc[b]
-                vals[u] = sign[q] * sign_c * dot
+                vals[u] = operator_entry(normals, b, c, sign[q] * sign_c)
                 u += 1
     return rows[:u], vals[:u]
 
@@ -184,7 +180,6 @@ def subset_lower(op, idx, spare):
     else:
         # row b (ascending) is scattered into the columns a <= b of the contacts at its two
         # particles, so each column receives its rows sorted (as in network._operator_csc)
-        dim = normals.shape[1]
         count = np.zeros(m + 1, dtype=np.int64)
         for t in range(m):
             b = idx[t]
@@ -213,13 +208,7 @@ def subset_lower(op, idx, spare):
                     k = fill[r]
                     fill[r] = k + 1
                     rows[k] = t
-                    if r == t:
-                        vals[k] = 2.0
-                    else:
-                        dot = 0.0
-                        for c in range(dim):
-                            dot += normals[a, c] * normals[b, c]
-                        vals[k] = sign[q] * sign_b * dot
+                    vals[k] = operator_entry(normals, a, b, sign[q] * sign_b)
         out_idx = np.empty(bound + spare, dtype=np.int32)
         out_val = np.empty(bound + spare)
         u = 0

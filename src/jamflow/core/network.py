@@ -130,7 +130,6 @@ def _operator_csc(pairs, normals, n_particles):
     particles' contact lists at 3D N = 1000, Nc = 2289)."""
     start, contact, sign = _incidence(pairs, n_particles)
     nc = pairs.shape[0]
-    dim = normals.shape[1]
     indptr = np.zeros(nc + 1, dtype=np.int32)  # int32: scipy.sparse keeps them without a copy
     for a in range(nc):
         i, j = pairs[a, 0], pairs[a, 1]
@@ -149,14 +148,21 @@ def _operator_csc(pairs, normals, n_particles):
                 t = fill[a]
                 fill[a] = t + 1
                 indices[t] = b
-                if a == b:
-                    data[t] = 2.0
-                else:
-                    dot = 0.0
-                    for k in range(dim):
-                        dot += normals[a, k] * normals[b, k]
-                    data[t] = sign[q] * sign_b * dot
+                data[t] = operator_entry(normals, a, b, sign[q] * sign_b)
     return indptr, indices, data
+
+
+@nb.njit(cache=True)
+def operator_entry(normals, a, b, sign):
+    """N_ab: 2 on the diagonal (a == b), else sign (n_a . n_b) for contacts a, b sharing one
+    particle (sign: the product of their signs in T there), the components summed in order.
+    The one formula of every assembly of N (here and in jamflow.core.contact_operator)."""
+    if a == b:
+        return 2.0
+    dot = 0.0
+    for k in range(normals.shape[1]):
+        dot += normals[a, k] * normals[b, k]
+    return sign * dot
 
 
 @nb.njit(cache=True)
