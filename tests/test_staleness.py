@@ -25,8 +25,8 @@ def _spd(n: int, seed: int) -> sp.csc_matrix:
 def test_an_exact_factor_converges_in_one_iteration():
     a = _spd(200, 1)
     rhs = np.random.default_rng(2).normal(size=200)
-    its, _ = st.pcg_iterations(a, SPDFactor(a), rhs, np.zeros(200), 1e-11)
-    assert its == 1
+    its, _, start = st.pcg_iterations(a, SPDFactor(a), rhs, np.zeros(200), 1e-11)
+    assert its == 1 and start == 1.0  # a cold start's residual is rhs itself
 
 
 def test_a_stale_factor_needs_more_iterations_the_more_it_is_off():
@@ -36,7 +36,7 @@ def test_a_stale_factor_needs_more_iterations_the_more_it_is_off():
     for eps in (1e-6, 1e-2):
         off = sp.csc_matrix(a + eps * sp.diags(np.random.default_rng(5).uniform(size=200)) @ a)
         off = sp.csc_matrix((off + off.T) / 2)
-        n_it, rho = st.pcg_iterations(a, SPDFactor(off), rhs, np.zeros(200), 1e-11)
+        n_it, rho, _ = st.pcg_iterations(a, SPDFactor(off), rhs, np.zeros(200), 1e-11)
         assert 0 < rho < 1
         its.append(n_it)
     assert 1 < its[0] < its[1]

@@ -267,7 +267,7 @@ def saved_state_operator(path: str, steps: int = 10) -> "sp.csc_matrix":
     return sim.cache.factor.matrix
 
 
-def _min_cpu_ms(run: Callable[[], object], repeats: int) -> tuple[float, object]:
+def min_cpu_ms(run: Callable[[], object], repeats: int) -> tuple[float, object]:
     """(smallest CPU time of ``repeats`` calls of run in ms, what the last call returned)."""
     best, out = math.inf, None
     for _ in range(max(1, repeats)):
@@ -311,10 +311,10 @@ def event_cost_floor(path: str, window: float, repeats: int = 20, seed: int = 0)
         fac.slots.rowdel(a)
         fac.slots.rowadd(a, rows, vals)
 
-    kernels = {"solve": _min_cpu_ms(lambda: fac.solve(rhs), repeats)[0],
-               "matvec": _min_cpu_ms(lambda: csc @ rhs, repeats)[0],
-               "row_change": _min_cpu_ms(row_change, repeats)[0] / 2,
-               "factor": _min_cpu_ms(lambda: SPDFactor(csc, fac.order, fac.spare), max(1, repeats // 4))[0]}
+    kernels = {"solve": min_cpu_ms(lambda: fac.solve(rhs), repeats)[0],
+               "matvec": min_cpu_ms(lambda: csc @ rhs, repeats)[0],
+               "row_change": min_cpu_ms(row_change, repeats)[0] / 2,
+               "factor": min_cpu_ms(lambda: SPDFactor(csc, fac.order, fac.spare), max(1, repeats // 4))[0]}
     parts = {"cg": per_event["pcg_iterations"] * (kernels["solve"] + kernels["matvec"]),
              "row_changes": (per_event["n_rowadd"] + per_event["n_rowdel"]) * kernels["row_change"],
              "factorisations": per_event["n_factor"] * kernels["factor"]}

@@ -14,13 +14,12 @@ Units: lengths in d, CPU times in ms (``time.process_time``). Only public engine
 """
 from __future__ import annotations
 
-import math
-import time
-
 import numpy as np
 import pandas as pd
 import scipy.sparse as sp
 
+from jamflow.bench.measure import min_cpu_ms
+from jamflow.core.keys import lookup
 from jamflow.core.network import build_network
 from jamflow.engine.simulation import Simulation
 from jamflow.linalg.factor import SPDFactor
@@ -36,19 +35,20 @@ def network_matrix(sim: Simulation, keys: np.ndarray) -> tuple[sp.csc_matrix, np
 
 
 def pcg_iterations(matrix: sp.csc_matrix, factor: SPDFactor, rhs: np.ndarray, x0: np.ndarray, rtol: float,
-                   max_iter: int = 200) -> tuple[int, float]:
+                   max_iter: int = 200) -> tuple[int, float, float]:
     """CG on ``matrix`` x = rhs preconditioned by ``factor`` from the multiple of x0 closest
     to the solution in the energy norm (as the engine's cache_solve starts), to 2-norm
-    residual rtol |rhs|: (iterations, mean contraction of the residual per iteration).
-    Iterations is max_iter + 1 when it does not converge."""
+    residual rtol |rhs|: (iterations, mean contraction of the residual per iteration, the
+    start's residual relative to |rhs|). Iterations is max_iter + 1 when it does not converge."""
     target = rtol * np.linalg.norm(rhs)
     m0 = matrix @ x0
     curvature = x0 @ m0
     scale = (x0 @ rhs) / curvature if curvature > 0 else 0.0
     x, res = scale * x0, rhs - scale * m0
     r0 = np.linalg.norm(res)
+    start = r0 / np.linalg.norm(rhs)
     if r0 <= target:
-        return 0, 0.0
+        return 0, 0.0, start
     z = factor.solve(res)
     p, rz = z.copy(), res @ z
     for it in range(1, max_iter + 1):
@@ -58,11 +58,11 @@ def pcg_iterations(matrix: sp.csc_matrix, factor: SPDFactor, rhs: np.ndarray, x0
         res -= alpha * q
         rn = np.linalg.norm(res)
         if rn <= target:
-            return it, (rn / r0) ** (1.0 / it)
+            return it, (rn / r0) ** (1.0 / it), start
         z = factor.solve(res)
         rz, rz_old = res @ z, rz
         p = z + (rz / rz_old) * p
-    return max_iter + 1, float("nan")
+    return max_iter + 1, float("nan"), start
 
 
 def _next_event(sim: Simulation, max_steps: int = 1000) -> None:
@@ -93,7 +93,7 @@ def staleness_curve(sim: Simulation, events: int, rtol: float = 1e-11) -> pd.Dat
     starts from (Simulation.active_keys). Moves ``sim`` on by ``events`` events."""
     keys0 = np.sort(sim.active_keys)
     n0, _ = network_matrix(sim, keys0)
-    prev_keys, prev_f = keys0, None
+    prev_keys, prev_f = keys0, np.zeros(keys0.size)  # no solution before event 1: its warm start is cold
     rows = []
     for k in range(1, events + 1):
         _next_event(sim)
@@ -103,16 +103,8 @@ def staleness_curve(sim: Simulation, events: int, rtol: float = 1e-11) -> pd.Dat
         factor = SPDFactor(stale, nested_dissection(stale))
         rhs = -gamma
         exact = SPDFactor(nk, nested_dissection(nk)).solve(rhs)
-        warm = np.zeros(keys.size)
-        if prev_f is not None:
-            pos = np.searchsorted(prev_keys, keys)
-            pos = np.minimum(pos, prev_keys.size - 1)
-            found = prev_keys[pos] == keys
-            warm[found] = prev_f[pos[found]]
-        cold_its, rho = pcg_iterations(nk, factor, rhs, np.zeros(keys.size), rtol)
-        warm_its, _ = pcg_iterations(nk, factor, rhs, warm, rtol) if prev_f is not None else (cold_its, rho)
-        scale = (warm @ rhs) / (warm @ (nk @ warm)) if prev_f is not None else 0.0
-        warm_res = np.linalg.norm(rhs - scale * (nk @ warm)) / np.linalg.norm(rhs)
+        cold_its, rho, _ = pcg_iterations(nk, factor, rhs, np.zeros(keys.size), rtol)
+        warm_its, _, warm_res = pcg_iterations(nk, factor, rhs, lookup(keys, prev_keys, prev_f), rtol)
         rows.append({"event": k, "common": keys.size, "of": keys0.size,
                      "drift": sp.linalg.norm(nk - stale) / sp.linalg.norm(stale),
                      "cold_its": cold_its, "warm_its": warm_its, "warm_res": warm_res, "rho": rho})
@@ -127,18 +119,10 @@ def kernel_costs(sim: Simulation, repeats: int = 10) -> dict:
     keys = np.sort(sim.active_keys)
     matrix, gamma = network_matrix(sim, keys)
     order = nested_dissection(matrix)
-
-    def best(run):
-        out = math.inf
-        for _ in range(repeats):
-            t0 = time.process_time()
-            run()
-            out = min(out, time.process_time() - t0)
-        return 1e3 * out
-
-    factor = SPDFactor(matrix, order)
-    return {"contacts": keys.size, "factor_ms": best(lambda: SPDFactor(matrix, order)),
-            "solve_ms": best(lambda: factor.solve(gamma)), "product_ms": best(lambda: matrix @ gamma)}
+    factor_ms, factor = min_cpu_ms(lambda: SPDFactor(matrix, order), repeats)
+    return {"contacts": keys.size, "factor_ms": factor_ms,
+            "solve_ms": min_cpu_ms(lambda: factor.solve(gamma), repeats)[0],
+            "product_ms": min_cpu_ms(lambda: matrix @ gamma, repeats)[0]}
 
 
 def refresh_bound(curve: pd.DataFrame, costs: dict, intervals=(1, 2, 5, 10, 20, 40)) -> pd.DataFrame:

@@ -146,7 +146,7 @@ def fig3(inputs: dict) -> plt.Figure:
         _scatter_fit(axes[row, 0], table, "p", "omega_min", f.get("omega_min ~ p^a"), f"{name}: omega_min vs p")
         _scatter_fit(axes[row, 1], table, "delta_z", "p", f.get("p ~ dz^a"), f"{name}: p vs delta z")
         axes[row, 0].set(xlabel="p = p_p d^(D-2) / (gammadot xi0)", ylabel="omega_min (dimensionless)")
-        rattlers = COORDINATION_DEFINITIONS[FLOW_RULE][1] if name == "flow" else "fewer than D + 1 contacts"
+        rattlers = COORDINATION_DEFINITIONS[FLOW_RULE if name == "flow" else "d_plus_1"][1]
         axes[row, 1].set(xlabel=f"delta z = z_c - z (rattlers: {rattlers})", ylabel="p = p_p d^(D-2) / (gammadot xi0)")
     for ax, letter in zip(axes.ravel(), "abcd"):
         _label(ax, letter)
