@@ -1,5 +1,6 @@
 # large: the default scene plus a second 3D size for the finite-size table (issue 17).
-# N = 128 at phi 0.625: docs/measurements.md (fifteenth session); N = 256 flows: sixteenth session.
+# N = 128 at phi 0.625: docs/measurements.md (fifteenth session); N = 256 flows: sixteenth and
+# seventeenth sessions (five packing fractions, 16 seeds: >= 300 snapshots per pressure bin).
 # Cost: 2.6 CPU h of shear-jam runs and 0.3 CPU h of N = 256 flows beyond the default scene.
 description: >-
   The default scene's ensembles plus 3D N = 128 states jammed after strain >= 2 at phi = 0.625
@@ -24,7 +25,7 @@ spectra:
 flow:
   ensembles:
     - {dim: 3, n: 128, phi: [0.56, 0.59, 0.615], seeds: {first: 1, count: 4}}
-    - {dim: 3, n: 256, phi: [0.56, 0.59, 0.615], seeds: {first: 1, count: 13}}
+    - {dim: 3, n: 256, phi: [0.56, 0.575, 0.59, 0.6025, 0.615], seeds: {first: 1, count: 16}}
   transient: 0.3
   strain: 1.2
   sample_every: 0.05
