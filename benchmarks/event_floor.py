@@ -1,8 +1,8 @@
 """The linear-algebra floor of an event: how many factor solves, matrix products
 and factorisations the engine spends per event on a saved flow state, what each
-of those kernels costs alone, and their sum against the measured CPU time per
-event. The difference is everything else (operators, submatrices, pair
-selection, collision search, Python). The measurement is
+of those kernels costs alone, with the pair selections and collision searches of
+each step, and their sum against the measured CPU time per event. The
+difference is everything else (operators, submatrices, moves, Python). The measurement is
 ``jamflow.bench.measure.event_cost_floor``.
 
 Usage: python benchmarks/event_floor.py [state.npz ...] [--window 0.006] [--repeats 20]
@@ -38,6 +38,11 @@ def main() -> None:
         print(f"factorisations (with spare slots, without ordering) | {r['n_factor_per_event']:.3f} | "
               f"{r['ms_factor']:.2f} | "
               f"{r['ms_factorisations_per_event']:.2f}")
+        selections = 2 * r["steps_per_event"] + r["projection_passes_per_event"]
+        print(f"pair selections (separations, norms, closed set) | {selections:.2f} | {r['ms_selection']:.3f} | "
+              f"{r['ms_selections_per_event']:.2f}")
+        print(f"collision searches | {r['steps_per_event']:.2f} | {r['ms_collision_search']:.3f} | "
+              f"{r['ms_collision_search_per_event']:.2f}")
         print(f"floor (sum) | | | {r['floor_ms']:.2f}")
         print(f"measured | | | {r['ms_per_event']:.2f}")
 

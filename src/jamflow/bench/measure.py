@@ -17,9 +17,10 @@ Four questions, each a few small functions (tables are ``pandas.DataFrame``):
    unit strain against N from short flow windows.
 
 Units: lengths in d (small diameter), time = strain (gammadot = 1); CPU and
-wall times in seconds (``time.process_time`` / ``time.perf_counter``). Only the
-public engine API is used (Simulation, EngineConfig, step, events, steps,
-time_solve, time_search), never its internals.
+wall times in seconds (``time.process_time`` / ``time.perf_counter``). The runs
+use the public engine API (Simulation, EngineConfig, step, events, steps,
+time_solve, time_search); the floor of an event (``event_cost_floor``) also times
+the engine's kernels (factor, pair selection, collision search) alone.
 """
 from __future__ import annotations
 
@@ -33,8 +34,11 @@ import pandas as pd
 import scipy.sparse as sp
 
 from jamflow.analysis.fits import PowerLawFit
-from jamflow.core.geometry import Box, separations
+from jamflow.core.geometry import Box, _pair_separations, separations
+from jamflow.core.keys import member
+from jamflow.engine.compiled_step import collision_time, row_norms
 from jamflow.engine.packing import isotropic_packing
+from jamflow.engine.pair_selection import _select
 from jamflow.engine.protocols import sample_flow, shear_to_jam
 from jamflow.engine.simulation import EngineConfig, Simulation, warm_sparse_solves
 from jamflow.linalg.factor import SPDFactor
@@ -315,15 +319,42 @@ def event_cost_floor(path: str, window: float, repeats: int = 20, seed: int = 0)
                "matvec": min_cpu_ms(lambda: csc @ rhs, repeats)[0],
                "row_change": min_cpu_ms(row_change, repeats)[0] / 2,
                "factor": min_cpu_ms(lambda: SPDFactor(csc, fac.order, fac.spare), max(1, repeats // 4))[0]}
+    kernels.update(geometry_costs(sim, repeats))
+    steps_per_event = timed["steps"] / events
+    passes_per_event = (sim.projection_passes - passes0) / events
     parts = {"cg": per_event["pcg_iterations"] * (kernels["solve"] + kernels["matvec"]),
              "row_changes": (per_event["n_rowadd"] + per_event["n_rowdel"]) * kernels["row_change"],
-             "factorisations": per_event["n_factor"] * kernels["factor"]}
+             "factorisations": per_event["n_factor"] * kernels["factor"],
+             "selections": (2 * steps_per_event + passes_per_event) * kernels["selection"],
+             "collision_search": steps_per_event * kernels["collision_search"]}
     return {"events": events, "rows": csc.shape[0], "fill": fac.fill, "method": fac.method,
-            "projection_passes_per_event": (sim.projection_passes - passes0) / events,
+            "steps_per_event": steps_per_event, "projection_passes_per_event": passes_per_event,
             **{f"{c}_per_event": v for c, v in per_event.items()},
             **{f"ms_{k}": v for k, v in kernels.items()},
             **{f"ms_{k}_per_event": v for k, v in parts.items()},
             "floor_ms": sum(parts.values()), "ms_per_event": 1e3 * timed["cpu"] / events}
+
+
+def geometry_costs(sim: Simulation, repeats: int) -> dict:
+    """CPU ms of the geometric kernels of a step on ``sim``'s current state (after a step):
+    ``selection``, the separations and norms of every neighbour pair and the selection of
+    the closed set (a step makes one before its force solve and one per projection check:
+    passes + 1); ``collision_search``, the earliest collision along the last velocities
+    (one per step). Min over ``repeats`` calls, from Python (each call's boxing included)."""
+    last, cfg = sim.last, sim.config
+    offset = sim.box_at(sim.strain).le_offset
+    held = member(sim.nbr_keys, sim.active_keys)
+
+    def selection():
+        r_all = _pair_separations(sim.x, sim.nbr, sim.lengths, offset)
+        return _select(r_all, row_norms(r_all), sim.nbr_sigma, sim.nbr, sim.nbr_keys, held, cfg.hold_tol,
+                       sim.pending_key, cfg.gap_tol, float(cfg.shear_rate))
+
+    def search():
+        return collision_time(last.r_all, last.velocities, sim.nbr, sim.nbr_sigma, last.closed,
+                              cfg.max_strain_step, float(cfg.shear_rate))
+
+    return {"selection": min_cpu_ms(selection, repeats)[0], "collision_search": min_cpu_ms(search, repeats)[0]}
 
 
 # ----------------------------------------------------------------------------- 4. scaling
