@@ -23,7 +23,7 @@ from jamflow.core.geometry import _pair_separations, _wrap_inplace
 from jamflow.core.keys import insert_key, lookup, member
 from jamflow.core.network import _apply_T
 from jamflow.engine.contact_forces import SOLVED, solve_compiled
-from jamflow.engine.pair_selection import _select
+from jamflow.engine.pair_selection import _select, gap_extremes
 from jamflow.linalg.factor import DENSE_LIMIT
 
 DONE, BAIL = 0, 1
@@ -145,25 +145,31 @@ def _max_abs(a):
 @nb.njit(cache=True)
 def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, pending_key, guess_keys, guess_forces,
          proj_keys, proj_forces, disp, strain_limit, settings, max_iter, passes_max, h, state, fill_growth,
-         pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal):
+         pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal, carried):
     """One step from positions x (N, D) at elapsed ``strain``: the state Simulation._python_step reads
     (guess_*: the last force solve's keys and forces, empty for none; proj_*: the last
     projection's multipliers; disp: the displacement since the neighbour list was built),
     ``settings`` float64 (15,) as Simulation._step_settings, the factor cache's kernel_args
-    and FactorCache.compiled_sets. Returns (status, made, refactorised,
-    out, solve): made / refactorised as solve_compiled's (for FactorCache.adopt), and when
-    DONE out = (x, strain, dt, which, pending key, disp, projection passes, projection
-    fallbacks, proj_keys, proj_forces) and solve the force solve: (mask, idx, pairs, r, dist,
-    forces, active, rates, velocities, keys, kkt, iterations, h_min, max |gap| closed, r_all)."""
+    and FactorCache.compiled_sets. ``carried``: the last DONE step's (r_all, dist_all,
+    was_active) of this state and neighbour list, to start from (empty arrays: computed here).
+    Returns (status, made, refactorised, out, solve, carried): made / refactorised as
+    solve_compiled's (for FactorCache.adopt), and when DONE out = (x, strain, dt, which,
+    pending key, disp, projection passes, projection fallbacks, proj_keys, proj_forces),
+    solve the force solve: (mask, idx, pairs, r, dist, forces, active, rates, velocities,
+    keys, kkt, iterations, h_min, max |gap| closed, r_all), and carried the next step's:
+    the separations and norms of the last projection check (the new positions' own) and
+    the pairs of the new active keys."""
     (gap_tol, hold_tol, overlap_tol, max_strain_step, max_displacement, force_tol, rate_tol, cg_rtol, cg_atol,
      backward_tol, proj_rtol, proj_atol, settled_fraction, amplification) = (
         settings[0], settings[1], settings[2], settings[3], settings[4], settings[5], settings[6], settings[7],
         settings[8], settings[9], settings[10], settings[11], settings[12], settings[13])
     n, dim = x.shape
-    offset = box_offset(strain, strain0, rate, lengths)
-    r_all = _pair_separations(x, nbr, lengths, offset)
-    dist_all = row_norms(r_all)
-    was_active = member(nbr_keys, active_keys)
+    if carried[2].size and carried[2].size == nbr_keys.size:
+        r_all, dist_all, was_active = carried
+    else:
+        r_all = _pair_separations(x, nbr, lengths, box_offset(strain, strain0, rate, lengths))
+        dist_all = row_norms(r_all)
+        was_active = member(nbr_keys, active_keys)
     held = was_active.copy()
     for a in range(nbr_keys.size):
         held[a] |= nbr_keys[a] == pending_key
@@ -181,13 +187,13 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
     solve = (mask, idx, pairs, r, dist, np.zeros(nc), warm, np.zeros(nc), vel, keys, np.zeros(4), 0, h_min, 0.0,
              r_all)
     if nbr_keys.size == 0 or -h_min > overlap_tol or nc <= DENSE_LIMIT:
-        return BAIL, made, refactorised, out, solve
+        return BAIL, made, refactorised, out, solve, carried
     status, iterations, forces, _, _, _, rates, active, kkt, made, refactorised = solve_compiled(
         max_iter + 2 * nc, through_T_op(pairs, normals, n), gamma, keys, np.zeros(nc, dtype=np.bool_), warm, guess,
         force_tol, rate_tol, cg_rtol, cg_atol, settings[14], refactor_below, supernodal, h, state, fill_growth,
         pivot_floor, slot_keys, sorted_keys, sorted_slots)
     if status != SOLVED or not kkt[3] <= backward_tol:
-        return BAIL, made, refactorised, out, solve
+        return BAIL, made, refactorised, out, solve, carried
     h, slot_keys, sorted_keys, sorted_slots = made[0], made[1], made[2], made[3]
     vel = _apply_T(pairs, normals, forces, n).reshape(n, dim)
     solve = (mask, idx, pairs, r, dist, forces, active, rates, vel, keys, kkt, iterations, h_min, _max_abs(gaps),
@@ -218,6 +224,7 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
             proj[idx[t]] = True
     for a in range(nbr_keys.size):
         proj[a] |= nbr_keys[a] == new_pending
+    next_active = proj.copy()  # the window's next active keys: the held ones and the pair that collided
     settled = settled_fraction * gap_tol
     new_proj_keys, new_proj_forces = proj_keys, proj_forces
     passes = 0
@@ -225,12 +232,13 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
     for attempt in range(passes_max + 1):
         p_r = _pair_separations(moved, nbr, lengths, offset)
         p_dist = row_norms(p_r)
-        sel = _select(p_r, p_dist, sigma, nbr, nbr_keys, proj, np.inf, new_pending, gap_tol, rate)
-        if sel[11] < settled and sel[10] > -settled:
+        p_min, p_held_max = gap_extremes(p_dist, sigma, proj)
+        if p_held_max < settled and p_min > -settled:
             out = (moved, new_strain, dt, which, new_pending, disp, passes, fallbacks, new_proj_keys, new_proj_forces)
-            return DONE, made, refactorised, out, solve
+            return DONE, made, refactorised, out, solve, (p_r, p_dist, next_active)
         if attempt == passes_max:
             break
+        sel = _select(p_r, p_dist, sigma, nbr, nbr_keys, proj, np.inf, new_pending, gap_tol, rate)
         if attempt >= 2 and proj.any():
             proj[:] = False
             sel = _select(p_r, p_dist, sigma, nbr, nbr_keys, proj, np.inf, new_pending, gap_tol, rate)
@@ -264,7 +272,7 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
         _wrap_inplace(moved, lengths, offset)
         disp += row_norms(dx).max()
         passes += 1
-    return BAIL, made, refactorised, out, solve
+    return BAIL, made, refactorised, out, solve, carried
 
 
 @nb.njit(cache=True)
@@ -288,10 +296,11 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
     events = 0
     passes = 0
     fallbacks = 0
-    status, made, refactorised, out, solve = step(
+    carried = (np.zeros((0, x.shape[1])), np.zeros(0), np.zeros(0, dtype=np.bool_))
+    status, made, refactorised, out, solve, carried = step(
         x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, pending_key, guess_keys, guess_forces,
         proj_keys, proj_forces, disp, strain_limit, settings, max_iter, passes_max, h, state, fill_growth, pivot_floor,
-        slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal)
+        slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal, carried)
     last_out, last_solve, x_before, strain_before = out, solve, x, strain
     while status == DONE:
         last_out, last_solve, x_before, strain_before = out, solve, x, strain
@@ -320,9 +329,9 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
                 or rebuild_due(reach, strain, strain_at_build, disp, skin)):
             break
         guess_keys, guess_forces = keys, forces
-        status, made, refactorised, out, solve = step(
+        status, made, refactorised, out, solve, carried = step(
             x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, pending_key, guess_keys,
             guess_forces, proj_keys, proj_forces, disp, strain_limit, settings, max_iter, passes_max, h, state,
-            fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal)
+            fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal, carried)
     return (status, made_steps, events, passes, fallbacks, active_keys, made, refactorised, last_out, last_solve,
             x_before, strain_before)

@@ -36,17 +36,27 @@ class PairSelection(NamedTuple):
 
 
 @nb.njit(cache=True)
-def _select(r_all, dist_all, sigma, nbr, nbr_keys, held, held_tol, always_key, gap_tol, rate):
-    n_pairs, dim = r_all.shape
-    mask = np.zeros(n_pairs, dtype=np.bool_)
+def gap_extremes(dist_all, sigma, held):
+    """(h_min, held_gap_max) of _select without the selection: over all P pairs the smallest
+    gap dist_all - sigma (+inf for none), and the largest |gap| of a held pair (0 for none)."""
     h_min = np.inf
     held_gap_max = 0.0
-    count = 0
-    for a in range(n_pairs):
+    for a in range(dist_all.size):
         h = dist_all[a] - sigma[a]
         h_min = min(h_min, h)
         if held[a]:
             held_gap_max = max(held_gap_max, abs(h))
+    return h_min, held_gap_max
+
+
+@nb.njit(cache=True)
+def _select(r_all, dist_all, sigma, nbr, nbr_keys, held, held_tol, always_key, gap_tol, rate):
+    n_pairs, dim = r_all.shape
+    mask = np.zeros(n_pairs, dtype=np.bool_)
+    h_min, held_gap_max = gap_extremes(dist_all, sigma, held)
+    count = 0
+    for a in range(n_pairs):
+        h = dist_all[a] - sigma[a]
         if h < gap_tol or (held[a] and h < held_tol) or nbr_keys[a] == always_key:
             mask[a] = True
             count += 1
