@@ -77,3 +77,19 @@ def test_selection_matches_its_definition():
         assert np.array_equal(sel.gamma, -1.0 * r_all[mask, 0] * r_all[mask, 1] / dist[mask])
         assert np.array_equal(sel.h, h[mask]) and np.array_equal(sel.held, held[mask])
         assert sel.h_min == h.min() and sel.held_gap_max == np.abs(h[held]).max()
+
+
+def test_gap_extremes_are_the_selections_without_selecting():
+    from jamflow.engine.pair_selection import gap_extremes
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        p = int(rng.integers(0, 40))
+        dist, sigma = rng.uniform(0.9, 1.1, p), rng.uniform(0.95, 1.05, p)
+        held = rng.random(p) < 0.3
+        want_min = np.min(dist - sigma) if p else np.inf
+        want_held = np.max(np.abs(dist - sigma)[held]) if held.any() else 0.0
+        assert gap_extremes(dist, sigma, held) == (want_min, want_held)
+        r = rng.normal(size=(p, 3))
+        sel = select_pairs(r, dist, sigma, np.zeros((p, 2), dtype=np.int64), np.arange(p), held, 1e-6, 1e-9, 1.0)
+        assert (sel.h_min, sel.held_gap_max) == (want_min, want_held)
