@@ -38,9 +38,10 @@ def main() -> None:
         print(f"factorisations (with spare slots, without ordering) | {r['n_factor_per_event']:.3f} | "
               f"{r['ms_factor']:.2f} | "
               f"{r['ms_factorisations_per_event']:.2f}")
-        selections = 2 * r["steps_per_event"] + r["projection_passes_per_event"]
-        print(f"pair selections (separations, norms, closed set) | {selections:.2f} | {r['ms_selection']:.3f} | "
-              f"{r['ms_selections_per_event']:.2f}")
+        checks = r["steps_per_event"] + r["projection_passes_per_event"]
+        print(f"separations and norms of all pairs | {checks:.2f} | {r['ms_separations']:.3f} | "
+              f"{r['ms_separations_per_event']:.2f}")
+        print(f"pair selections | {checks:.2f} | {r['ms_selection']:.3f} | {r['ms_selections_per_event']:.2f}")
         print(f"collision searches | {r['steps_per_event']:.2f} | {r['ms_collision_search']:.3f} | "
               f"{r['ms_collision_search_per_event']:.2f}")
         print(f"floor (sum) | | | {r['floor_ms']:.2f}")

@@ -167,10 +167,10 @@ def test_event_cost_floor_counts_the_cache_work():
         count = r[f"{key}_per_event"] * r["events"]
         assert count == pytest.approx(round(count))
     # an event ends a step; every step selects and searches: the floor is the sum of its parts
-    assert r["steps_per_event"] >= 1 and r["ms_selection"] > 0 and r["ms_collision_search"] > 0
-    parts = ("cg", "row_changes", "factorisations", "selections", "collision_search")
+    assert r["steps_per_event"] >= 1 and min(r["ms_separations"], r["ms_selection"], r["ms_collision_search"]) > 0
+    parts = ("cg", "row_changes", "factorisations", "separations", "selections", "collision_search")
     assert r["floor_ms"] == pytest.approx(sum(r[f"ms_{k}_per_event"] for k in parts))
-    assert r["ms_selections_per_event"] >= 2 * r["ms_selection"]
+    assert r["ms_selections_per_event"] >= r["ms_selection"]
 
 
 def test_event_cost_floor_refuses_a_window_without_events():

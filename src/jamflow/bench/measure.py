@@ -29,6 +29,7 @@ import time
 from dataclasses import fields
 from typing import Callable
 
+import numba as nb
 import numpy as np
 import pandas as pd
 import scipy.sparse as sp
@@ -325,7 +326,8 @@ def event_cost_floor(path: str, window: float, repeats: int = 20, seed: int = 0)
     parts = {"cg": per_event["pcg_iterations"] * (kernels["solve"] + kernels["matvec"]),
              "row_changes": (per_event["n_rowadd"] + per_event["n_rowdel"]) * kernels["row_change"],
              "factorisations": per_event["n_factor"] * kernels["factor"],
-             "selections": (2 * steps_per_event + passes_per_event) * kernels["selection"],
+             "separations": (steps_per_event + passes_per_event) * kernels["separations"],
+             "selections": (steps_per_event + passes_per_event) * kernels["selection"],
              "collision_search": steps_per_event * kernels["collision_search"]}
     return {"events": events, "rows": csc.shape[0], "fill": fac.fill, "method": fac.method,
             "steps_per_event": steps_per_event, "projection_passes_per_event": passes_per_event,
@@ -335,26 +337,41 @@ def event_cost_floor(path: str, window: float, repeats: int = 20, seed: int = 0)
             "floor_ms": sum(parts.values()), "ms_per_event": 1e3 * timed["cpu"] / events}
 
 
-def geometry_costs(sim: Simulation, repeats: int) -> dict:
-    """CPU ms of the geometric kernels of a step on ``sim``'s current state (after a step):
-    ``selection``, the separations and norms of every neighbour pair and the selection of
-    the closed set (a step makes one before its force solve and one per projection check:
-    passes + 1); ``collision_search``, the earliest collision along the last velocities
-    (one per step). Min over ``repeats`` calls, from Python (each call's boxing included)."""
+@nb.njit(cache=True)
+def _repeat_geometry(kind, repeats, x, nbr, lengths, offset, sigma, nbr_keys, held, hold_tol, pending, gap_tol,
+                     rate, vel, closed, t_max):
+    """CPU-bound loop for geometry_costs: ``repeats`` calls of one kernel from compiled code
+    (kind 0: separations and norms; 1: the selection; 2: the collision search)."""
+    r_all = _pair_separations(x, nbr, lengths, offset)
+    dist = row_norms(r_all)
+    total = 0.0
+    for _ in range(repeats):
+        if kind == 0:
+            total += row_norms(_pair_separations(x, nbr, lengths, offset))[0]
+        elif kind == 1:
+            total += _select(r_all, dist, sigma, nbr, nbr_keys, held, hold_tol, pending, gap_tol, rate)[10]
+        else:
+            total += collision_time(r_all, vel, nbr, sigma, closed, t_max, rate)[0]
+    return total
+
+
+def geometry_costs(sim: Simulation, repeats: int, calls: int = 50) -> dict:
+    """CPU ms of one call of each geometric kernel of a step, on ``sim``'s current state (after
+    a step), called from compiled code as the step calls them: ``separations``, the
+    separations and norms of every neighbour pair (a step in a window makes one per
+    projection check, passes + 1, and starts from the last); ``selection``, the closed set
+    and its geometry (one per force solve and per projection pass); ``collision_search``,
+    the earliest collision along the last velocities (one per step). Min over ``repeats``
+    runs of ``calls`` calls each."""
     last, cfg = sim.last, sim.config
-    offset = sim.box_at(sim.strain).le_offset
-    held = member(sim.nbr_keys, sim.active_keys)
-
-    def selection():
-        r_all = _pair_separations(sim.x, sim.nbr, sim.lengths, offset)
-        return _select(r_all, row_norms(r_all), sim.nbr_sigma, sim.nbr, sim.nbr_keys, held, cfg.hold_tol,
-                       sim.pending_key, cfg.gap_tol, float(cfg.shear_rate))
-
-    def search():
-        return collision_time(last.r_all, last.velocities, sim.nbr, sim.nbr_sigma, last.closed,
-                              cfg.max_strain_step, float(cfg.shear_rate))
-
-    return {"selection": min_cpu_ms(selection, repeats)[0], "collision_search": min_cpu_ms(search, repeats)[0]}
+    args = (sim.x, sim.nbr, sim.lengths, sim.box_at(sim.strain).le_offset, sim.nbr_sigma, sim.nbr_keys,
+            member(sim.nbr_keys, sim.active_keys), cfg.hold_tol, sim.pending_key, cfg.gap_tol,
+            float(cfg.shear_rate), last.velocities, last.closed, cfg.max_strain_step)
+    out = {}
+    for kind, name in enumerate(("separations", "selection", "collision_search")):
+        _repeat_geometry(kind, 1, *args)
+        out[name] = min_cpu_ms(lambda kind=kind: _repeat_geometry(kind, calls, *args), repeats)[0] / calls
+    return out
 
 
 # ----------------------------------------------------------------------------- 4. scaling
