@@ -12,7 +12,7 @@ from jamflow.engine.settings import EngineConfig
 from jamflow.engine.simulation import Simulation
 from jamflow.linalg import cholmod_kernels as ck
 from jamflow.linalg import factor_kernels as fk
-from jamflow.linalg.factor import FactorCache, SPDFactor, spare_slots
+from jamflow.linalg.factor import SUPERNODAL_FILL, FactorCache, SPDFactor, spare_slots
 from test_lcp import random_operator
 
 
@@ -59,6 +59,15 @@ def test_windows_of_compiled_steps_make_the_step_by_step_trajectory(every):
     _same_trajectory(windows, one)
     assert np.array_equal(windows.last.result.forces, one.last.result.forces)
     assert windows.resync_returns == one.resync_returns == list(range(37, one.steps + 1, 37))
+
+
+def test_windows_run_through_compiled_refactorisations_of_supernodal_factors():
+    """3D N = 256 (fill >= SUPERNODAL_FILL per contact): a window hands each factor it makes to
+    its next step, in supernodes as the cache would choose after adopting it."""
+    one = _run(3, 256, 0.62, 0.03, compiled=True)
+    windows = _run(3, 256, 0.62, 0.03, compiled=True, every=10**9)
+    assert windows.cache.n_factor >= 3 and windows.cache.fill_per_contact >= SUPERNODAL_FILL
+    _same_trajectory(windows, one)
 
 
 @pytest.mark.parametrize("supernodal", [False, True])

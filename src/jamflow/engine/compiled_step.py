@@ -24,7 +24,8 @@ from jamflow.core.keys import insert_key, lookup, member
 from jamflow.core.network import _apply_T
 from jamflow.engine.contact_forces import SOLVED, solve_compiled
 from jamflow.engine.pair_selection import _select, gap_extremes
-from jamflow.linalg.factor import DENSE_LIMIT
+from jamflow.linalg import cholmod_kernels as ck
+from jamflow.linalg.factor import DENSE_LIMIT, SUPERNODAL_FILL
 
 DONE, BAIL = 0, 1
 """Status of ``step``: the step is made, or the caller must make it in Python."""
@@ -282,16 +283,18 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
            every, resync_steps, reach, strain_at_build, skin, check_backward, extremes):
     """Steps of ``step`` (arguments as there) from one state, each continuing from the last as
     step-by-step calls would, until one of them is not DONE (it changed nothing but the factor
-    cache), refactorises (the cache must adopt the factor before the next), or leaves the
-    count of steps (``steps`` before the first) a multiple of ``every`` or of ``resync_steps``,
-    the strain at or above ``until``, or the neighbour list due for a rebuild (rebuild_due).
+    cache), or leaves the count of steps (``steps`` before the first) a multiple of ``every``
+    or of ``resync_steps``, the strain at or above ``until``, or the neighbour list due for a
+    rebuild (rebuild_due). A step that refactorises hands its factor to the next, which
+    factorises in supernodes or not as FactorCache would after adopting it.
 
     ``extremes`` float64 (6,): the run's min_f, min_w, max_fw, backward (folded only when
     ``check_backward``), largest overlap and largest closed gap, folded in place over the
     steps made as Simulation folds them. Returns (status of the last attempt, steps made,
     events among them, projection passes, projection fallbacks, active keys after them, and
-    step's made, refactorised of the last attempt, and out, solve, the positions and the strain
-    it started from of the last step made; those four are undefined when no step was made)."""
+    made, refactorised: the last factor made in the window and whether there was one, for
+    FactorCache.adopt; and out, solve, the positions and the strain it started from of the
+    last step made; those four are undefined when no step was made)."""
     made_steps = 0
     events = 0
     passes = 0
@@ -301,6 +304,7 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
         x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, pending_key, guess_keys, guess_forces,
         proj_keys, proj_forces, disp, strain_limit, settings, max_iter, passes_max, h, state, fill_growth, pivot_floor,
         slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal, carried)
+    last_made, any_refactorised = made, refactorised
     last_out, last_solve, x_before, strain_before = out, solve, x, strain
     while status == DONE:
         last_out, last_solve, x_before, strain_before = out, solve, x, strain
@@ -324,8 +328,11 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
         else:
             active_keys = held
         made_steps += 1
+        if refactorised:  # the next step uses this factor, as the cache would after adopting it
+            h, slot_keys, sorted_keys, sorted_slots = made[0], made[1], made[2], made[3]
+            supernodal = adopted_supernodal(h, made[4])
         count = steps + made_steps
-        if (refactorised or count % every == 0 or count % resync_steps == 0 or not strain < until
+        if (count % every == 0 or count % resync_steps == 0 or not strain < until
                 or rebuild_due(reach, strain, strain_at_build, disp, skin)):
             break
         guess_keys, guess_forces = keys, forces
@@ -333,5 +340,15 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
             x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, pending_key, guess_keys,
             guess_forces, proj_keys, proj_forces, disp, strain_limit, settings, max_iter, passes_max, h, state,
             fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal, carried)
-    return (status, made_steps, events, passes, fallbacks, active_keys, made, refactorised, last_out, last_solve,
-            x_before, strain_before)
+        if refactorised:
+            last_made, any_refactorised = made, True
+    return (status, made_steps, events, passes, fallbacks, active_keys, last_made, any_refactorised, last_out,
+            last_solve, x_before, strain_before)
+
+
+@nb.njit(cache=True)
+def adopted_supernodal(h, n):
+    """Whether the factor after h (of n contacts, its other slots spare) is made in supernodes,
+    as FactorCache decides once it adopted h: at least SUPERNODAL_FILL entries of L per contact."""
+    fill = ck.fill(h) - (h[4].size - n)
+    return fill / max(n, 1) >= SUPERNODAL_FILL
