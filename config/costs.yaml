@@ -19,6 +19,10 @@ runs:
      source: "large scene, 13 flow runs of strain 1.5 (transient included): 39,693 events in 107.5 run s, both cores busy (sixteenth session, 547fa73)"}
   - {dim: 3, n: 256, phi: 0.59, events_per_strain: 3680, ms_per_event: 2.7,
      source: "large scene, 13 flow runs of strain 1.5: 71,810 events in 195.4 run s, both cores busy (sixteenth session, 547fa73)"}
+  - {dim: 3, n: 256, phi: 0.575, events_per_strain: 2690, ms_per_event: 2.2,
+     source: "large scene, 16 flow runs of strain 1.5: 64,644 events in 144.4 run s, both cores busy (seventeenth session, a2d9222)"}
+  - {dim: 3, n: 256, phi: 0.6025, events_per_strain: 5310, ms_per_event: 2.1,
+     source: "large scene, 16 flow runs of strain 1.5: 127,478 events in 266.4 run s, both cores busy (seventeenth session, a2d9222)"}
   - {dim: 3, n: 256, phi: 0.615, events_per_strain: 8650, ms_per_event: 2.9,
      source: "large scene, 13 flow runs of strain 1.5: 168,695 events in 488.4 run s, both cores busy (sixteenth session, 547fa73)"}
   - {dim: 3, n: 1000, phi: 0.62, events_per_strain: 50700, ms_per_event: 7.2,

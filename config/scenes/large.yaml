@@ -1,7 +1,8 @@
 # large: the default scene plus a second 3D size for the finite-size table (issue 17).
 # N = 128 at phi 0.625: docs/measurements.md (fifteenth session); N = 256 flows: sixteenth and
-# seventeenth sessions (five packing fractions, 16 seeds: >= 300 snapshots per pressure bin).
-# Cost: 2.6 CPU h of shear-jam runs and 0.3 CPU h of N = 256 flows beyond the default scene.
+# seventeenth sessions (five packing fractions, 16 seeds: 400 snapshots each; the five log-spaced
+# pressure bins of Fig. 4 then hold 520 / 648 / 466 / 315 / 51 of them).
+# Cost: 2.6 CPU h of shear-jam runs and 0.5 CPU h of N = 256 flows beyond the default scene.
 description: >-
   The default scene's ensembles plus 3D N = 128 states jammed after strain >= 2 at phi = 0.625
   and 3D N = 256 flows at the N = 128 flows' packing fractions, so that the finite-size table
