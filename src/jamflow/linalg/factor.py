@@ -71,6 +71,13 @@ in the elimination order (see interleave_spares)."""
 
 
 @nb.njit(cache=True)
+def supernodal_after(fill_per_contact: float) -> bool:
+    """Whether the factor made after one with ``fill_per_contact`` entries of L per contact is
+    factorised in supernodes (SUPERNODAL_FILL): FactorCache's rule, and the compiled window's."""
+    return fill_per_contact >= SUPERNODAL_FILL
+
+
+@nb.njit(cache=True)
 def spare_slots(n: int) -> int:
     """Identity slots a factor of n contacts keeps for contacts that join later."""
     return max(32, n // SPARE_EVERY)
@@ -288,7 +295,7 @@ class FactorCache:
     def _supernodal(self) -> bool:
         """Whether the next sparse factor is made in supernodes: the first one, and those after
         a factor of at least SUPERNODAL_FILL entries of L per contact."""
-        return self.fill_per_contact is None or self.fill_per_contact >= SUPERNODAL_FILL
+        return self.fill_per_contact is None or supernodal_after(self.fill_per_contact)
 
     def store(self, keys: np.ndarray, factor: SPDFactor) -> None:
         """Make ``factor`` (of N on contacts ``keys``, in that order) the current one."""
