@@ -25,7 +25,7 @@ from jamflow.core.network import _apply_T
 from jamflow.engine.contact_forces import SOLVED, solve_compiled
 from jamflow.engine.pair_selection import _select, gap_extremes
 from jamflow.linalg import cholmod_kernels as ck
-from jamflow.linalg.factor import DENSE_LIMIT, SUPERNODAL_FILL
+from jamflow.linalg.factor import DENSE_LIMIT, supernodal_after
 
 DONE, BAIL = 0, 1
 """Status of ``step``: the step is made, or the caller must make it in Python."""
@@ -349,6 +349,6 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
 @nb.njit(cache=True)
 def adopted_supernodal(h, n):
     """Whether the factor after h (of n contacts, its other slots spare) is made in supernodes,
-    as FactorCache decides once it adopted h: at least SUPERNODAL_FILL entries of L per contact."""
+    as FactorCache decides once it adopted h (its fill per contact, supernodal_after)."""
     fill = ck.fill(h) - (h[4].size - n)
-    return fill / max(n, 1) >= SUPERNODAL_FILL
+    return supernodal_after(fill / max(n, 1))
