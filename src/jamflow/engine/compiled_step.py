@@ -165,7 +165,7 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
         settings[0], settings[1], settings[2], settings[3], settings[4], settings[5], settings[6], settings[7],
         settings[8], settings[9], settings[10], settings[11], settings[12], settings[13])
     n, dim = x.shape
-    if carried[2].size and carried[2].size == nbr_keys.size:
+    if carried[2].size:
         r_all, dist_all, was_active = carried
     else:
         r_all = _pair_separations(x, nbr, lengths, box_offset(strain, strain0, rate, lengths))
