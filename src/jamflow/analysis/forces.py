@@ -49,13 +49,15 @@ def jammed_contacts(state: State) -> tuple[np.ndarray, np.ndarray]:
 
 
 def tail_fit(samples: list, window=THETA_WINDOW, edges=None, min_count: int = 10, n_boot: int = 1000,
-             ci: float = 0.95, seed: int = 0) -> tuple[PowerLawFit, pd.DataFrame]:
+             ci: float = 0.95, seed: int = 0, bend: bool = False) -> tuple[PowerLawFit, pd.DataFrame]:
     """Power-law exponent of the small-x tail of the pooled log-binned P(x).
 
     samples: list of 1D arrays (one per independent state or run). Bins whose
     centre lies in ``window`` and with >= min_count pooled counts are fitted in
-    log-log, weighted by counts; the CI resamples whole samples. Returns (fit, pdf table with
-    columns x, pdf, counts).
+    log-log, weighted by counts; the CI resamples whole samples. With ``bend`` the fitted
+    form is P = A x^theta e^(b x) (a linear term in x beside log x: the first correction where
+    P(x) already bends inside the window; exact for a Gamma-shaped P). Returns (fit, pdf table
+    with columns x, pdf, counts).
     """
     edges = log_edges() if edges is None else edges
     per = np.stack([np.histogram(np.ravel(s), bins=edges)[0] for s in samples])
@@ -64,17 +66,18 @@ def tail_fit(samples: list, window=THETA_WINDOW, edges=None, min_count: int = 10
     width = np.diff(edges)
     counts = per.sum(axis=0)
     use = (centres >= window[0]) & (centres <= window[1]) & (counts >= min_count)
-    if use.sum() < 2:
-        raise ValueError(f"tail fit: fewer than 2 bins with >= {min_count} counts in window {window}")
+    if use.sum() < 2 + bend:
+        raise ValueError(f"tail fit: fewer than {2 + bend} bins with >= {min_count} counts in window {window}")
     pdf = counts / (sizes.sum() * width)
     lx, lw = np.log(centres[use]), np.log(width[use])
-    slope, intercept = _weighted_line(lx, counts[use], lw)
+    extra = centres[use] if bend else None
+    slope, intercept = _weighted_line(lx, counts[use], lw, extra)
     rng = np.random.default_rng(seed)
     boot = []
     for _ in range(n_boot):
         c = per[rng.integers(0, len(samples), len(samples))].sum(axis=0)[use]
-        if np.count_nonzero(c) >= 2:
-            boot.append(_weighted_line(lx, c, lw)[0])
+        if np.count_nonzero(c) >= 2 + bend:
+            boot.append(_weighted_line(lx, c, lw, extra)[0])
     alpha = (1 - ci) / 2
     lo, hi = np.quantile(boot, [alpha, 1 - alpha]) if boot else (np.nan, np.nan)
     fit = PowerLawFit(slope, float(np.exp(intercept) / sizes.sum()), float(lo), float(hi), ci,
@@ -82,12 +85,59 @@ def tail_fit(samples: list, window=THETA_WINDOW, edges=None, min_count: int = 10
     return fit, pd.DataFrame({"x": centres, "pdf": pdf, "counts": counts})
 
 
-def _weighted_line(lx, counts, log_width):
-    """Slope and intercept of log(counts / width) vs lx, weighted by counts (Poisson
-    variance of a log count is ~ 1 / count); empty bins drop out. The intercept is
-    that of log(counts / width), not yet divided by the sample size."""
+def _weighted_line(lx, counts, log_width, extra=None):
+    """Slope and intercept of log(counts / width) vs lx (plus a term linear in ``extra``, when
+    given), weighted by counts (Poisson variance of a log count is ~ 1 / count); empty bins drop
+    out. The intercept is that of log(counts / width), not yet divided by the sample size."""
     ok = counts > 0
-    return tuple(float(v) for v in np.polyfit(lx[ok], np.log(counts[ok]) - log_width[ok], 1, w=np.sqrt(counts[ok])))
+    y = np.log(counts[ok]) - log_width[ok]
+    cols = [lx[ok], np.ones(ok.sum())] + ([extra[ok]] if extra is not None else [])
+    w = np.sqrt(counts[ok])
+    coef = np.linalg.lstsq(np.stack(cols, axis=1) * w[:, None], y * w, rcond=None)[0]
+    return float(coef[0]), float(coef[1])
+
+
+def order_statistics_table(samples: list, m_max: int) -> pd.DataFrame:
+    """The prune tables' f_star column built straight from forces: per sample (a jammed
+    state's f0~ / <f0~>) and m = 1 .. min(m_max, size - 1), the m-th smallest value (f_star)
+    and the count left (Nc). Columns state (sample index), m, Nc, f_star; the input of
+    ``force_scale.fstar_order_statistics``."""
+    parts = []
+    for k, x in enumerate(samples):
+        x = np.sort(np.ravel(x))
+        m = np.arange(1, min(m_max, x.size - 1) + 1)
+        parts.append(pd.DataFrame({"state": k, "m": m, "Nc": x.size - m, "f_star": x[m - 1]}))
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=["state", "m", "Nc", "f_star"])
+
+
+THETA_UPPER_EDGES = (0.05, 0.1, 0.2, 0.3, 0.5)
+"""The upper edges of the theta window scan (x = f/<f>); the lower edge is the data's
+resolution: the bins with fewer than min_count pooled counts drop out."""
+
+
+def theta_window_scan(samples: list, upper_edges=THETA_UPPER_EDGES, lower: float = 1e-5, n_boot: int = 500,
+                      seed: int = 0) -> pd.DataFrame:
+    """theta against the tail window's upper edge, plain (P ~ x^theta) and with the bend
+    (P ~ x^theta e^(b x), ``tail_fit``'s bend), and the -1/log form's rms log residual beside
+    the power law's on the same points. One row per (x_hi, form): x_hi, form ('power' or
+    'bend'), theta, ci_low, ci_high, x_lo (lowest bin used), n_bins, log_form_rms,
+    power_law_rms (power rows); NaN where the window holds too few bins."""
+    rows = []
+    for x_hi in upper_edges:
+        for form in ("power", "bend"):
+            row = {"x_hi": float(x_hi), "form": form}
+            try:
+                fit, pdf = tail_fit(samples, (lower, x_hi), n_boot=n_boot, seed=seed, bend=form == "bend")
+                row.update(theta=fit.exponent, ci_low=fit.ci_low, ci_high=fit.ci_high, x_lo=fit.x_lo,
+                           n_bins=fit.n_points)
+                if form == "power":
+                    used = pdf[(pdf.x >= fit.x_lo) & (pdf.x <= fit.x_hi)]
+                    null = log_form_fit(used.x, used.pdf, (fit.x_lo, fit.x_hi))
+                    row.update(log_form_rms=null["rms_log_residual"], power_law_rms=null["rms_log_residual_power_law"])
+            except (ValueError, RuntimeError):
+                row.update(theta=np.nan, ci_low=np.nan, ci_high=np.nan, x_lo=np.nan, n_bins=0)
+            rows.append(row)
+    return pd.DataFrame(rows)
 
 
 def log_form_fit(x: np.ndarray, pdf: np.ndarray, window=THETA_WINDOW) -> dict:
