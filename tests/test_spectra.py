@@ -11,6 +11,7 @@ from jamflow.analysis.spectra import (
     onsets_by_bin,
     plateau_onset,
 )
+from jamflow.analysis.synthetic_spectra import plateau_spectra
 from jamflow.core.network import build_network
 from synthetic import open_chain, square_lattice
 
@@ -30,17 +31,11 @@ def test_chain_omega_min_and_lattice_zero_modes():
     assert np.sum(dos * np.diff(edges)) == pytest.approx(1 - 2 * L / lam.size, rel=1e-12)
 
 
-def fake_spectrum(rng, p, delta=0.35, n=2000):
-    """Flat D(omega) between omega* = p^-delta and 2, one isolated mode at 0.1 omega*."""
-    w_star = p ** (-delta)
-    omega = rng.uniform(w_star, 2.0, n - 1)
-    return np.r_[(0.1 * w_star) ** 2, omega**2]
-
-
 def test_plateau_onset_and_delta_recovered():
     rng = np.random.default_rng(0)
     ps = np.repeat(np.geomspace(1e2, 1e5, 5), 20) * rng.uniform(0.9, 1.1, 100)
-    spectra = [fake_spectrum(rng, p) for p in ps]
+    # nearly a step: D flat between omega* = p^-delta and 2, one isolated mode at 0.3 p^-1/2
+    spectra = plateau_spectra(rng, ps, sharpness=60.0, omega_top=2.0, n_modes=2000)
     p_edges = np.geomspace(50, 2e5, 6)
     table = binned_dos(spectra, ps, p_edges, log_grid(1e-4, 3, 120), delta=0.35)
     assert set(table.p_bin) == set(range(5)) and (table.n_configs == 20).all()
@@ -50,12 +45,15 @@ def test_plateau_onset_and_delta_recovered():
     assert np.allclose(on.omega_star / expected, 1.0, atol=0.06)
     delta, fit = delta_from_onsets(on, n_boot=200)
     assert delta == pytest.approx(0.35, abs=0.02)
-    # rescaled axis: the onset sits at omega p^delta ~ 1 in every bin
+    # rescaled axis: the onset sits at omega p^delta ~ 1 in every bin (the isolated modes at
+    # 0.3 p^-0.15 <= 0.15 left out)
     for _, grp in table.groupby("p_bin"):
-        first = grp.omega_rescaled[grp.dos > 0.2].iloc[1]
+        first = grp.omega_rescaled[(grp.dos > 0.2) & (grp.omega_rescaled > 0.5)].iloc[0]
         assert 0.8 < first < 1.3
 
 
 def test_plateau_onset_nan_without_drop():
     omega = np.geomspace(0.01, 2, 30)
     assert np.isnan(plateau_onset(omega, np.ones(30)))
+    assert np.isnan(plateau_onset(omega, np.ones(30), plateau_range=(0.3, 1.5)))
+    assert np.isnan(plateau_onset(omega, np.zeros(30)))
