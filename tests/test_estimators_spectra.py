@@ -87,3 +87,35 @@ def test_plateau_onset_on_a_stack_of_curves():
     assert onsets.shape == (3,) and np.isnan(onsets[2])
     assert onsets[:2] == pytest.approx([plateau_onset(omega, c) for c in curves[:2]])
     assert 0.09 < onsets[0] < 0.13 and onsets[1] > 1.5 * onsets[0]
+
+
+def test_dos_table_reports_delta_its_ci_and_the_threshold_scan(tmp_path):
+    import json
+
+    import h5py
+
+    from jamflow.core.table_files import write_json
+    from jamflow.pipeline.aggregate import dos_table
+
+    rng = np.random.default_rng(3)
+    p, states = constructed_pressures(rng, n_states=40)
+    spectra = plateau_spectra(rng, p)
+    paths = []
+    for s in range(40):  # one file per state, its five delta z spectra inside
+        path = tmp_path / f"state{s}.h5"
+        with h5py.File(path, "w") as h5:
+            for k in np.flatnonzero(states == s):
+                h5.create_dataset(f"spectra/{k}", data=spectra[k]).attrs["p"] = p[k]
+            h5.create_dataset("spectra/singular", data=spectra[0]).attrs.update(p=1.0, singular=True)
+        paths.append(path)
+    cfg = {"spectra": {"delta": 0.35, "p_bins": 5, "omega_grid": {"lo": 1e-3, "hi": 3.0, "n_bins": 40}},
+           "fits": {"n_boot": 200}}
+    table, stats = dos_table(paths, cfg)
+    assert stats["n_configs"] == 200 and len(stats["onsets"]["omega_star"]) == 5
+    lo, hi = stats["delta_ci"]
+    assert lo < 0.35 < hi and lo < stats["delta"] < hi and hi - lo < 0.08
+    assert stats["delta_fit"].n_groups == 40 and stats["delta_fit"].exponent == -stats["delta"]
+    scan = stats["delta_threshold_scan"]
+    assert [r["frac"] for r in scan] == [0.3, 0.4, 0.5, 0.6, 0.7] and scan[2]["delta"] == stats["delta"]
+    written = json.loads(write_json(tmp_path / "dos.json", stats).read_text())
+    assert written["delta_fit"]["n_boot"] == 200 and written["delta_threshold_scan"] == scan

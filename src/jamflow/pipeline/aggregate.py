@@ -244,16 +244,25 @@ def flow_forces(paths, table: pd.DataFrame, cfg: dict) -> tuple[pd.DataFrame, di
 
 
 def dos_table(paths, cfg: dict) -> tuple[pd.DataFrame, dict]:
-    """D(omega) per pressure bin of the spectra files, omega* per bin and delta (Fig. 2)."""
+    """D(omega) per pressure bin of the spectra files, omega* per bin and delta (Fig. 2).
+
+    omega* follows ``spectra.plateau_onset`` (plateau level from each curve's own upper
+    half, threshold 0.5). delta's CI is a bootstrap over the files (each one state or one
+    flow run, whose spectra are resampled together; cfg fits.n_boot resamples, seed 0);
+    stats["delta_threshold_scan"] gives delta and its CI at thresholds 0.3-0.7 on the same
+    resamples (a list of row dicts). Keys read elsewhere: delta, delta_fit, onsets.
+    """
     from jamflow.analysis.spectra import (
         binned_dos,
-        delta_from_onsets,
+        delta_threshold_scan,
+        dos_bootstrap,
         log_grid,
+        onset_fit,
         onsets_by_bin,
     )
 
-    spectra, p = [], []
-    for path in paths:
+    spectra, p, files = [], [], []
+    for k, path in enumerate(paths):
         with h5py.File(path, "r") as h5:
             for ds in h5.get("spectra", {}).values():
                 pk = float(ds.attrs.get("p", np.nan))
@@ -261,21 +270,24 @@ def dos_table(paths, cfg: dict) -> tuple[pd.DataFrame, dict]:
                     continue
                 spectra.append(ds[()])
                 p.append(pk)
+                files.append(k)
     sc = cfg["spectra"]
     stats: dict = {"n_configs": len(spectra), "delta_used": sc["delta"]}
     if not spectra:
         empty = pd.DataFrame(columns=["p_bin", "p_mean", "omega", "dos", "omega_rescaled"])
         return empty, stats | {"error": "no spectra"}
-    grid = sc["omega_grid"]
-    table = binned_dos(spectra, np.array(p), pressure_edges(p, sc["p_bins"]),
-                       log_grid(grid["lo"], grid["hi"], grid["n_bins"]), delta=sc["delta"])
-    onsets = onsets_by_bin(table)
-    stats["onsets"] = onsets.to_dict(orient="list")
+    grid, n_boot = sc["omega_grid"], cfg["fits"]["n_boot"]
+    p, p_edges = np.array(p), pressure_edges(p, sc["p_bins"])
+    edges = log_grid(grid["lo"], grid["hi"], grid["n_bins"])
+    table = binned_dos(spectra, p, p_edges, edges, delta=sc["delta"])
+    boot = dos_bootstrap(spectra, p, p_edges, edges, groups=files, n_boot=n_boot) if n_boot > 0 else None
+    stats["onsets"] = onsets_by_bin(table).to_dict(orient="list")
     try:
-        delta, fit = delta_from_onsets(onsets, n_boot=cfg["fits"]["n_boot"])
-        stats.update(delta=delta, delta_fit=fit)
+        fit = onset_fit(table, boot)
+        stats.update(delta=-fit.exponent, delta_ci=[-fit.ci_high, -fit.ci_low], delta_fit=fit)
     except ValueError as exc:
         stats["delta_error"] = str(exc)
+    stats["delta_threshold_scan"] = delta_threshold_scan(table, boot=boot).to_dict(orient="records")
     return table, stats
 
 
