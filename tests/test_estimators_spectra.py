@@ -31,11 +31,13 @@ def constructed_scene(seed, sharpness=4.0, sd_state=0.3, n_boot=200):
 
 
 def test_delta_unbiased_within_its_ci_at_constructed_sizes():
-    # measured over 10 draws (n_boot 200): mean 0.3481, bias -0.002, sd 0.006, CI half-width 0.012,
-    # coverage 1.0; with sd_state 0.6 (pressure bins mixing delta z values): bias -0.0002, half-width 0.016.
+    # measured over 50 draws (n_boot 500, threshold 0.5): mean 0.3483, bias -0.0017, sd 0.0066, CI
+    # half-width 0.0140, coverage 0.94 (thresholds 0.3-0.7: bias -0.002 to -0.005, coverage 0.92-0.96);
+    # 10 draws with sd_state 0.6 (pressure bins mixing delta z values): bias -0.0002, half-width 0.016.
     # Limitation: with a slow approach to the plateau (sharpness 2, D ~ omega^2 below omega*) the
-    # level from the upper half of the spectrum stays below the asymptote at low p: bias -0.018
-    # (sd_state 0.3) / -0.023 (0.6) against half-widths 0.026 / 0.030, coverage 0.4 / 0.6.
+    # level from the upper half of the spectrum stays below the asymptote at low p: 50 draws at
+    # sd_state 0.6, bias -0.026 (half-width 0.028, coverage 0.52) at threshold 0.5, drifting from
+    # -0.022 (0.3) to -0.042 (0.7): a delta that moves with the threshold flags this.
     fits = [onset_fit(*constructed_scene(seed)) for seed in range(6)]
     delta = np.array([-f.exponent for f in fits])
     half = np.array([(f.ci_high - f.ci_low) / 2 for f in fits])
@@ -56,8 +58,8 @@ def test_onsets_follow_the_moving_plateau_and_the_fixed_range_does_not():
         assert moved.sum() == 2
         off = old.omega_star[moved] / truth[moved] - 1
         assert np.all(np.isnan(off) | (np.abs(off) > 0.2))  # no onset found, or 28 % low (sharpness 2)
-    # delta over 10 draws, sharpness 2, old rule: bias -0.038 (sd_state 0.3) / -0.032 (0.6) with
-    # CI half-widths 0.09 / 0.07 on the 3.3 bins left; sharpness 4: the 2 low-p bins are lost.
+    # delta, old rule, 50 draws: sharpness 4 (sd_state 0.3) bias -0.002 but half-width 0.035 on the 3
+    # bins left (new rule: 0.014 on 5); sharpness 2 (sd_state 0.6) bias -0.035, half-width 0.072.
 
 
 def test_threshold_scan_on_shared_resamples():

@@ -250,8 +250,9 @@ def onset_fit(table: pd.DataFrame, boot: DosBootstrap | None = None, frac: float
     The exponent is the least-squares fit over the bins with an onset; its CI is
     the percentile interval over the resamples of ``boot`` (made from the same
     spectra, grid and pressure bins; NaN without one), each giving its own onsets
-    and fit (resamples with fewer than 2 onsets left out). n_groups and n_boot
-    are then those of the bootstrap. Raises ValueError with fewer than 2 onsets.
+    and fit (resamples with fewer than 2 onsets left out). n_groups is then the
+    bootstrap's, n_boot the resamples used. Raises ValueError with fewer than 2
+    onsets in the table.
     """
     _, fit = delta_from_onsets(onsets_by_bin(table, frac, plateau_range), n_boot=0)
     if boot is None:
