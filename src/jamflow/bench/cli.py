@@ -225,6 +225,25 @@ def cmd_report(args, cfg, meta) -> int:
     return 0
 
 
+def cmd_estimators(args, cfg, meta) -> int:
+    """The estimators' error table on synthetic draws: <stem>.csv and <stem>.md; with --docs,
+    also the generated section 'estimators' of that Markdown page."""
+    from jamflow.bench.docs_sections import replace_section
+    from jamflow.bench.estimator_errors import error_markdown, error_table
+    from jamflow.core.table_files import write_text
+
+    if args.draws < 2:
+        raise ValueError(f"bench estimators: --draws must be >= 2 (a bias and a spread), got {args.draws}")
+    table = error_table(args.draws, args.seed, log=_log)
+    _write(_csv(args.out), table, meta | {"table": "estimator errors"})
+    md = error_markdown(table, meta)
+    write_text(f"{args.out}.md", md)
+    if args.docs:
+        replace_section(args.docs, "estimators", md, "The estimators' own errors")
+    print(table.drop(columns=["sizes"]).to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+    return 0
+
+
 def cmd_index(args, cfg, meta) -> int:
     from jamflow.bench.report import index
     from jamflow.core.state_file import check_outputs
@@ -271,6 +290,12 @@ def add_bench_parser(commands) -> None:
                         "scaling: the scaling-point CSVs")
     p.add_argument("--out", required=True, help="output stem")
     p.set_defaults(step_func=cmd_report)
+    p = sub.add_parser("estimators", help="the estimators' bias and CI on synthetic data of known answer")
+    p.add_argument("--draws", type=int, default=10, help="synthetic draws per estimator (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first draw (default 0)")
+    p.add_argument("--out", required=True, help="output stem: writes <stem>.csv and <stem>.md")
+    p.add_argument("--docs", help="a Markdown page whose generated section 'estimators' is replaced")
+    p.set_defaults(step_func=cmd_estimators)
     p = sub.add_parser("index", help="gather the Markdown tables into one page")
     p.add_argument("--md", nargs="*", default=[])
     p.add_argument("--out", required=True)
@@ -286,7 +311,8 @@ def run_step(args) -> int:
         raise wfc.ConfigError(f"{path}: D = {args.dim}, N = {args.n} is not in scaling/ensembles")
     from jamflow.core.state_file import check_outputs
 
-    outputs = {"accuracy": (".runs", ""), "solver": ("",), "statistics": (".subsets", ".extrapolation", "")}
+    outputs = {"accuracy": (".runs", ""), "solver": ("",), "statistics": (".subsets", ".extrapolation", ""),
+               "estimators": ("",)}
     if args.step in outputs:
         check_outputs([_csv(args.out, suffix) for suffix in outputs[args.step]])
     elif args.step in ("scaling-point", "index"):
