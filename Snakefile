@@ -55,7 +55,7 @@ def src(stage):
 
 wildcard_constraints:
     scene=r"[A-Za-z0-9_-]+",
-    ens=r"D[23]_N\d+_phi[0-9.]+",
+    ens=r"D[23]_N\d+_phi[0-9.e-]+",  # jamflow.pipeline.scenes.ENSEMBLE_PATTERN
     seed=r"\d+",
     batch=r"\d+-\d+",
     stage=r"[a-z_]+",

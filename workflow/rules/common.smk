@@ -10,6 +10,12 @@ def jam_runs(wc):
     return wfc.shear_jam_runs(scene_cfg(wc))
 
 
+def ensemble_params(wc):
+    """{dim, n, phi} of the ensemble {ens}, looked up in the scene by its name: a job runs the
+    exact phi the scene asks for (a folder name is never read back into parameters)."""
+    return wfc.ensemble(scene_cfg(wc), wc.ens)
+
+
 def batch_seeds(wc):
     """The seeds of the shear-jam batch {batch} of ensemble {ens}."""
     for b in wfc.jam_batches(scene_cfg(wc)):

@@ -9,7 +9,7 @@ rule flow_run:
         h5=R + "/runs/flow/{ens}/seed{seed}.h5",
         outcome=R + "/runs/flow/{ens}/seed{seed}.json",
     params:
-        ens=lambda wc: wfc.parse_ensemble(wc.ens),
+        ens=ensemble_params,
         fl=lambda wc: scene_cfg(wc)["flow"],
         engine=engine_args,
     log: R + "/logs/flow/{ens}/seed{seed}.log"

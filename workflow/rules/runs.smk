@@ -10,7 +10,7 @@ rule shear_jam:
         src=src("runs"),
     output: runs=directory(R + "/runs/jam/{ens}/seeds{batch}")
     params:
-        ens=lambda wc: wfc.parse_ensemble(wc.ens),
+        ens=ensemble_params,
         seeds=lambda wc: ",".join(str(s) for s in batch_seeds(wc)),
         sj=lambda wc: scene_cfg(wc)["shear_jam"],
         engine=engine_args,

@@ -33,7 +33,8 @@ def flow_analysis(path, spectra_every: int = 0, force_tol: float = 1e-12,
     The operator is built on all force-bearing contacts (f > force_tol max f);
     rattlers (FLOW_RULE) are excluded from z, z_c, delta z only (removing them from N would
     change f = -N^-1 gamma). Columns:
-    sample, strain, p (from the LCP forces), mu, sigma, z, z_c, delta_z, N_prime (FLOW_RULE),
+    phi, phi_requested (the header's: reached and asked for), sample, strain, p (from the LCP
+    forces), mu, sigma, z, z_c, delta_z, N_prime (FLOW_RULE),
     z_<name>, delta_z_<name>, N_prime_<name> for each of COORDINATION_RULES, then
     the ``analyze_operator`` record with p_N = -<r|N^-1|gamma>/(D Omega) (must equal p when
     the LCP active set is exactly the force-bearing set), sample attrs p, z, mu as attr_p,
@@ -69,5 +70,6 @@ def flow_analysis(path, spectra_every: int = 0, force_tol: float = 1e-12,
         row.update({f"attr_{a}": st.attrs[a] for a in ("p", "z", "mu") if a in st.attrs})
         rows.append(row)
     table = pd.DataFrame(rows)
-    table.insert(0, "phi", header.get("phi"))
+    table.insert(0, "phi", header.get("phi"))  # the state file header's: the phi the run has
+    table.insert(1, "phi_requested", header.get("phi_requested", np.nan))  # the one it was asked for
     return table, spectra

@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from jamflow.analysis.jamming_strains import OUTCOMES
-from jamflow.core.table_files import read_table
+from jamflow.core.table_files import read_csv_meta
 from jamflow.pipeline import scenes as wfc
 
 FAILED_FORMAT = "jamflow-failed-run/1"
@@ -63,14 +63,19 @@ def worst_numerics(records: pd.DataFrame) -> dict:
 
 
 def run_record(path, kind: str, error: str | None = None, request: dict | None = None) -> dict:
-    """Outcome record of one run file (shear-jam: /state attrs; flow: root attrs)."""
+    """Outcome record of one run file (shear-jam: /state attrs; flow: root attrs): dim, n, seed,
+    phi_requested (what the run was asked for: the header's, else ``request``'s) and phi (what
+    the state file's header says the run reached; None for a failed run, which reached no state)."""
     from jamflow.core.state_file import read_header, read_state
 
     rec = dict(request or {})
+    if "phi" in rec:  # a request's phi is the one asked for
+        rec.setdefault("phi_requested", rec.pop("phi"))
     if error is not None:
-        return rec | {"outcome": "failed", "error": error}
+        return rec | {"phi": None, "outcome": "failed", "error": error}
     header = read_header(path)
-    rec.update(dim=header["dim"], n=header["n"], phi=header["phi"], seed=header["seed"], error="")
+    rec.update(dim=header["dim"], n=header["n"], phi=header["phi"],
+               phi_requested=header.get("phi_requested", rec.get("phi_requested")), seed=header["seed"], error="")
     if kind == "shear-jam":
         _, state = read_state(path)
         for key in ("outcome", "jammed", "jam_strain", "long_enough", "mu_star", "isostatic", "force_balance",
@@ -90,20 +95,40 @@ def is_failed(path) -> bool:
 
 # ----------------------------------------------------------------------------- outcomes
 
-def outcomes_table(paths) -> pd.DataFrame:
-    """One row per shear-jam run from its outcome JSON, with ens/dim/n/phi/seed."""
+OUTCOME_COLUMNS = ["ens", "dim", "n", "phi", "phi_requested", "seed", "outcome", "jam_strain", "long_enough",
+                   "mu_star", "isostatic", "force_balance", "events", "wall_seconds", "error"]
+"""The first columns of the outcomes table: phi is the packing fraction the run reached (its
+state file header), phi_requested the one its scene asked for."""
+
+
+def outcomes_table(paths, ensembles: dict | None = None) -> pd.DataFrame:
+    """One row per shear-jam run from its outcome JSON (run_record), ens the name of its folder;
+    OUTCOME_COLUMNS first. A record without phi_requested (written before runs recorded it)
+    takes the phi of its ensemble in ``ensembles`` (scenes.ensembles), looked up by name."""
     rows = []
     for path in paths:
         rec = json.loads(Path(path).read_text())
         rec["ens"] = wfc.ensemble_of(path)
         rows.append(rec)
-    cols = ["ens", "dim", "n", "phi", "seed", "outcome", "jam_strain", "long_enough", "mu_star", "isostatic",
-            "force_balance", "events", "wall_seconds", "error"]
-    df = pd.DataFrame(rows)
-    for col in cols:
+    df = with_phi_requested(pd.DataFrame(rows), ensembles)
+    return df[OUTCOME_COLUMNS + [c for c in df.columns if c not in OUTCOME_COLUMNS]]
+
+
+def with_phi_requested(df: pd.DataFrame, ensembles: dict | None = None) -> pd.DataFrame:
+    """``df`` (rows with an ``ens`` name) with every OUTCOME_COLUMNS column, NaN where absent;
+    a missing phi_requested is the phi of the row's ensemble in ``ensembles`` (by name) when
+    given (ValueError for a name the scene does not have)."""
+    df = df.copy()
+    for col in OUTCOME_COLUMNS:
         if col not in df:
             df[col] = np.nan
-    return df[cols + [c for c in df.columns if c not in cols]]
+    missing = df.phi_requested.isna()
+    if ensembles is not None and missing.any():
+        unknown = sorted(set(df.ens[missing]) - set(ensembles))
+        if unknown:
+            raise ValueError(f"runs of ensembles the scene does not have: {', '.join(unknown)}")
+        df.loc[missing, "phi_requested"] = [ensembles[e]["phi"] for e in df.ens[missing]]
+    return df
 
 
 def outcome_counts(df: pd.DataFrame) -> dict:
@@ -114,23 +139,63 @@ def outcome_counts(df: pd.DataFrame) -> dict:
 
 # ----------------------------------------------------------------------------- aggregation
 
-def _run_labels(path) -> dict:
+def _run_labels(path, header: dict | None = None) -> dict:
+    """ens (the name of the run's folder), seed and run label of a per-run file; with the
+    run's state file ``header``, also its dim, n, phi (reached) and phi_requested."""
     path = Path(path)
     seed = int(path.stem.split(".")[0].removeprefix("seed"))
     ens = wfc.ensemble_of(path)
-    return {"ens": ens, "seed": seed, "run": f"{ens}/seed{seed}"} | wfc.parse_ensemble(ens)
+    labels = {"ens": ens, "seed": seed, "run": f"{ens}/seed{seed}"}
+    if header is not None:
+        labels |= {"dim": header["dim"], "n": header["n"], "phi": header["phi"],
+                   "phi_requested": header.get("phi_requested", np.nan)}
+    return labels
 
 
-def concat_runs(paths, label: str = "state") -> pd.DataFrame:
-    """Concatenate per-run CSV tables, adding ens, seed, dim, n, phi and a run label column."""
+def source_header(meta: dict) -> dict | None:
+    """The header of the state file a per-run table was computed from (the first of its
+    provenance ``inputs`` that is a state file there to read), None when there is none."""
+    from jamflow.core.errors import StateFileError
+    from jamflow.core.state_file import read_header
+
+    try:
+        inputs = json.loads(meta.get("inputs", "{}"))
+    except json.JSONDecodeError:
+        return None
+    for name in inputs if isinstance(inputs, dict) else ():
+        if Path(name).is_file():
+            try:
+                return read_header(name)
+            except StateFileError:
+                continue
+    return None
+
+
+def concat_runs(paths, label: str = "state", ensembles: dict | None = None) -> pd.DataFrame:
+    """Concatenate per-run CSV tables, adding ens, seed, a run label column (``label``), dim,
+    n, phi (reached) and phi_requested. The parameters are the table's own columns when it
+    has them (a flow table's phi), else those of the state file named in its provenance
+    header (``source_header``); without that file, dim, n and phi_requested of the run's
+    ensemble in ``ensembles`` (scenes.ensembles, by name) and phi NaN. Never parsed from a path."""
     parts = []
     for path in paths:
-        df = read_table(path)
+        try:
+            df, meta = read_csv_meta(path)
+        except pd.errors.EmptyDataError:
+            continue
         if df.empty:
             continue
-        labels = _run_labels(path)
+        labels = _run_labels(path, source_header(meta))
+        if "dim" not in labels:
+            known = (ensembles or {}).get(labels["ens"], {})
+            labels |= {"dim": known.get("dim", np.nan), "n": known.get("n", np.nan), "phi": np.nan,
+                       "phi_requested": known.get("phi", np.nan)}
+        if pd.isna(labels["phi_requested"]) and labels["ens"] in (ensembles or {}):
+            labels["phi_requested"] = ensembles[labels["ens"]]["phi"]
         for key, value in labels.items():
-            df[label if key == "run" else key] = value
+            column = label if key == "run" else key
+            if column not in df:  # a table's own column (a flow table's phi, from its header) is kept
+                df[column] = value
         parts.append(df)
     return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
 

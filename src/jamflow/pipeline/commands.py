@@ -63,7 +63,7 @@ def _recorded_run(args, out: str, outcome: str) -> None:
     from jamflow.pipeline.aggregate import failed_run_writer, run_record
 
     check_outputs([out, outcome])  # both, before the run
-    request = {"kind": args.kind, "dim": args.dim, "n": args.n, "phi": args.phi, "seed": args.seed}
+    request = {"kind": args.kind, "dim": args.dim, "n": args.n, "phi_requested": args.phi, "seed": args.seed}
     error = _expected_error(args.call, args)
     if error is None:
         write_json(outcome, run_record(out, args.kind, error, request))
@@ -140,9 +140,11 @@ def cmd_digest(args) -> int:
 def cmd_outcomes(args) -> int:
     from jamflow.core.table_files import read_scene_json, write_csv
     from jamflow.pipeline.aggregate import outcome_counts, outcomes_table, provenance_meta
+    from jamflow.pipeline.scenes import ensembles
 
-    df = outcomes_table(args.runs)
-    meta = provenance_meta(read_scene_json(args.config)) | {"counts": json.dumps(outcome_counts(df))}
+    cfg = read_scene_json(args.config)
+    df = outcomes_table(args.runs, ensembles(cfg))
+    meta = provenance_meta(cfg) | {"counts": json.dumps(outcome_counts(df))}
     write_csv(args.out, df, meta)
     print(meta["counts"])
     return 0
@@ -154,15 +156,19 @@ def cmd_jamming_strains(args) -> int:
 
     from jamflow.analysis import jamming_strains as js
     from jamflow.core.table_files import provenance_line, read_scene_json, read_table, write_csv, write_text
-    from jamflow.pipeline.aggregate import provenance_meta
-    from jamflow.pipeline.scenes import parse_ensemble
+    from jamflow.pipeline.aggregate import provenance_meta, with_phi_requested
+    from jamflow.pipeline.scenes import ensembles
 
     cfg = read_scene_json(args.config)
     sj = cfg["shear_jam"]
-    runs = read_table(args.outcomes)
-    if len(runs):  # the ensemble's (D, N, requested phi): a run records the phi it reached
-        runs = runs.assign(**pd.DataFrame([parse_ensemble(e) for e in runs.ens], index=runs.index))
-    table = js.outcome_fractions(runs)
+    # one row per ensemble: grouped on the phi the scene asked for; phi is the mean of the phi
+    # the runs reached (state file headers; NaN when none reached a state)
+    runs = with_phi_requested(read_table(args.outcomes), ensembles(cfg))
+    keys = ["dim", "n", "phi_requested"]
+    table = js.outcome_fractions(runs, by=keys)
+    reached = runs.assign(phi=pd.to_numeric(runs.phi, errors="coerce")).groupby(keys, as_index=False).phi.mean()
+    table = table.merge(reached, on=keys, how="left")
+    table = table[keys + ["phi"] + [c for c in table.columns if c not in keys + ["phi"]]]
     prov = provenance_meta(cfg)
     write_csv(args.csv, table, prov | {"min_strain": sj["min_strain"], "max_strain": sj["max_strain"]})
     md = js.markdown(table, sj["min_strain"], sj["max_strain"])
@@ -194,12 +200,13 @@ def cmd_prune_batch(args) -> int:
 def cmd_aggregate(args) -> int:
     from jamflow.core import table_files as tf
     from jamflow.pipeline import aggregate as ag
+    from jamflow.pipeline import scenes as wfc
 
     cfg = tf.read_scene_json(args.config)
     meta = ag.provenance_meta(cfg) | {"inputs": len(args.inputs)}
     out = Path(args.out)
     if args.what in ("constructed", "flow"):
-        tf.write_csv(out, ag.concat_runs(args.inputs), meta)
+        tf.write_csv(out, ag.concat_runs(args.inputs, ensembles=wfc.ensembles(cfg)), meta)
         return 0
     if args.what == "jammed-forces":
         table, stats = ag.jammed_forces(args.inputs, cfg)

@@ -259,23 +259,46 @@ def seed_list(spec) -> list[int]:
 
 
 def ensemble_name(dim: int, n: int, phi: float) -> str:
-    """Directory name of an ensemble, e.g. D2_N32_phi0.82."""
-    return f"D{int(dim)}_N{int(n)}_phi{float(phi):g}"
+    """Folder name of an ensemble, e.g. D2_N32_phi0.82. phi is written by ``repr`` (the
+    shortest decimal that reads back as the same float), so two ensembles of different phi
+    never share a folder (0.8200001 is not 0.82) and a phi like 0.62 keeps its short name. The
+    name only names an ensemble: the scene (``ensembles``) and a run's state file header say
+    what it is."""
+    return f"D{int(dim)}_N{int(n)}_phi{float(phi)!r}"
 
 
-def parse_ensemble(name: str) -> dict:
-    """Inverse of ``ensemble_name``."""
-    d, n, phi = name.split("_")
-    return {"dim": int(d[1:]), "n": int(n[1:]), "phi": float(phi[3:])}
+def ensembles(cfg: dict) -> dict[str, dict]:
+    """{name: {dim, n, phi}} of every ensemble of the scene (shear-jam and flow, one per flow
+    phi), the values exactly as the scene gives them: what a job of the ensemble named
+    ``name`` (a folder, a {ens} wildcard) runs."""
+    out: dict[str, dict] = {}
+    systems = [(e, e["phi"]) for e in cfg["shear_jam"]["ensembles"]]
+    systems += [(e, phi) for e in cfg["flow"]["ensembles"] for phi in e["phi"]]
+    for e, phi in systems:
+        params = {"dim": int(e["dim"]), "n": int(e["n"]), "phi": float(phi)}
+        name = ensemble_name(**params)
+        if out.setdefault(name, params) != params:  # cannot happen: repr round-trips
+            raise ConfigError(f"scene {cfg.get('scene')}: ensembles {out[name]} and {params} share the name {name}")
+    return out
 
 
-ENSEMBLE_PATTERN = re.compile(r"D[23]_N\d+_phi[0-9.]+")
-"""An ensemble's folder name (``ensemble_name``)."""
+def ensemble(cfg: dict, name: str) -> dict:
+    """{dim, n, phi} of the scene's ensemble named ``name`` (``ensembles``); ValueError when the
+    scene has none of that name (a name is never read back into parameters)."""
+    known = ensembles(cfg)
+    if name not in known:
+        raise ValueError(f"scene {cfg.get('scene')}: no ensemble named {name} (the scene's: {', '.join(known)})")
+    return known[name]
+
+
+ENSEMBLE_PATTERN = re.compile(r"D[23]_N\d+_phi[0-9.e-]+")
+"""An ensemble's folder name (``ensemble_name``; an exponent only for phi < 1e-4)."""
 
 
 def ensemble_of(path) -> str:
     """The ensemble of a run's file: the name of its nearest folder named like an
-    ensemble (ValueError if none is)."""
+    ensemble (ValueError if none is). A name, not parameters: those are in the run's state
+    file header (or the scene, ``ensemble``)."""
     for folder in Path(path).parents:
         if ENSEMBLE_PATTERN.fullmatch(folder.name):
             return folder.name
