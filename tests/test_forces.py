@@ -2,13 +2,11 @@ import numpy as np
 import pytest
 
 from jamflow.analysis.forces import (
-    best_collapse,
     flow_force_pdfs,
     jammed_contacts,
     jammed_force_statistics,
     log_form_fit,
     mu_star_stats,
-    quantile_fstar,
     tail_fit,
 )
 from synthetic import soft_packing, square_lattice
@@ -52,25 +50,14 @@ def test_buckler_split_and_mu_star():
     assert m["mean"] == pytest.approx(0.12) and m["sd"] == pytest.approx(np.std([0.1, 0.12, 0.14]))
 
 
-def test_flow_collapse_finds_kappa_and_chi():
+def test_flow_force_pdfs_per_pressure_bin():
     rng = np.random.default_rng(2)
-    chi_true, forces, ps, dzs = 0.38, [], [], []
-    for p in np.geomspace(1e2, 1e4, 4):
-        dz = 0.5 * p ** -0.35
-        for _ in range(30):
-            # P(u) ~ u^chi below u = 1, a broad part above
-            u = np.where(rng.uniform(size=400) < 0.5, rng.uniform(size=400) ** (1 / (1 + chi_true)),
-                         1 + rng.exponential(size=400))
-            forces.append(p * dz * u)
-            ps.append(p), dzs.append(dz)
-    ps, dzs = np.array(ps), np.array(dzs)
+    ps = np.repeat(np.geomspace(1e2, 1e4, 4), 30)
+    forces = [p * rng.exponential(size=400) for p in ps]
     p_edges = np.geomspace(50, 2e4, 5)
-    res = best_collapse(forces, ps, dzs, p_edges, kappas=np.linspace(0, 2, 41), chi_n_boot=100)
-    assert res["kappa"] == pytest.approx(1.0, abs=0.1)
-    assert res["chi"].exponent == pytest.approx(chi_true, abs=0.08)
-    fq = quantile_fstar(forces, ps, dzs, p_edges)
-    slope = np.polyfit(np.log(fq.delta_z_mean), np.log(fq.fstar_over_p), 1)[0]
-    assert slope == pytest.approx(1.0, abs=0.05)
     table = flow_force_pdfs(forces, ps, p_edges)
     assert sorted(table.p_bin.unique()) == [0, 1, 2, 3]
     assert (table.groupby("p_bin").n_samples.first() == 30).all()
+    widths = np.diff(np.log(table.x.unique()))  # log-binned: the pdf integrates to the mass in the grid
+    mass = table.groupby("p_bin").apply(lambda g: float(np.sum(g.pdf * g.x * widths.mean())))
+    assert np.allclose(mass, 1.0, atol=0.05)

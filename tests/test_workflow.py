@@ -141,11 +141,16 @@ def test_smoke_scene_end_to_end(tmp_path):
     t1 = pd.read_csv(out / "table1.csv", comment="#")
     assert {"scaling", "theta", "predicted_theta", "predicted_theta0", "measured", "ci_low", "ci_high",
             "paper_observed"} <= set(t1.columns)
-    assert len(t1) == 5
-    assert "provenance" in (out / "table1.md").read_text()
+    assert len(t1) == 6 and {"theta_route", "measured_rma", "measured_constructed"} <= set(t1.columns)
+    md = (out / "table1.md").read_text()
+    assert "provenance" in md
+    for section in ("theta three ways", "f* by the collapse", "against their window's upper edge",
+                    "Where the flows sit"):
+        assert section in md, section
     assert (out / "table1.tex").read_text().startswith("% provenance")
     summary = json.loads((out / "summary.json").read_text())
     counts = summary["counts"]
+    assert summary["flow_jammed"]["runs"] == 2  # the flow runs, and which of them shear-jammed
     assert counts["total"] == 4
     assert counts["jammed"] + counts["jammed_early"] + counts["unjammed"] + counts["failed"] == 4
     assert counts["jammed_early"] >= 1  # smoke seed 1 jams before min_strain: recorded, not dropped

@@ -122,10 +122,19 @@ rule bench_scaling:
     shell: BJF + f" report scaling --in {{input.points:q}} --out {BENCH}/scaling > {{log:q}} 2>&1"
 
 
+rule bench_estimators:
+    """The estimators' bias and CI on synthetic draws of known answer (jamflow.bench.estimator_errors)."""
+    input: src=src_files("bench_estimators")
+    output: csv=f"{BENCH}/estimators.csv", md=f"{BENCH}/estimators.md"
+    log: f"{BENCH}/logs/estimators.log"
+    shell: ONE_THREAD + BJF + f" estimators --draws 20 --out {BENCH}/estimators > {{log:q}} 2>&1"
+
+
 rule benchmarks:
     """results/benchmarks/: every table and figure, gathered in results/benchmarks/README.md."""
     input:
-        md=[f"{BENCH}/{name}.md" for name in ("accuracy", "solver", f"statistics_{SCENE['scene']}", "scaling")]
+        md=[f"{BENCH}/{name}.md" for name in ("accuracy", "solver", f"statistics_{SCENE['scene']}", "scaling",
+                                              "estimators")]
            + [p for p in PRECISION if p.endswith(".md")],
         rest=[f"{BENCH}/{name}.{ext}" for name in ("accuracy", "solver", f"statistics_{SCENE['scene']}", "scaling")
               for ext in ("csv", "pdf", "png")] + [p for p in PRECISION if p.endswith(".csv")],

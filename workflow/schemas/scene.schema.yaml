@@ -135,3 +135,6 @@ properties:
       omega_p_window: {$ref: "#/definitions/window"}
       p_dz_window: {$ref: "#/definitions/window"}
       n_boot: {type: integer, minimum: 0, default: 1000}
+      theta_m_max: {type: integer, minimum: 2, maximum: 1000, default: 20}
+      theta_for_table: {type: string, enum: [order_statistics, tail_fit], default: order_statistics}
+      fstar_u_hi: {type: number, exclusiveMinimum: 0, maximum: 10, default: 0.5}

@@ -210,6 +210,7 @@ def predicted_exponents(theta: float) -> dict:
     """The paper's predictions for a force exponent theta (eqs. 6, 7, 10)."""
     return {
         "f*/p ~ dz^a": 1.0 / (1.0 + theta),
+        "f*/<f> ~ dz^a": 1.0 / (1.0 + theta),
         "omega_min^2 ~ dz^a": (3.0 + theta) / (1.0 + theta),
         "eta ~ dz^a": -(3.0 + theta) / (1.0 + theta),
         "p ~ dz^a": -(3.0 + theta) / (1.0 + theta),
@@ -219,6 +220,7 @@ def predicted_exponents(theta: float) -> dict:
 
 PAPER_OBSERVED = {"f*/p ~ dz^a": 1.0, "omega_min^2 ~ dz^a": 2.85, "eta ~ dz^a": -2.85,
                   "p ~ dz^a": -2.85, "omega_min ~ p^a": -0.5}
+"""The paper's Table 1 observations (f*/<f> is predicted by eq. 6 but not in its table)."""
 
 
 def table1(theta: float, measured: dict, theta_ci: tuple | None = None) -> pd.DataFrame:
@@ -242,7 +244,7 @@ def table1(theta: float, measured: dict, theta_ci: tuple | None = None) -> pd.Da
         row.update(measured=fit.exponent if fit else nan, ci_low=fit.ci_low if fit else nan,
                    ci_high=fit.ci_high if fit else nan, x_lo=fit.x_lo if fit else nan,
                    x_hi=fit.x_hi if fit else nan, n_points=fit.n_points if fit else 0,
-                   n_groups=fit.n_groups if fit else 0, paper_observed=PAPER_OBSERVED[key])
+                   n_groups=fit.n_groups if fit else 0, paper_observed=PAPER_OBSERVED.get(key, nan))
         rows.append(row)
     return pd.DataFrame(rows)
 

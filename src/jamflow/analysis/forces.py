@@ -8,9 +8,12 @@ P(x) = A / log(x0 / x) is fitted on the same window (``log_form_fit``).
 Bucklers: contacts touching a particle with exactly D + 1 contacts
 (theta_l), the rest give theta_e.
 
-Flow: u = f / p per sample (LCP forces, sample pressure), P(f/p) per pressure
-bin; f* per bin by a quantile criterion and the collapse exponent kappa of
-f / (p delta z^kappa) by minimum spread of log P across bins (``best_collapse``).
+theta three ways (``jammed_force_statistics``): the tail fit with a scan of its window's upper edge (plain
+and with the bend, ``theta_window_scan``), eq. 6 by order statistics of the weakest forces
+(``force_scale.fstar_order_statistics``, with a scan of m_max and the buckler split), and the
+-1/log form's residual beside the power law's.
+
+Flow: P(f/p) per pressure bin (``flow_force_pdfs``); f* and chi: ``force_scale``.
 Forces in units of xi0 gammadot d, p in xi0 gammadot d^(2-D) (d = 1: numbers).
 """
 from __future__ import annotations
@@ -164,14 +167,46 @@ def log_a_model(lx, log_a, gap, lx_top):
     return log_a - np.log(lx_top + np.exp(gap) - lx)
 
 
-def jammed_force_statistics(states: list, window=THETA_WINDOW, n_boot: int = 1000, seed: int = 0) -> dict:
-    """theta (all contacts), theta_l (bucklers), theta_e (others), the -1/log fit
-    and mu* statistics over a list of jammed States. Returns a dict of fits and
-    the pooled P(x) table under "pdf"."""
+THETA_M_MAX = 20
+THETA_M_MAX_SCAN = (5, 10, 20, 40)
+
+
+def theta_order_statistics(xs: list, bucklers: list, m_max: int = THETA_M_MAX, m_max_scan=THETA_M_MAX_SCAN,
+                           n_boot: int = 1000, seed: int = 0) -> dict:
+    """theta from eq. 6 on jammed states (``force_scale.fstar_order_statistics``): of all
+    contacts at m_max ("all"), against m_max ("scan": one dict per value, those a state's size
+    allows), and of bucklers (theta_l) and the rest (theta_e), each with the same quantile
+    range m_max / Nc~ of its own contacts. xs, bucklers: per state f0~/<f0~> and the buckler mask
+    (``jammed_contacts``). Entries that cannot be estimated hold {"error": reason}."""
+    from jamflow.analysis.force_scale import fstar_order_statistics
+
+    def estimate(samples, m):
+        try:
+            return fstar_order_statistics(order_statistics_table(samples, m), m, n_boot=n_boot, seed=seed)
+        except ValueError as exc:
+            return {"error": str(exc), "m_max": int(m)}
+
+    out = {"all": estimate(xs, m_max), "scan": [estimate(xs, m) for m in m_max_scan]}
+    total = sum(np.size(x) for x in xs)
+    for name, sel in (("theta_l", True), ("theta_e", False)):
+        sub = [x[b == sel] for x, b in zip(xs, bucklers)]
+        share = sum(np.size(x) for x in sub) / total if total else 0.0
+        out[name] = estimate(sub, max(int(round(m_max * share)), 2))
+    return out
+
+
+def jammed_force_statistics(states: list, window=THETA_WINDOW, n_boot: int = 1000, seed: int = 0,
+                            m_max: int = THETA_M_MAX) -> dict:
+    """theta (all contacts), theta_l (bucklers), theta_e (others) by the tail fit over
+    ``window``, its window scan (``theta_window_scan``, a list of row dicts), eq. 6's order
+    statistics (``theta_order_statistics``), the -1/log fit and mu* statistics over a list of
+    jammed States. Returns a dict of fits and the pooled P(x) table under "pdf"."""
     xs, bucklers, mus = _contacts_and_mu(states)
     theta, pdf = tail_fit(xs, window, n_boot=n_boot, seed=seed)
     out = {"theta": theta, "pdf": pdf, "log_form": log_form_fit(pdf.x, pdf.pdf, window),
-           "mu_star": mu_star_stats(mus), "buckler_fraction": float(np.mean(np.concatenate(bucklers)))}
+           "mu_star": mu_star_stats(mus), "buckler_fraction": float(np.mean(np.concatenate(bucklers))),
+           "theta_scan": theta_window_scan(xs, n_boot=min(n_boot, 500), seed=seed).to_dict(orient="records"),
+           "theta_order_statistics": theta_order_statistics(xs, bucklers, m_max, n_boot=n_boot, seed=seed)}
     for name, sel in (("theta_l", True), ("theta_e", False)):
         try:
             out[name], _ = tail_fit([x[b == sel] for x, b in zip(xs, bucklers)], window, n_boot=n_boot, seed=seed)
@@ -193,16 +228,25 @@ def _contacts_and_mu(states: list) -> tuple[list, list, list]:
     return xs, bucklers, mus
 
 
-def theta_and_mu_star(states: list, window=THETA_WINDOW, n_boot: int = 1000, seed: int = 0) -> dict:
-    """theta (the tail fit of all contacts, as in jammed_force_statistics) and the mu*
-    statistics of a list of jammed States (the finite-size table's entries of one size);
-    mu* is kept when theta cannot be fitted (then theta_error says why)."""
+def theta_and_mu_star(states: list, window=THETA_WINDOW, n_boot: int = 1000, seed: int = 0,
+                      m_max: int = THETA_M_MAX) -> dict:
+    """theta (the tail fit of all contacts, as in jammed_force_statistics), theta by eq. 6's
+    order statistics at m_max (theta_order_statistics) and the mu* statistics of a list of
+    jammed States (the finite-size table's entries of one size); mu* is kept when theta cannot
+    be fitted (then theta_error says why)."""
+    from jamflow.analysis.force_scale import fstar_order_statistics
+
     xs, _, mus = _contacts_and_mu(states)
     out = {"n_states": len(states), "mu_star": mu_star_stats(mus)}
     try:
         out["theta"], _ = tail_fit(xs, window, n_boot=n_boot, seed=seed)
     except (ValueError, RuntimeError) as exc:
         out["theta_error"] = str(exc)
+    try:
+        out["theta_order_statistics"] = fstar_order_statistics(order_statistics_table(xs, m_max), m_max,
+                                                               n_boot=n_boot, seed=seed)
+    except ValueError as exc:
+        out["theta_order_statistics"] = {"error": str(exc)}
     return out
 
 
@@ -228,60 +272,3 @@ def flow_force_pdfs(forces: list, p: np.ndarray, p_edges: np.ndarray, edges=None
         rows.append(pd.DataFrame({"p_bin": b, "p_mean": p[members].mean(), "n_samples": members.size,
                                   "x": x, "pdf": pdf, "counts": counts}))
     return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame()
-
-
-def quantile_fstar(forces: list, p, delta_z, p_edges, q: float = 0.05) -> pd.DataFrame:
-    """f* per pressure bin as the q-quantile of f/p pooled in the bin (any fixed
-    quantile scales like f* if the low tail collapses). Columns p_bin, p_mean,
-    delta_z_mean, n_samples, fstar_over_p."""
-    p, delta_z = np.asarray(p, float), np.asarray(delta_z, float)
-    which = np.digitize(p, p_edges) - 1
-    rows = []
-    for b in np.unique(which[(which >= 0) & (which < len(p_edges) - 1)]):
-        members = np.flatnonzero(which == b)
-        u = np.concatenate([np.asarray(forces[k]) / p[k] for k in members])
-        rows.append({"p_bin": b, "p_mean": p[members].mean(), "delta_z_mean": delta_z[members].mean(),
-                     "n_samples": members.size, "fstar_over_p": float(np.quantile(u, q))})
-    return pd.DataFrame(rows)
-
-
-def _collapse_cost(forces, p, dz, which, bins, kappa, q_window, n_grid, min_count):
-    u = [np.asarray(f) / (pk * dzk**kappa) for f, pk, dzk in zip(forces, p, dz)]
-    pooled = np.concatenate(u)
-    lo, hi = np.quantile(pooled, q_window)
-    edges = np.geomspace(lo, hi, n_grid + 1)
-    logs = []
-    for b in bins:
-        members = np.flatnonzero(which == b)
-        vals = np.concatenate([u[k] for k in members])
-        _, pdf, counts = log_binned_pdf(vals, edges)
-        logs.append(np.where(counts >= min_count, np.log(np.where(pdf > 0, pdf, 1.0)), np.nan))
-    logs = np.array(logs)
-    enough = np.sum(np.isfinite(logs), axis=0) >= 2
-    if not enough.any():
-        return np.inf
-    return float(np.nanmean(np.nanvar(logs[:, enough], axis=0)))
-
-
-def best_collapse(forces: list, p, delta_z, p_edges, kappas=np.linspace(0.0, 2.0, 81),
-                  q_window=(0.005, 0.3), n_grid: int = 12, min_count: int = 20, chi_n_boot: int = 500) -> dict:
-    """Best collapse of the low-force tail of P(u), u = f / (p delta_z^kappa).
-
-    Criterion: for each kappa the pooled u defines a log grid between its
-    q_window quantiles (the low tail); the cost is the mean over grid bins of
-    the variance across pressure bins of log P_b(u) (bins with >= min_count
-    counts, at least two pressure bins). kappa* minimises the cost; f* = p
-    delta_z^kappa* (paper: kappa = 1). chi: power-law exponent of the pooled
-    rescaled P(u) in the same window, CI by resampling samples.
-    """
-    p, dz = np.asarray(p, float), np.asarray(delta_z, float)
-    which = np.digitize(p, p_edges) - 1
-    bins = np.unique(which[(which >= 0) & (which < len(p_edges) - 1)])
-    costs = np.array([_collapse_cost(forces, p, dz, which, bins, k, q_window, n_grid, min_count) for k in kappas])
-    best = int(np.argmin(costs))
-    kappa = float(kappas[best])
-    u = [np.asarray(f) / (pk * dzk**kappa) for f, pk, dzk in zip(forces, p, dz)]
-    lo, hi = np.quantile(np.concatenate(u), q_window)
-    chi, _ = tail_fit(u, (lo, hi), edges=np.geomspace(lo / 2, hi * 2, n_grid + 3), min_count=min_count,
-                      n_boot=chi_n_boot)
-    return {"kappa": kappa, "kappas": np.asarray(kappas), "costs": costs, "chi": chi, "u_window": (lo, hi)}

@@ -21,8 +21,50 @@ def scaling(constructed: pd.DataFrame, flow: pd.DataFrame, cfg: dict) -> dict:
         out["flow_coordination"] = coordination_sensitivity(flow, windows, cfg["fits"]["n_boot"])
     out["by_size"] = {name: _fits_by_size(table, windows, cfg["fits"]["n_boot"])
                       for name, table in (("constructed", constructed), ("flow", flow))}
+    n_boot = cfg["fits"]["n_boot"]
+    out["eiv"] = {name: _errors_in_variables(table, windows, n_boot)
+                  for name, table in (("constructed", constructed), ("flow", flow)) if not table.empty}
+    out["window_scans"] = {name: _window_scans(table, min(n_boot, 300))
+                           for name, table in (("constructed", constructed), ("flow", flow)) if not table.empty}
+    if not flow.empty:
+        from jamflow.analysis.flow_regime import flow_regime
+
+        out["flow_regime"] = flow_regime(flow, cfg["spectra"]["p_bins"]).to_dict(orient="records")
     out["systems"] = {name: _systems(table) for name, table in (("constructed", constructed), ("flow", flow))}
     return out
+
+
+EIV_METHODS = {"omega_min ~ p^a": ("rma", "orthogonal", "inverse")}
+"""The errors-in-variables fits of each scaling beside least squares (both variables scatter);
+every other scaling gets the reduced major axis."""
+
+
+def _errors_in_variables(table: pd.DataFrame, windows: dict, n_boot: int) -> dict:
+    """{scaling: {method: PowerLawFit or {"error"}}} of ``fits.errors_in_variables_fit`` on the
+    rows ``fits.scaling_fits`` uses (omega_min ~ p needs no delta z)."""
+    from jamflow.analysis.fits import SCALING_COLUMNS, errors_in_variables_fit, regular
+
+    out = {}
+    for key, (x, y) in SCALING_COLUMNS.items():
+        rows = table[regular(table) & ((table.delta_z > 0) if x == "delta_z" else True)]
+        out[key] = {}
+        for method in EIV_METHODS.get(key, ("rma",)):
+            try:
+                out[key][method] = errors_in_variables_fit(rows[x], rows[y], rows.get("state"), windows.get(key),
+                                                           method=method, n_boot=n_boot)
+            except (ValueError, KeyError) as exc:
+                out[key][method] = {"error": str(exc)}
+    return out
+
+
+def _window_scans(table: pd.DataFrame, n_boot: int) -> dict:
+    """``fits.scaling_window_scans`` of a table, or {"error"} when it has no delta z column."""
+    from jamflow.analysis.fits import scaling_window_scans
+
+    try:
+        return scaling_window_scans(table, n_boot=n_boot)
+    except (ValueError, KeyError, AttributeError) as exc:
+        return {"error": str(exc)}
 
 
 def _systems(table: pd.DataFrame) -> list[str]:
@@ -148,24 +190,71 @@ def _fit_from(d):
     return PowerLawFit(**{k: (float("nan") if d[k] is None else d[k]) for k in PowerLawFit.__dataclass_fields__})
 
 
+def theta_for_table(jammed: dict) -> dict:
+    """The theta that Table 1's prediction column uses, by the scene's rule
+    (fits.theta_for_table): eq. 6's order statistics of the jammed states (route
+    'order_statistics') or the tail fit over fits.theta_window ('tail_fit'), of the 3D states
+    when there are any. Returns {theta, ci: (lo, hi) or None, dim, route, label}; theta NaN when
+    the route has no estimate."""
+    rule = jammed.get("theta_for_table") or {}
+    dim, route = rule.get("dim"), rule.get("route", "tail_fit")
+    stats = jammed.get(f"D{dim}", {}) if dim else {}
+    nan = float("nan")
+    if route == "order_statistics":
+        est = (stats.get("theta_order_statistics") or {}).get("all") or {}
+        theta, ci = est.get("theta", nan), est.get("theta_ci")
+        label = f"eq. 6 order statistics, m <= {rule.get('m_max')}"
+    else:
+        fit = _fit_from(stats.get("theta"))
+        theta, ci = (fit.exponent, (fit.ci_low, fit.ci_high)) if fit else (nan, None)
+        label = f"tail fit over x in {rule.get('window')}"
+    ci = tuple(ci) if ci is not None and np.isfinite(ci).all() else None
+    n = stats.get("n_states")
+    return {"theta": theta, "ci": ci, "dim": dim, "route": route,
+            "label": f"{label}, {n} jammed {dim}D states" if dim else "no jammed states"}
+
+
+def _collapse_fit(d):
+    """A ``force_scale.CollapseFit`` dict as a PowerLawFit of Table 1 (exponent kappa; x_lo and
+    x_hi: the window in u = f/f*; n_points: the pressure bins), None when there is none."""
+    from jamflow.analysis.fits import PowerLawFit
+
+    if not isinstance(d, dict) or "kappa" not in d:
+        return None
+    return PowerLawFit(exponent=d["kappa"], prefactor=float("nan"), ci_low=d["ci_low"], ci_high=d["ci_high"],
+                       ci=d["ci"], x_lo=d["u_lo"], x_hi=d["u_hi"], n_points=d["n_bins"], n_groups=d["n_groups"],
+                       n_boot=d["n_boot"])
+
+
 def table1_frame(fits: dict, jammed: dict, flow_forces_stats: dict) -> pd.DataFrame:
-    """``fits.table1`` with theta from the jammed states (3D when present) and exponents measured in flow."""
+    """``fits.table1`` with theta by the scene's rule (theta_for_table), the exponents measured
+    in flow (least squares, and the reduced major axis in measured_rma), f* by the horizontal
+    collapse, and the constructed configurations' exponents (measured_constructed: least
+    squares; the f*/<f> row is eq. 6's order-statistics exponent of the jammed states; f*/p has
+    none: the removed forces are components of the jammed self-stress, not forces at the
+    constructed configuration's pressure)."""
     from jamflow.analysis.fits import table1
 
-    dim = (jammed.get("theta_for_table") or {}).get("dim")
-    theta_fit = _fit_from(jammed.get(f"D{dim}", {}).get("theta")) if dim else None
-    theta = theta_fit.exponent if theta_fit else float("nan")
+    chosen = theta_for_table(jammed)
     measured = {k: _fit_from(v) for k, v in (fits.get("flow") or {}).items()}
-    measured["f*/p ~ dz^a"] = _fit_from(flow_forces_stats.get("fstar_fit"))
+    measured["f*/p ~ dz^a"] = _collapse_fit(flow_forces_stats.get("fstar_p"))
+    measured["f*/<f> ~ dz^a"] = _collapse_fit(flow_forces_stats.get("fstar_mean"))
     measured = {k: v for k, v in measured.items() if v is not None}
-    ci = (theta_fit.ci_low, theta_fit.ci_high) if theta_fit and np.isfinite(theta_fit.ci_low) else None
-    df = table1(theta, measured, ci)
+    df = table1(chosen["theta"], measured, chosen["ci"])
+    rma = {k: _fit_from((v or {}).get("rma")) for k, v in ((fits.get("eiv") or {}).get("flow") or {}).items()}
+    df["measured_rma"] = [rma[k].exponent if rma.get(k) else np.nan for k in df.scaling]
+    df["rma_ci_low"] = [rma[k].ci_low if rma.get(k) else np.nan for k in df.scaling]
+    df["rma_ci_high"] = [rma[k].ci_high if rma.get(k) else np.nan for k in df.scaling]
     constructed = {k: _fit_from(v) for k, v in (fits.get("constructed") or {}).items()}
-    df["measured_constructed"] = [constructed[k].exponent if constructed.get(k) else np.nan for k in df.scaling]
-    df.insert(1, "theta_dim", dim if dim else np.nan)
-    if theta_fit:
-        df.insert(3, "theta_ci_low", theta_fit.ci_low)
-        df.insert(4, "theta_ci_high", theta_fit.ci_high)
+    order = ((jammed.get(f"D{chosen['dim']}", {}).get("theta_order_statistics") or {}).get("all") or {}) \
+        if chosen["dim"] else {}
+    df["measured_constructed"] = [constructed[k].exponent if constructed.get(k) else
+                                  (order.get("b", np.nan) if k == "f*/<f> ~ dz^a" else np.nan) for k in df.scaling]
+    df.insert(1, "theta_dim", chosen["dim"] if chosen["dim"] else np.nan)
+    df.insert(2, "theta_route", chosen["route"])
+    if chosen["ci"]:
+        df.insert(4, "theta_ci_low", chosen["ci"][0])
+        df.insert(5, "theta_ci_high", chosen["ci"][1])
     return df
 
 
@@ -173,7 +262,7 @@ def write_table1(df: pd.DataFrame, meta: dict, csv, md, tex, extra_md: str = "")
     """Table 1 as CSV, Markdown (followed by ``extra_md``) and LaTeX, with the provenance."""
     write_csv(csv, df, meta)
     show = df[[c for c in ("scaling", "theta", "predicted_theta", "predicted_theta0", "measured", "ci_low",
-                           "ci_high", "measured_constructed", "paper_observed") if c in df]]
+                           "ci_high", "measured_rma", "measured_constructed", "paper_observed") if c in df]]
     foot = provenance_line(meta)
     write_text(md, show.to_markdown(index=False, floatfmt=".3g") + extra_md + f"\n\nprovenance: {foot}\n")
     body = show.to_latex(index=False, float_format="%.3g", na_rep="--")

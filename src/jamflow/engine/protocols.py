@@ -179,7 +179,8 @@ def sample_flow(sim: Simulation, strain: float, transient: float, sample_every: 
     """Shear for ``transient + strain``, saving a snapshot every ``sample_every``
     after the transient. Each snapshot has the LCP forces (contacts with f > 0)
     and attrs p, z, delta_z, mu, sigma, strain. Stops early, flagged, if the
-    system shear-jams. checkpoints, resumed: as in shear_to_jam."""
+    system shear-jams (attrs jammed, and jam_strain: the strain from the start at which it jammed,
+    NaN when it did not). checkpoints, resumed: as in shear_to_jam."""
     check_flow_request(strain, transient, sample_every)
     record, start, wall_before = _continued(sim, resumed)
     samples = list(resumed["samples"]) if resumed else []
@@ -209,7 +210,8 @@ def sample_flow(sim: Simulation, strain: float, transient: float, sample_every: 
     if progress:
         progress.done()
     attrs = run_stats(sim, wall_before + time.perf_counter() - t0)
-    attrs.update(jammed=jammed, n_samples=len(samples), transient=transient, sample_every=sample_every)
+    attrs.update(jammed=jammed, jam_strain=sim.strain - start if jammed else float("nan"), n_samples=len(samples),
+                 transient=transient, sample_every=sample_every)
     return samples, attrs, record.table()
 
 

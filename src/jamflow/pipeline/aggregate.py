@@ -82,7 +82,7 @@ def run_record(path, kind: str, error: str | None = None, request: dict | None =
                     "events", "wall_seconds") + NUMERICS:
             rec[key] = state.attrs.get(key)
     else:
-        for key in ("jammed", "n_samples", "events", "wall_seconds") + NUMERICS:
+        for key in ("jammed", "jam_strain", "n_samples", "events", "wall_seconds") + NUMERICS:
             rec[key] = header.get(key)
         rec["outcome"] = "jammed" if header.get("jammed") else "flowing"
     return rec
@@ -212,25 +212,29 @@ def jammed_forces(paths, cfg: dict) -> tuple[pd.DataFrame, dict]:
         by_dim.setdefault(state.dim, []).append(state)
         by_size.setdefault((state.dim, state.n), []).append(state)
     window = tuple(cfg["fits"].get("theta_window") or (1e-3, 0.3))
+    m_max = cfg["fits"]["theta_m_max"]
     tables, stats = [], {"by_size": {}}
     for dim, states in sorted(by_dim.items()):
         try:
-            res = jammed_force_statistics(states, window, n_boot=cfg["fits"]["n_boot"])
+            res = jammed_force_statistics(states, window, n_boot=cfg["fits"]["n_boot"], m_max=m_max)
         except (ValueError, RuntimeError) as exc:
             stats[f"D{dim}"] = {"n_states": len(states), "error": str(exc)}
             continue
         tables.append(res.pop("pdf").assign(dim=dim))
         stats[f"D{dim}"] = {"n_states": len(states)} | res
     for (dim, n), states in sorted(by_size.items()):  # the finite-size table's theta and mu* per (D, N)
-        stats["by_size"][f"D{dim}_N{n}"] = theta_and_mu_star(states, window, n_boot=cfg["fits"]["n_boot"])
+        stats["by_size"][f"D{dim}_N{n}"] = theta_and_mu_star(states, window, n_boot=cfg["fits"]["n_boot"],
+                                                             m_max=m_max)
     theta_dim = 3 if "theta" in stats.get("D3", {}) else (2 if "theta" in stats.get("D2", {}) else None)
-    stats["theta_for_table"] = {"dim": theta_dim}
+    stats["theta_for_table"] = {"dim": theta_dim, "route": cfg["fits"]["theta_for_table"], "m_max": m_max,
+                                "window": list(window)}
     empty = pd.DataFrame(columns=["x", "pdf", "counts", "dim"])
     return (pd.concat(tables, ignore_index=True) if tables else empty), stats
 
 
-def pressure_edges(p, n_bins: int) -> np.ndarray:
-    """Log-spaced bin edges covering the finite positive pressures."""
+def pressure_edges(p, n_bins: int, equal_counts: bool = False) -> np.ndarray:
+    """Bin edges covering the finite positive pressures: log-spaced, or (equal_counts) at the
+    pressures' quantiles, so that every bin holds the same number of configurations."""
     p = np.asarray(p, dtype=np.float64)
     p = p[np.isfinite(p) & (p > 0)]
     if p.size == 0:
@@ -238,23 +242,28 @@ def pressure_edges(p, n_bins: int) -> np.ndarray:
     lo, hi = p.min(), p.max()
     if hi <= lo:
         hi = lo * 1.001
-    edges = np.geomspace(lo, hi, n_bins + 1)
+    edges = np.unique(np.quantile(p, np.linspace(0, 1, n_bins + 1))) if equal_counts else \
+        np.geomspace(lo, hi, n_bins + 1)
+    if edges.size < 2:
+        edges = np.array([lo, hi])
     edges[-1] *= 1.0 + 1e-9
     return edges
 
 
+FSTAR_U_HI_SCAN = (0.25, 0.5, 1.0)
+"""Upper edges (in f/f*) of the low-tail window over which kappa is also reported."""
+
+
 def flow_forces(paths, table: pd.DataFrame, cfg: dict) -> tuple[pd.DataFrame, dict]:
-    """P(f/p) per pressure bin, best collapse f/(p dz^kappa), chi and f*/p ~ dz (Fig. 4, Table 1)."""
-    from jamflow.analysis.fits import power_law_fit
-    from jamflow.analysis.forces import (
-        best_collapse,
-        flow_force_pdfs,
-        log_binned_pdf,
-        quantile_fstar,
-    )
+    """P(f/p) per pressure bin (Fig. 4a; bins of equal snapshot counts), the horizontal collapse of its low tail against
+    f/(p dz^kappa) and f/(<f> dz^kappa) (``force_scale.fstar_collapse``: kappa, chi, bootstrap
+    over runs; kappa also for the window edges FSTAR_U_HI_SCAN) and the collapsed curves at the
+    fitted kappa and at kappa = 1 (Fig. 4b; the table's kinds 'rescaled', 'rescaled_kappa1')."""
+    from jamflow.analysis.force_scale import collapse_curves, fstar_collapse
+    from jamflow.analysis.forces import flow_force_pdfs
     from jamflow.core.state_file import read_samples
 
-    forces, p, dz = [], [], []
+    forces, p, dz, runs = [], [], [], []
     for path in paths:
         if is_failed(path):
             continue
@@ -271,40 +280,40 @@ def flow_forces(paths, table: pd.DataFrame, cfg: dict) -> tuple[pd.DataFrame, di
                 forces.append(f[f > 0])
                 p.append(pk)
                 dz.append(dzk)
+                runs.append(labels["run"])
     stats: dict = {"n_samples": len(forces)}
     if not forces:
         return pd.DataFrame(columns=["kind", "p_bin", "p_mean", "x", "pdf", "counts"]), stats | {"error": "no samples"}
-    p, dz = np.array(p), np.array(dz)
-    edges = pressure_edges(p, cfg["spectra"]["p_bins"])
-    pdfs = flow_force_pdfs(forces, p, edges).assign(kind="f/p")
-    parts = [pdfs]
+    p, dz, runs = np.array(p), np.array(dz), np.array(runs)
+    edges = pressure_edges(p, cfg["spectra"]["p_bins"], equal_counts=True)
+    parts = [flow_force_pdfs(forces, p, edges).assign(kind="f/p")]
     has_dz = np.isfinite(dz) & (dz > 0)
     stats["n_samples_with_delta_z"] = int(has_dz.sum())
+    if not has_dz.any():
+        return pd.concat(parts, ignore_index=True), stats | {"collapse_error": "no sample with a finite delta z"}
     forces = [f for f, ok in zip(forces, has_dz) if ok]
-    p, dz = p[has_dz], dz[has_dz]
-    try:
-        col = best_collapse(forces, p, dz, edges, chi_n_boot=min(cfg["fits"]["n_boot"], 500))
-        kappa = col["kappa"]
-        stats.update(kappa=kappa, chi=col["chi"], u_window=col["u_window"])
-        which = np.digitize(p, edges) - 1
-        u_edges = np.geomspace(1e-6, 1e4, 61)
-        for b in np.unique(which[(which >= 0) & (which < len(edges) - 1)]):
-            members = np.flatnonzero(which == b)
-            u = np.concatenate([forces[k] / (p[k] * dz[k] ** kappa) for k in members])
-            x, pdf, counts = log_binned_pdf(u, u_edges)
-            parts.append(pd.DataFrame({"kind": "rescaled", "p_bin": b, "p_mean": p[members].mean(),
-                                       "n_samples": members.size, "x": x, "pdf": pdf, "counts": counts}))
-    except (ValueError, RuntimeError) as exc:
-        stats["collapse_error"] = str(exc)
-    if not forces:
-        stats["fstar_fit_error"] = "no sample with a finite delta z"
-        return pd.concat(parts, ignore_index=True), stats
-    fstar = quantile_fstar(forces, p, dz, edges)
-    stats["fstar"] = fstar.to_dict(orient="list")
-    try:
-        stats["fstar_fit"] = power_law_fit(fstar.delta_z_mean, fstar.fstar_over_p, n_boot=cfg["fits"]["n_boot"])
-    except ValueError as exc:
-        stats["fstar_fit_error"] = str(exc)
+    p, dz, runs = p[has_dz], dz[has_dz], runs[has_dz]
+    bins = np.digitize(p, edges) - 1
+    bins[bins >= len(edges) - 1] = -1
+    mean_force = np.array([f.mean() for f in forces])
+    fits = cfg["fits"]
+    n_boot, u_hi = min(fits["n_boot"], 200), fits["fstar_u_hi"]
+
+    def collapse(scale, hi, boot):
+        try:
+            return fstar_collapse(forces, scale, dz, bins, runs, u_window=(None, hi), n_boot=boot)
+        except ValueError as exc:
+            return {"error": str(exc), "u_hi": hi}
+
+    stats["fstar_p"] = collapse(p, u_hi, n_boot)
+    stats["fstar_mean"] = collapse(mean_force, u_hi, n_boot)
+    stats["fstar_p_scan"] = [collapse(p, hi, min(n_boot, 100)) for hi in FSTAR_U_HI_SCAN]
+    kappa = getattr(stats["fstar_p"], "kappa", None)
+    p_mean = pd.Series(p).groupby(bins).mean()
+    for kind, k in (("rescaled", kappa), ("rescaled_kappa1", 1.0)):
+        if k is not None:
+            curves = collapse_curves(forces, p, dz, bins, k)
+            parts.append(curves.assign(kind=kind, kappa=k, p_mean=curves.p_bin.map(p_mean)))
     return pd.concat(parts, ignore_index=True), stats
 
 
@@ -358,6 +367,19 @@ def dos_table(paths, cfg: dict) -> tuple[pd.DataFrame, dict]:
 
 # ----------------------------------------------------------------------------- summary
 
+def flow_jams(flow_df: pd.DataFrame) -> dict:
+    """The flow runs that shear-jammed (they stop early; their snapshots are kept): how many
+    of how many, and per run its ensemble, seed and the strain at which it jammed (from the
+    start of the run; None where its file predates the record)."""
+    if flow_df.empty or "jammed" not in flow_df:
+        return {"count": 0, "runs": 0, "jammed": []}
+    jammed = flow_df[flow_df.jammed.fillna(False).astype(bool)]
+    strain = pd.to_numeric(jammed.get("jam_strain", pd.Series(np.nan, index=jammed.index)), errors="coerce")
+    return {"count": int(len(jammed)), "runs": int(len(flow_df)),
+            "jammed": [{"ens": r.get("ens"), "seed": r.get("seed"), "jam_strain": None if pd.isna(s) else float(s)}
+                       for r, s in zip(jammed.to_dict(orient="records"), strain)]}
+
+
 def summary(outcomes: pd.DataFrame, jammed: dict, fits: dict, flow_forces_stats: dict, dos: dict,
             flow_runs: list, cfg: dict) -> dict:
     """summary.json: counts, mu*, theta, fit windows and exponents, run times, provenance."""
@@ -377,7 +399,8 @@ def summary(outcomes: pd.DataFrame, jammed: dict, fits: dict, flow_forces_stats:
         "theta": {k: v.get("theta") for k, v in jammed.items() if k.startswith("D") and "theta" in v},
         "force_fit_errors": {k: v["error"] for k, v in jammed.items() if isinstance(v, dict) and "error" in v},
         "fits": fits,
-        "flow_forces": {k: flow_forces_stats.get(k) for k in ("kappa", "chi", "fstar_fit", "n_samples", "u_window")},
+        "flow_forces": {k: flow_forces_stats.get(k) for k in ("fstar_p", "fstar_mean", "n_samples",
+                                                              "n_samples_with_delta_z")},
         "spectra": {k: {kk: v.get(kk) for kk in ("delta", "delta_fit", "n_configs", "delta_error")}
                     for k, v in dos.items()},
         "fit_windows": {"theta": cfg["fits"].get("theta_window"), **fits.get("windows", {})},
@@ -390,5 +413,6 @@ def summary(outcomes: pd.DataFrame, jammed: dict, fits: dict, flow_forces_stats:
             "flow_runs": int(len(flow_df)),
             "flow_failed": int((flow_df.get("outcome") == "failed").sum()) if not flow_df.empty else 0,
         },
+        "flow_jammed": flow_jams(flow_df),
     }
     return out

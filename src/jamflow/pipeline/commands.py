@@ -237,10 +237,17 @@ def cmd_table1(args) -> int:
 
     cfg = tf.read_scene_json(args.config)
     load = tf.read_json
-    fits = load(args.fits)
-    df = table1.table1_frame(fits, load(args.jammed), load(args.flow_forces))
+    from jamflow.analysis import table1_notes as notes
+    from jamflow.analysis.flow_regime import REGIME_TOLERANCE
+
+    fits, jammed, flow_forces = load(args.fits), load(args.jammed), load(args.flow_forces)
+    df = table1.table1_frame(fits, jammed, flow_forces)
     table1.write_table1(df, ag.provenance_meta(cfg), args.csv, args.md, args.tex,
-                        table1.sources_markdown(fits, load(args.jammed))
+                        table1.sources_markdown(fits, jammed)
+                        + notes.theta_markdown(jammed, table1.theta_for_table(jammed))
+                        + notes.fstar_markdown(flow_forces)
+                        + notes.window_scans_markdown(fits)
+                        + notes.regime_markdown(fits, jammed, REGIME_TOLERANCE)
                         + table1.coordination_markdown(fits.get("flow_coordination", [])))
     return 0
 

@@ -154,29 +154,34 @@ def fig3(inputs: dict) -> plt.Figure:
 
 
 def fig4(inputs: dict) -> plt.Figure:
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4.6))
+    """a: P(f/p) per pressure bin of the flows; b: the same curves against f/(p dz^kappa) at the
+    fitted kappa (horizontal shift only, the collapse window shaded, the collapsed tail's chi);
+    c: against f/(p dz), kappa = 1 (the paper's Fig. 4b)."""
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.6))
     table = read_table(inputs["pdfs"])
     stats = _json(inputs["stats"])
-    for ax, kind in ((a, "f/p"), (b, "rescaled")):
+    col = stats.get("fstar_p") if isinstance(stats.get("fstar_p"), dict) else {}
+    for ax, kind in zip(axes, ("f/p", "rescaled", "rescaled_kappa1")):
         sub = table[table.kind == kind] if not table.empty else table
         if sub.empty:
-            _empty(ax, kind)
+            _empty(ax, col.get("error", kind) if kind != "f/p" else kind)
             continue
         palette = sns.color_palette("viridis", sub.p_bin.nunique())
         for color, (_, grp) in zip(palette, sub.groupby("p_bin")):
             grp = grp[grp.pdf > 0]
             ax.loglog(grp.x, grp.pdf, "o-", ms=3, color=color, label=f"p = {grp.p_mean.iloc[0]:.3g}")
+        if kind != "f/p" and "u_lo" in col:
+            ax.axvspan(col["u_lo"], col["u_hi"], color="0.9", zorder=0, label="collapse window")
         ax.legend(fontsize=7)
-    a.set(xlabel="f / p", ylabel="P(f / p)", title="flow: contact forces")
-    kappa = stats.get("kappa")
-    b.set(xlabel=f"f / (p delta z^kappa), kappa = {kappa:.2f}" if kappa is not None else "f / (p delta z)",
-          ylabel="P", title="collapse")
-    chi = stats.get("chi")
-    if isinstance(chi, dict) and chi.get("exponent") is not None:
-        _fit_line(b, chi, "chi")
-        b.legend(fontsize=7)
-    _label(a, "a")
-    _label(b, "b")
+    axes[0].set(xlabel="f / p (dimensionless)", ylabel="P(f / p)", title="flow: contact forces")
+    if "kappa" in col:
+        axes[1].set(xlabel=f"f / (p delta z^kappa), kappa = {col['kappa']:.2f} "
+                    f"[{col['ci_low']:.2f}, {col['ci_high']:.2f}]", ylabel="P(f / p)",
+                    title=f"fitted collapse, chi = {col['chi']:.2f} "
+                    f"[{col['chi_ci_low']:.2f}, {col['chi_ci_high']:.2f}]")
+    axes[2].set(xlabel="f / (p delta z) (kappa = 1)", ylabel="P(f / p)", title="the paper's rescaling")
+    for ax, letter in zip(axes, "abc"):
+        _label(ax, letter)
     return fig
 
 

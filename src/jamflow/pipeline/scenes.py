@@ -35,12 +35,13 @@ STAGE_ENTRIES = {
     "prune": ["pipeline/analyses.py", "pipeline/batches.py"],
     "spectra": ["pipeline/analyses.py", "pipeline/batches.py"],
     "flow_analysis": ["pipeline/analyses.py"],
-    "aggregate": ["pipeline/aggregate.py", "analysis/table1.py"],
+    "aggregate": ["pipeline/aggregate.py", "analysis/table1.py", "analysis/table1_notes.py"],
     "figures": ["pipeline/figures.py"],
     "jamming_strains": ["analysis/jamming_strains.py", "pipeline/aggregate.py"],
     "finite_size": ["analysis/finite_size.py", "pipeline/aggregate.py"],
     "bench_measure": ["bench/measure.py"],
     "bench_report": ["bench/report.py", "bench/cli.py"],
+    "bench_estimators": ["bench/estimator_errors.py", "bench/cli.py"],
     "precision": ["bench/precision.py"],
 }
 
