@@ -1,9 +1,14 @@
 # default: what `make reproduce` runs (target <= 30 min on 2 cores).
 # Why these values: docs/benchmarks.md (How the scenes' values were chosen).
+# Flows: a ladder of five packing fractions in steps of 0.005 that ends at the jamming edge, the
+# first phi at which at least half of the probe runs shear-jam within the sampled strain (3D
+# N = 128, strain 1.5 from the isotropic start: 0.625 7 of 8 flowed, 0.63 6 of 6 jammed), so that
+# the top pressure bins come as close to mu* as flows of this size allow; the snapshots of runs
+# that jam are kept (summary.json flow_jammed).
 description: >-
   3D N = 64 states jammed after strain >= 2 at phi = 0.62 (Table 1, Figs. 2-4), 2D N = 32 states
-  for Fig. 1 (network picture, 2D P(f)), and 3D N = 128 flows at three packing fractions;
-  targets under half an hour on 2 cores.
+  for Fig. 1 (network picture, 2D P(f)), and 3D N = 128 flows at five packing fractions up to the
+  jamming edge; targets under half an hour on 2 cores.
 shear_jam:
   ensembles:
     - {dim: 3, n: 64, phi: 0.62, seeds: {first: 1, count: 300}}
@@ -21,7 +26,7 @@ spectra:
   delta: 0.35
 flow:
   ensembles:
-    - {dim: 3, n: 128, phi: [0.56, 0.59, 0.615], seeds: {first: 1, count: 4}}
+    - {dim: 3, n: 128, phi: [0.61, 0.615, 0.62, 0.625, 0.63], seeds: {first: 1, count: 16}}
   transient: 0.3
   strain: 1.2
   sample_every: 0.05
