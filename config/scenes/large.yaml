@@ -1,16 +1,20 @@
-# large: the default scene plus a second 3D size for the finite-size table (issue 17).
-# N = 128 at phi 0.625: docs/measurements.md (fifteenth session); N = 256 flows: sixteenth and
-# seventeenth sessions (five packing fractions, 16 seeds: 400 snapshots each; the five log-spaced
-# pressure bins of Fig. 4 then hold 520 / 648 / 466 / 315 / 51 of them).
-# Cost: 2.6 CPU h of shear-jam runs and 0.5 CPU h of N = 256 flows beyond the default scene.
+# large: the default scene plus 3D N = 128 and N = 256 jammed states and N = 256 flows, for a
+# finite-size table with three 3D sizes of jammed states and two of flows.
+# N = 128 at phi 0.625: docs/measurements.md. N = 256 jammed at phi 0.632: three runs on a quiet
+# core jammed at strain 1.35 (29 CPU s), 4.34 (98 s) and not by 6 (134 s): about a third usable,
+# ~250 CPU s per state jammed after strain >= 2; 450 seeds for ~150 such states.
+# Flows: the default scene's rule, a ladder of five phi in steps of 0.005 ending at the jamming
+# edge (N = 256, strain 1.5: 0.63 4 of 4 flowed, 0.635 4 of 4 jammed, keeping 4-21 snapshots each).
 description: >-
-  The default scene's ensembles plus 3D N = 128 states jammed after strain >= 2 at phi = 0.625
-  and 3D N = 256 flows at the N = 128 flows' packing fractions, so that the finite-size table
-  has two 3D sizes of jammed states and of flows; hours on 2 cores.
+  The default scene's ensembles plus 3D N = 128 (phi 0.625) and N = 256 (phi 0.632) states jammed
+  after strain >= 2 and 3D N = 256 flows on a ladder of five packing fractions up to the jamming
+  edge, so that the finite-size table has three 3D sizes of jammed states and two of flows; hours
+  on 2 cores.
 shear_jam:
   ensembles:
     - {dim: 3, n: 64, phi: 0.62, seeds: {first: 1, count: 300}}
     - {dim: 3, n: 128, phi: 0.625, seeds: {first: 1, count: 160}}
+    - {dim: 3, n: 256, phi: 0.632, seeds: {first: 1, count: 450}}
     - {dim: 2, n: 32, phi: 0.80, seeds: {first: 1, count: 60}}
   min_strain: 2.0
   max_strain: 8.0
@@ -25,8 +29,8 @@ spectra:
   delta: 0.35
 flow:
   ensembles:
-    - {dim: 3, n: 128, phi: [0.56, 0.59, 0.615], seeds: {first: 1, count: 4}}
-    - {dim: 3, n: 256, phi: [0.56, 0.575, 0.59, 0.6025, 0.615], seeds: {first: 1, count: 16}}
+    - {dim: 3, n: 128, phi: [0.61, 0.615, 0.62, 0.625, 0.63], seeds: {first: 1, count: 16}}
+    - {dim: 3, n: 256, phi: [0.615, 0.62, 0.625, 0.63, 0.635], seeds: {first: 1, count: 16}}
   transient: 0.3
   strain: 1.2
   sample_every: 0.05
