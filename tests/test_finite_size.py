@@ -12,14 +12,17 @@ def _fit(exponent, lo, hi, groups=10):
 
 def test_rows_per_size_with_intervals_and_the_papers_values():
     jammed = {"by_size": {
-        "D3_N64": {"n_states": 20, "theta": _fit(0.3, 0.2, 0.4, 20), "mu_star": {"mean": 0.14, "sem": 0.01, "n": 20}},
+        "D3_N64": {"n_states": 20, "theta": _fit(0.3, 0.2, 0.4, 20), "mu_star": {"mean": 0.14, "sem": 0.01, "n": 20},
+                   "theta_order_statistics": {"theta": 0.19, "theta_ci": [0.1, 0.27], "n_states": 20}},
         "D3_N32": {"n_states": 5, "error": "too few forces"},
         "D2_N32": {"n_states": 8, "theta": _fit(0.4, 0.1, 0.6, 8), "mu_star": {"mean": 0.1, "sem": None, "n": 1}}}}
     fits = {"by_size": {"constructed": {"D3_N64": {"p ~ dz^a": _fit(-2.6, -2.9, -2.3), "error-free": "x"}},
                         "flow": {"D2_N256": {"error": "no delta z", "omega_min ~ p^a": _fit(-0.48, -0.5, -0.46, 9)},
                                  "D3_N128": {"eta ~ dz^a": {"exponent": None}}}}}
     table = finite_size_table(jammed, fits)
-    theta = table[table.quantity == "theta"].set_index("n")
+    eq6 = table[table.kind == "jammed, eq. 6"].iloc[0]
+    assert (eq6.quantity, eq6.n, eq6.value, eq6.ci_low, eq6.ci_high) == ("theta", 64, 0.19, 0.1, 0.27)
+    theta = table[(table.quantity == "theta") & (table.kind == "jammed")].set_index("n")
     assert theta.loc[64].value == 0.3 and theta.loc[64].n_samples == 20 and theta.loc[64].paper == 0.18
     assert len(theta) == 2 and not ((theta.index == 32) & (theta.dim == 3)).any()  # D3 N32: no theta, left out
     mu = table[(table.quantity == "mu*") & (table.dim == 3)].iloc[0]

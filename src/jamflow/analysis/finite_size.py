@@ -47,16 +47,22 @@ def _fit_row(quantity: str, kind: str, key: str, fit: dict) -> dict:
 
 
 def finite_size_table(jammed: dict, fits: dict) -> pd.DataFrame:
-    """One row per (quantity, kind, D, N): value with its 95 % interval (theta: bootstrap over
-    states; mu*: mean -+ Student's t(0.975, n - 1) standard errors; exponents: bootstrap over
-    states / runs),
-    n_samples (states or runs), inv_n = 1/N and the paper's value at N = 1000. ``jammed``:
-    the jammed-force statistics JSON; ``fits``: the scaling-fits JSON. Sizes or quantities
-    without data are left out."""
+    """One row per (quantity, kind, D, N): value with its 95 % interval, n_samples (states or
+    runs), inv_n = 1/N and the paper's value at N = 1000. theta: bootstrap over states, by the
+    tail fit (kind 'jammed') and by eq. 6's order statistics ('jammed, eq. 6'); mu*: mean -+
+    Student's t(0.975, n - 1) standard errors; exponents: bootstrap over states / runs.
+    ``jammed``: the jammed-force statistics JSON; ``fits``: the scaling-fits JSON. Sizes or
+    quantities without data are left out."""
     rows = []
     for key, stats in sorted((jammed.get("by_size") or {}).items(), key=lambda kv: _size_key(kv[0])):
         if isinstance(stats.get("theta"), dict):
             rows.append(_fit_row("theta", "jammed", key, stats["theta"]) | {"n_samples": stats.get("n_states", 0)})
+        order = stats.get("theta_order_statistics") or {}
+        if "theta" in order:
+            dim, n = _size_key(key)
+            rows.append({"quantity": "theta", "kind": "jammed, eq. 6", "dim": dim, "n": n, "inv_n": 1.0 / n,
+                         "value": order["theta"], "ci_low": order["theta_ci"][0], "ci_high": order["theta_ci"][1],
+                         "n_samples": order["n_states"], "paper": PAPER_VALUES["theta"]})
         mu = stats.get("mu_star") or {}
         if mu.get("n"):
             dim, n = _size_key(key)

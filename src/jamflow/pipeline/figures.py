@@ -233,7 +233,7 @@ def finite_size(inputs: dict) -> plt.Figure:
     table = read_table(inputs["table"])
     quantities = list(PAPER_VALUES)
     fig, axes = plt.subplots(2, 3, figsize=(12, 7))
-    markers = {"jammed": "o", "constructed": "s", "flow": "^"}
+    markers = {"jammed": "o", "jammed, eq. 6": "D", "constructed": "s", "flow": "^"}
     for ax, quantity in zip(axes.ravel(), quantities):
         sub = table[table.quantity == quantity] if not table.empty else table
         ax.plot([1.0 / PAPER_N], [PAPER_VALUES[quantity]], "*", color="k", ms=12, label="paper, 3D N = 1000")
