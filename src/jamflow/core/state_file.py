@@ -80,12 +80,16 @@ def _write_group(group: h5py.Group, state: State) -> None:
 
 
 def check_outputs(outputs, inputs=()) -> None:
-    """Refuse, with one ValueError line, output paths (None entries skipped) that name an
-    input file or the same file as another output, or that exist as something other
-    than a regular file (a directory, a device, a FIFO): checked before any work, so
-    that no command replaces its own input or a device node."""
+    """Refuse, with one ValueError line, output paths (None entries skipped) that name a
+    directory (``o.h5/``, ``o/.``: ``_names_a_directory``), an input file or the same file
+    as another output, or that exist as something other than a regular file (a directory,
+    a device, a FIFO): checked before any work, so that no command replaces its own input or
+    a device node, or writes a file its path says is a folder. A path must come as given
+    (a str): ``Path`` drops a trailing slash."""
     outputs = [str(o) for o in outputs if o is not None]
     for k, out in enumerate(outputs):
+        if _names_a_directory(out):
+            raise ValueError(f"output {out} names a directory, not a file")
         if os.path.lexists(out) and not os.path.isfile(out):
             raise ValueError(f"output {out} exists and is not a regular file")
         _check_writable(Path(out))
@@ -95,6 +99,12 @@ def check_outputs(outputs, inputs=()) -> None:
             if same:
                 what = "an input" if other in inputs else "another output"
                 raise ValueError(f"output {out} is the same file as {what} ({other})")
+
+
+def _names_a_directory(path: str) -> bool:
+    """Whether the text of ``path`` says it is a folder: it ends in a separator, ``.`` or ``..``
+    (the file system would take ``o.h5/`` for ``o.h5``, and ``rename`` write it there)."""
+    return os.path.basename(path) in ("", ".", "..")
 
 
 NAME_MAX = 255
