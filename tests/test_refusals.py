@@ -40,3 +40,19 @@ def test_an_output_that_names_a_directory_is_refused(tmp_path, capsys, no_run, t
         assert main([*argv, "--out", out]) == 2, argv
         assert "names a directory" in _one_error_line(capsys), argv
         assert sorted(p.name for p in tmp_path.iterdir()) == ["in.h5"], argv
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["workflow", "jam-batch", *RUN[:6], "--seeds", "1,2,1", "--dir", "{tmp}/b", "--max-strain", "1"],
+     "seed 1 is given twice"),
+    (["scan", *RUN[:6], "--seeds", ",", "--max-strain", "1", "--out", "{tmp}/s.csv"], "no seed"),
+    (["scan", *RUN[:6], "--seeds", "3,3", "--max-strain", "1", "--out", "{tmp}/s.csv"], "seed 3 is given twice"),
+    (["workflow", "prune-batch", "--batch", "{tmp}/nope", "--dir", "{tmp}/pd"], "batch folder"),
+])
+def test_batch_commands_refuse_missing_batches_and_repeated_seeds(tmp_path, capsys, no_run, argv, needle):
+    """jam-batch --seeds 1,1 used to exit 0 ('1 runs made, 1 kept from an interrupted batch'),
+    scan --seeds , to end in a KeyError traceback, prune-batch of a missing batch to exit 0
+    ('0 jammed runs pruned') having made its --dir."""
+    assert main([a.format(tmp=tmp_path) for a in argv]) == 2
+    assert needle in _one_error_line(capsys)
+    assert list(tmp_path.iterdir()) == []

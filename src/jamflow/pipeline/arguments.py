@@ -48,8 +48,15 @@ def seed_int(text: str) -> int:
 
 
 def seed_list_arg(text: str) -> list[int]:
-    """argparse type: comma-separated seeds, each in 0..SEED_MAX."""
-    return [seed_int(v) for v in text.split(",") if v.strip()]
+    """argparse type: comma-separated seeds, each in 0..SEED_MAX, at least one and none twice
+    (a repeated seed is the same run again)."""
+    seeds = [seed_int(v) for v in text.split(",") if v.strip()]
+    if not seeds:
+        raise argparse.ArgumentTypeError(f"no seed in {text!r}")
+    repeated = sorted({s for s in seeds if seeds.count(s) > 1})
+    if repeated:
+        raise argparse.ArgumentTypeError(f"seed {repeated[0]} is given twice (the same run)")
+    return seeds
 
 
 def delta_z_list(text: str) -> list[float]:

@@ -109,7 +109,10 @@ def analyse_batch(args: argparse.Namespace, call) -> int:
     """``call`` (the prune command's) on each jammed run of the batch folder ``args.batch``,
     into the folder ``args.dir``: seed<s>.csv, and seed<s>.h5 with ``args.spectra``. Made in
     a work folder renamed at the end (a left-over one is discarded); returns the number of
-    runs analysed. ``args.dir`` must not exist yet (ValueError)."""
+    runs analysed. ``args.batch`` must be a folder and ``args.dir`` must not exist yet
+    (ValueError, before anything is made)."""
+    if not Path(args.batch).is_dir():
+        raise ValueError(f"batch folder {args.batch} not found")
     folder = Path(args.dir)
     _refuse_existing(folder, "analyse the batch again")
     work = work_folder(folder)
