@@ -1,10 +1,12 @@
 """Scenes of the Snakemake workflow: loading, validation, run lists, provenance.
 
 A scene is ``config/scenes/<scene>.yaml``; top-level keys of the Snakemake config
-other than ``scene`` override the scene's (a deep merge). The merged dict is
-validated against ``workflow/schemas/scene.schema.yaml`` (``snakemake.utils.validate``,
-which also fills defaults) and a few physical checks; any problem is one line,
-raised as ``ConfigError``.
+other than ``scene`` override the scene's (a deep merge; the strings nested in an override,
+which is how Snakemake's ``--config`` hands them over, are read as YAML scalars). The scene
+file and the overrides are bounded in size first (``read_yaml``, ``bound_document``); the
+merged dict is validated against ``workflow/schemas/scene.schema.yaml``
+(``snakemake.utils.validate``, which also fills defaults) and a few physical checks, no run
+asked for twice among them; any problem is one line, raised as ``ConfigError``.
 """
 from __future__ import annotations
 
@@ -121,6 +123,32 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
+def _typed_leaves(value):
+    """``value`` (an override from Snakemake's ``--config key={...}``, whose nested values its
+    YAML BaseLoader leaves as strings) with each string inside it read as a scene file reads the
+    scalar: '0' -> 0, '0.05' -> 0.05, 'true' -> True, 'null' -> None, and '1e-4' -> 0.0001 (a
+    float to Python, a string to YAML 1.1); any other string stays. Dicts and lists are new."""
+    if isinstance(value, dict):
+        return {key: _typed_leaves(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [_typed_leaves(item) for item in value]
+    return _scalar(value) if isinstance(value, str) else value
+
+
+def _scalar(text: str):
+    """The YAML scalar (bool, int, float or None) or Python float that ``text`` spells, else ``text``."""
+    try:
+        value = yaml.safe_load(text)
+    except (yaml.YAMLError, RecursionError):
+        return text
+    if value is None or isinstance(value, (bool, int, float)):
+        return value
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
 def _where(error) -> str:
     path = "/".join(str(p) for p in error.absolute_path)
     return path or "(top level)"
@@ -171,21 +199,83 @@ def _physical_checks(cfg: dict, source: str) -> None:
         runs += len(phis) * (int(spec["count"]) if isinstance(spec, dict) else len(spec))
         if runs > MAX_RUNS:
             fail(f"{where}: the scene asks for more than {MAX_RUNS} runs")
+    for kind in ("shear_jam", "flow"):  # a shear-jam run and a flow run of one seed are two runs
+        _refuse_runs_twice([(w, e, phis) for w, e, phis in ensembles if w.startswith(kind + "/")], fail)
+
+
+def _refuse_runs_twice(ensembles, fail) -> None:
+    """``fail`` (one line) at the first run that two entries of ``ensembles`` ([(where, ensemble,
+    its phi values)], one kind of run) both ask for: equal (dim, n, phi), exactly, and a seed in
+    common; a phi given twice in one flow ensemble is such a pair. Its files would be made by
+    two jobs and counted twice by the aggregates."""
+    seen: dict[str, list[tuple[str, set]]] = {}  # ensemble name -> [(where given, its seeds)]
+    for where, ens, phis in ensembles:
+        seeds = set(seed_list(ens["seeds"]))
+        for k, phi in enumerate(phis):
+            here = f"{where}/phi/{k}" if isinstance(ens["phi"], list) else where
+            name = ensemble_name(ens["dim"], ens["n"], phi)
+            for other, theirs in seen.setdefault(name, []):
+                if seeds & theirs:
+                    fail(f"{here}: {name} seed {min(seeds & theirs)} is run by {other} too (the same run twice)")
+            seen[name].append((here, seeds))
+
+
+MAX_YAML_BYTES = 4_000_000
+"""Largest YAML file read (a scene listing MAX_RUNS seeds of 19 digits is ~2.1 MB; the paper's ~2 kB)."""
+
+MAX_NODES = 2 * MAX_RUNS
+"""Most values (mappings, lists and scalars, an alias counted as often as it is used) a scene
+or its overrides may hold: room for MAX_RUNS seeds listed one by one, while a YAML alias bomb
+(a few lines that expand to 10**9 values) is refused before anything walks it."""
 
 
 def read_yaml(path, what: str) -> dict:
     """The mapping in the YAML file ``path`` (``what`` names it in errors: 'a scene');
-    ConfigError (one line) when it is missing, not YAML or not a mapping."""
+    ConfigError (one line) when it is missing, larger than MAX_YAML_BYTES, not UTF-8, not YAML,
+    nested too deeply, not a mapping, or holds more than MAX_NODES values (``bound_document``)."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: {what} file not found")
+    if path.stat().st_size > MAX_YAML_BYTES:
+        raise ConfigError(f"{path}: {what} file is larger than {MAX_YAML_BYTES} bytes")
     try:
-        data = yaml.safe_load(path.read_text()) or {}
+        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start})") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: nested too deeply to be {what}") from None
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: {what} must be a mapping")
+    bound_document(data, str(path))
     return data
+
+
+def bound_document(value, source: str) -> None:
+    """ConfigError (one line, prefixed by ``source``) when ``value`` (nested dicts and lists, as
+    YAML builds them) holds more than MAX_NODES values once its aliases are expanded, or holds
+    itself (a recursive alias). Counts each shared object once (time linear in the document's
+    text), so that what walks the expanded value afterwards is bounded."""
+    sizes: dict[int, int] = {}  # id -> expanded size of a container counted already
+    open_ = set()  # ids of the containers being counted (a cycle comes back to one)
+
+    def size(item) -> int:
+        if not isinstance(item, (dict, list)):
+            return 1
+        if id(item) in sizes:
+            return sizes[id(item)]
+        if id(item) in open_:
+            raise ConfigError(f"{source}: a value contains itself (a recursive YAML alias)")
+        open_.add(id(item))
+        total = 1 + sum(size(child) for child in (item.values() if isinstance(item, dict) else item))
+        open_.discard(id(item))
+        if total > MAX_NODES:
+            raise ConfigError(f"{source}: more than {MAX_NODES} values (YAML aliases expanded)")
+        sizes[id(item)] = total
+        return total
+
+    size(value)
 
 
 def validate_config(cfg: dict, schema_path, source: str) -> None:
@@ -214,7 +304,8 @@ def load_scene(config: dict, root, scene: str | None = None) -> dict:
     base = read_yaml(path, "a scene")
     overrides = {k: v for k, v in config.items() if k != "scene"} if scene is None or scene == config.get("scene") \
         else {}
-    cfg = _merge(base, overrides)
+    bound_document(overrides, "config overrides")
+    cfg = _merge(base, {k: _typed_leaves(v) if isinstance(v, (dict, list)) else v for k, v in overrides.items()})
     cfg["scene"] = name
     source = str(path.relative_to(root)) + (" + config overrides" if overrides else "")
     validate_config(cfg, root / SCHEMA, source)
@@ -273,13 +364,28 @@ def ensembles(cfg: dict) -> dict[str, dict]:
     phi), the values exactly as the scene gives them: what a job of the ensemble named
     ``name`` (a folder, a {ens} wildcard) runs."""
     out: dict[str, dict] = {}
-    systems = [(e, e["phi"]) for e in cfg["shear_jam"]["ensembles"]]
-    systems += [(e, phi) for e in cfg["flow"]["ensembles"] for phi in e["phi"]]
-    for e, phi in systems:
+    for e, phi in _systems(cfg, "shear_jam") + _systems(cfg, "flow"):
         params = {"dim": int(e["dim"]), "n": int(e["n"]), "phi": float(phi)}
         name = ensemble_name(**params)
         if out.setdefault(name, params) != params:  # cannot happen: repr round-trips
             raise ConfigError(f"scene {cfg.get('scene')}: ensembles {out[name]} and {params} share the name {name}")
+    return out
+
+
+def _systems(cfg: dict, kind: str) -> list[tuple[dict, float]]:
+    """[(ensemble entry, phi), ...] of the scene's ``kind`` ('shear_jam' or 'flow') runs, one
+    per phi of a flow entry, in scene order."""
+    if kind == "shear_jam":
+        return [(e, e["phi"]) for e in cfg["shear_jam"]["ensembles"]]
+    return [(e, phi) for e in cfg["flow"]["ensembles"] for phi in e["phi"]]
+
+
+def _seeds_by_ensemble(cfg: dict, kind: str) -> dict[str, list[int]]:
+    """{ensemble name: seeds} of the scene's ``kind`` runs; entries of one name (equal dim, n,
+    phi; their seeds never overlap, _refuse_runs_twice) pool their seeds, in scene order."""
+    out: dict[str, list[int]] = {}
+    for e, phi in _systems(cfg, kind):
+        out.setdefault(ensemble_name(e["dim"], e["n"], phi), []).extend(seed_list(e["seeds"]))
     return out
 
 
@@ -335,7 +441,5 @@ def flow_runs(cfg: dict) -> list[dict]:
 def provenance(cfg: dict) -> dict:
     """The provenance record of a scene's outputs (jamflow.core.provenance) with the scene
     and the seeds of every ensemble."""
-    seeds = {ensemble_name(e["dim"], e["n"], e["phi"]): seed_list(e["seeds"]) for e in cfg["shear_jam"]["ensembles"]}
-    flow = {ensemble_name(e["dim"], e["n"], phi): seed_list(e["seeds"])
-            for e in cfg["flow"]["ensembles"] for phi in e["phi"]}
-    return core_provenance(config=cfg) | {"scene": cfg["scene"], "seeds": {"shear_jam": seeds, "flow": flow}}
+    seeds = {kind: _seeds_by_ensemble(cfg, kind) for kind in ("shear_jam", "flow")}
+    return core_provenance(config=cfg) | {"scene": cfg["scene"], "seeds": seeds}
