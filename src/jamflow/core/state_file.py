@@ -280,14 +280,7 @@ def _fail(path, why) -> StateFileError:
     return StateFileError(f"{path}: not a valid jamflow state file ({why})")
 
 
-def _numeric(path, group, name, arr) -> np.ndarray:
-    if not isinstance(arr, np.ndarray) or arr.dtype.kind not in "fiu":
-        raise _fail(path, f"{group.name}/{name} is not a numeric array")
-    return arr
-
-
 def _read_group(path, group: h5py.Group, header: dict) -> State:
-    dim, n = header["dim"], header["n"]
     if not isinstance(group, h5py.Group):
         raise _fail(path, f"{group.name} is not a group")
     try:
@@ -299,36 +292,51 @@ def _read_group(path, group: h5py.Group, header: dict) -> State:
         raise _fail(path, f"missing {exc.args[0] if exc.args else 'entry'} in {group.name}") from None
     except (TypeError, AttributeError):  # a group where a dataset belongs
         raise _fail(path, f"{group.name} holds a group where a dataset belongs") from None
-    positions, radii, lengths, pairs, forces = (_numeric(path, group, k, v) for k, v in arrays.items())
+    attrs = {k: _decode(v) for k, v in group.attrs.items() if k not in ("strain", "le_offset")}
+    return check_configuration(lambda why: _fail(path, why), group.name, arrays, strain, attrs, header)
+
+
+def check_configuration(fail, where: str, arrays: dict, strain, attrs: dict, header: dict) -> State:
+    """The State of one configuration, checked as a state file's group ``where`` is: ``arrays``
+    positions, radii, box (lengths), pairs, forces numeric of the shapes header's n and dim
+    give, finite, radii > 0, valid unique pairs with one force each, a valid box (``strain``),
+    positions in the primary box, no coincident contact (nor, with header engine_overlap_tol,
+    overlaps beyond OVERLAP_SLACK times it), the packing fraction header phi, a boolean attrs
+    jammed and non-negative forces (not all zero when jammed). ``fail(why)`` makes the
+    exception raised (one line)."""
+    dim, n = header["dim"], header["n"]
+    for name, arr in arrays.items():
+        if not isinstance(arr, np.ndarray) or arr.dtype.kind not in "fiu":
+            raise fail(f"{where}/{name} is not a numeric array")
+    positions, radii, lengths, pairs, forces = (arrays[k] for k in ("positions", "radii", "box", "pairs", "forces"))
     try:
         strain = float(strain)
     except (TypeError, ValueError):
-        raise _fail(path, f"{group.name} attribute strain = {strain!r} is not a number") from None
+        raise fail(f"{where} attribute strain = {strain!r} is not a number") from None
     if positions.shape != (n, dim) or radii.shape != (n,) or lengths.shape != (dim,):
-        raise _fail(path, f"shapes in {group.name} do not match n={n}, dim={dim}")
+        raise fail(f"shapes in {where} do not match n={n}, dim={dim}")
     for name, arr in (("positions", positions), ("radii", radii), ("box", lengths), ("forces", forces)):
         if not np.all(np.isfinite(arr)):
-            raise _fail(path, f"non-finite values in {group.name}/{name}")
+            raise fail(f"non-finite values in {where}/{name}")
     if np.any(radii <= 0):
-        raise _fail(path, f"non-positive radii in {group.name}")
+        raise fail(f"non-positive radii in {where}")
     try:
         pairs = check_pairs(pairs, n)
     except ValueError as exc:
-        raise _fail(path, f"{group.name}/contacts: {exc}") from None
+        raise fail(f"{where}/contacts: {exc}") from None
     if forces.shape != (pairs.shape[0],):
-        raise _fail(path, f"{group.name}/contacts/forces has shape {forces.shape}, expected ({pairs.shape[0]},)")
+        raise fail(f"{where}/contacts/forces has shape {forces.shape}, expected ({pairs.shape[0]},)")
     try:
         box = Box(lengths, strain)
     except ValueError as exc:
-        raise _fail(path, str(exc)) from None
+        raise fail(str(exc)) from None
     if np.any(positions < 0) or np.any(positions >= lengths):
-        raise _fail(path, f"positions in {group.name} lie outside the primary box")
-    _check_overlaps(path, group.name, positions.astype(np.float64), radii.astype(np.float64), box, pairs, header)
-    _check_phi(path, group.name, radii.astype(np.float64), box, header["phi"])
-    attrs = {k: _decode(v) for k, v in group.attrs.items() if k not in ("strain", "le_offset")}
+        raise fail(f"positions in {where} lie outside the primary box")
+    _check_overlaps(fail, where, positions.astype(np.float64), radii.astype(np.float64), box, pairs, header)
+    _check_phi(fail, where, radii.astype(np.float64), box, header["phi"])
     if not isinstance(attrs.get("jammed", False), bool):
-        raise _fail(path, f"{group.name} attribute jammed = {attrs['jammed']!r} is not a boolean")
-    _check_forces(path, group.name, np.asarray(forces, dtype=np.float64), attrs.get("jammed", False))
+        raise fail(f"{where} attribute jammed = {attrs['jammed']!r} is not a boolean")
+    _check_forces(fail, where, np.asarray(forces, dtype=np.float64), attrs.get("jammed", False))
     return State(positions=positions, radii=radii, box=box, pairs=pairs, forces=forces, attrs=attrs)
 
 
@@ -341,24 +349,24 @@ NEGATIVE_FORCE_RTOL = 1e-12
 vector's normalisation)."""
 
 
-def _check_phi(path, where, radii, box, phi) -> None:
+def _check_phi(fail, where, radii, box, phi) -> None:
     """The header's phi must be the packing fraction of the particles in the box."""
     actual = particle_volume(radii, box.dim) / box.volume
     if abs(actual - phi) > PHI_RTOL * actual:
-        raise _fail(path, f"header phi = {phi:g} but the particles of {where} fill phi = {actual:.6g} of the box")
+        raise fail(f"header phi = {phi:g} but the particles of {where} fill phi = {actual:.6g} of the box")
 
 
-def _check_forces(path, where, forces, jammed: bool) -> None:
+def _check_forces(fail, where, forces, jammed: bool) -> None:
     """Contact forces are non-negative (to NEGATIVE_FORCE_RTOL); a jammed state's self-stress
     is not all zero."""
     top = float(np.abs(forces).max()) if forces.size else 0.0
     if forces.size and forces.min() < -NEGATIVE_FORCE_RTOL * top:
-        raise _fail(path, f"negative contact force {forces.min():.3g} in {where} (forces are repulsive, f >= 0)")
+        raise fail(f"negative contact force {forces.min():.3g} in {where} (forces are repulsive, f >= 0)")
     if jammed and top == 0.0:
-        raise _fail(path, f"the jammed state {where} carries no force (its self-stress is zero)")
+        raise fail(f"the jammed state {where} carries no force (its self-stress is zero)")
 
 
-def _check_overlaps(path, where, positions, radii, box, pairs, header) -> None:
+def _check_overlaps(fail, where, positions, radii, box, pairs, header) -> None:
     """Contacts of zero length are refused in every file; a file written by the engine
     (root attr engine_overlap_tol) must also respect its own overlap tolerance."""
     if pairs.shape[0]:
@@ -366,15 +374,15 @@ def _check_overlaps(path, where, positions, radii, box, pairs, header) -> None:
         zero = np.flatnonzero(np.einsum("ij,ij->i", r, r) == 0.0)
         if zero.size:
             i, j = pairs[zero[0]]
-            raise _fail(path, f"particles {i} and {j} of contact {zero[0]} in {where} coincide")
+            raise fail(f"particles {i} and {j} of contact {zero[0]} in {where} coincide")
     tol = header.get("engine_overlap_tol")
     if isinstance(tol, (int, float)) and not isinstance(tol, bool) and tol > 0:
         try:
             overlap = max_overlap(positions, radii, box)
         except GeometryError as exc:
-            raise _fail(path, f"{where}: {exc}") from None
+            raise fail(f"{where}: {exc}") from None
         if overlap > OVERLAP_SLACK * tol:
-            raise _fail(path, f"particles in {where} overlap by {overlap:.3g} d, beyond the engine's "
+            raise fail(f"particles in {where} overlap by {overlap:.3g} d, beyond the engine's "
                               f"overlap_tol {tol:g}")
 
 

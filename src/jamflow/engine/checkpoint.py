@@ -6,12 +6,17 @@ Checkpoints are taken only at resync points (``Simulation.at_resync``), where th
 just forgotten its history: the resumed run is then the uninterrupted run bit for bit. A
 checkpoint records what made it (the command, its arguments, the engine settings and a digest
 of the engine's sources) and is refused in one line (CheckpointError) when any of these
-differ. The file is an uncompressed ``.npz`` (no pickles) with one JSON entry for the rest.
+differ. Its content is checked as a state file's is (Simulation.restore, check_engine_state;
+the samples by state_file.check_configuration) and against a SHA-256 checksum of its arrays
+and entries written with it: a damaged or altered checkpoint is refused in one line and left
+in place. The file is an uncompressed ``.npz`` (no pickles) with one JSON entry for the rest.
 """
 from __future__ import annotations
 
+import hashlib
 import io
 import json
+import math
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -21,11 +26,11 @@ import numpy as np
 from jamflow import source_digest
 from jamflow.core.errors import CheckpointError
 from jamflow.core.geometry import Box
-from jamflow.core.state_file import State, atomic_write
+from jamflow.core.state_file import State, atomic_write, check_configuration
 from jamflow.engine.settings import CHECKPOINT_EVERY, EngineConfig
 from jamflow.engine.simulation import Simulation
 
-FORMAT = "jamflow-checkpoint-1"
+FORMAT = "jamflow-checkpoint-2"
 ENGINE_PACKAGES = ("core", "linalg", "engine")
 """The subpackages whose sources make a trajectory: an edit of any refuses older checkpoints."""
 
@@ -45,15 +50,18 @@ def run_identity(kind: str, args: dict, engine: EngineConfig) -> dict:
 class Checkpoints:
     """The checkpoints of one run at ``path``: ``save`` at the first resync point after every
     ``every`` CPU seconds (0: at every resync point), ``resume`` to continue, ``remove`` once
-    the run's output is written. ``identity``: see run_identity; ``extra``: entries saved
-    with every checkpoint's progress (the caller's, e.g. the packing fraction reached)."""
+    the run's output is written. ``identity``: see run_identity (its args hold the run's dim
+    and n); ``extra``: entries saved with every checkpoint's progress (the caller's, e.g. the
+    packing fraction reached, ``phi``, against which the configurations are checked);
+    ``progress``: the names a checkpoint's progress must hold, extra's included."""
 
-    def __init__(self, path, identity: dict, every: float = CHECKPOINT_EVERY):
+    def __init__(self, path, identity: dict, every: float = CHECKPOINT_EVERY, progress: tuple = ()):
         if not every >= 0:
             raise ValueError(f"checkpoint interval must be >= 0 CPU seconds, got {every!r}")
         self.path = Path(path)
         self.identity = json.loads(json.dumps(identity))  # as it reads back
         self.every = every
+        self.progress = tuple(progress)
         self.extra = {}
         self._last = time.process_time()
 
@@ -72,6 +80,7 @@ class Checkpoints:
                 meta["samples"][name] = [_put_state(arrays, f"{name}/{k}", s) for k, s in enumerate(value)]
             else:
                 _put(arrays, meta["progress"], f"progress/{name}", name, value)
+        meta["checksum"] = _checksum(arrays, meta)
         arrays["meta"] = np.array(json.dumps(meta))
 
         def write(tmp):
@@ -85,7 +94,8 @@ class Checkpoints:
 
     def resume(self, config: EngineConfig) -> tuple[Simulation, dict] | None:
         """(Simulation, progress) from the checkpoint, or None when there is none. Raises
-        CheckpointError (one line) for a file that is not a checkpoint of this run."""
+        CheckpointError (one line) for a file that is not a checkpoint of this run or whose
+        content is damaged (checksum, or the checks of _restore)."""
         if not self.path.exists():
             return None
         try:
@@ -101,17 +111,62 @@ class Checkpoints:
             raise CheckpointError(f"checkpoint {self.path} was written by another run (it differs in "
                                   f"{', '.join(differ)}); delete it to start the run over")
         try:
-            engine = {name: _get(arrays, f"engine/{name}", kind) for name, kind in meta["engine"].items()}
-            progress = {name: _get(arrays, f"progress/{name}", kind) for name, kind in meta["progress"].items()}
-            for name, states in meta["samples"].items():
-                progress[name] = [_get_state(arrays, f"{name}/{k}", attrs) for k, attrs in enumerate(states)]
-            return Simulation.restore(engine, config), progress
-        except (KeyError, ValueError, TypeError) as exc:
-            raise CheckpointError(f"checkpoint {self.path} is damaged ({exc}); "
+            if meta.get("checksum") != _checksum(arrays, meta):
+                raise ValueError("its arrays and entries do not match the checksum written with them")
+            return self._restore(arrays, meta, config)
+        except (KeyError, ValueError, TypeError, AttributeError, ZeroDivisionError) as exc:
+            why = f"missing entry {exc}" if isinstance(exc, KeyError) else str(exc)
+            raise CheckpointError(f"checkpoint {self.path} is damaged ({why}); "
                                   "delete it to start the run over") from None
+
+    def _restore(self, arrays: dict, meta: dict, config: EngineConfig) -> tuple[Simulation, dict]:
+        """(Simulation, progress) of a checkpoint's content, checked: the engine state by
+        Simulation.restore, the progress names (self.progress), its scalars finite numbers,
+        its arrays finite float64 and its samples valid configurations of the run (ValueError)."""
+        engine = {name: _get(arrays, f"engine/{name}", kind) for name, kind in meta["engine"].items()}
+        progress = {name: _get(arrays, f"progress/{name}", kind) for name, kind in meta["progress"].items()}
+        for name, states in meta["samples"].items():
+            progress[name] = [_get_state(arrays, f"{name}/{k}", attrs) for k, attrs in enumerate(states)]
+        if set(progress) != set(self.progress):
+            raise ValueError(f"progress holds {sorted(progress)}, expected {sorted(self.progress)}")
+        for name, value in progress.items():
+            _check_progress(name, value)
+        args = self.identity["args"]
+        header = {"dim": args["dim"], "n": args["n"], "phi": progress.get("phi")}
+        for name in meta["samples"]:
+            for k, state in enumerate(progress[name]):
+                parts = {"positions": state.positions, "radii": state.radii, "box": state.box.lengths,
+                         "pairs": state.pairs, "forces": state.forces}
+                check_configuration(ValueError, f"sample {name}/{k}", parts, state.box.strain, state.attrs,
+                                    header | {"engine_overlap_tol": config.overlap_tol})
+        return Simulation.restore(engine, config, header), progress
 
     def remove(self) -> None:
         self.path.unlink(missing_ok=True)
+
+
+def _checksum(arrays: dict, meta: dict) -> str:
+    """SHA-256 of a checkpoint's arrays (name, dtype, shape, bytes; ``meta`` excluded) and of
+    its JSON entries apart from the checksum itself."""
+    digest = hashlib.sha256()
+    for name in sorted(k for k in arrays if k != "meta"):
+        value = np.ascontiguousarray(arrays[name])
+        digest.update(f"{name}|{value.dtype.str}|{value.shape}|".encode())
+        digest.update(value.tobytes())
+    digest.update(json.dumps({k: v for k, v in meta.items() if k != "checksum"}, sort_keys=True).encode())
+    return digest.hexdigest()
+
+
+def _check_progress(name: str, value) -> None:
+    """ValueError unless a progress entry is a finite number, a finite float64 array or a list
+    (of samples, checked as configurations by the caller)."""
+    if isinstance(value, list):
+        return
+    if isinstance(value, np.ndarray):
+        if value.dtype != np.float64 or not np.isfinite(value).all():
+            raise ValueError(f"progress {name} is not a finite float64 array")
+    elif isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"progress {name} = {value!r} is not a finite number")
 
 
 def _put(arrays: dict, meta: dict, key: str, name: str, value) -> None:

@@ -150,7 +150,7 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
     """One step from positions x (N, D) at elapsed ``strain``: the state Simulation._python_step reads
     (guess_*: the last force solve's keys and forces, empty for none; proj_*: the last
     projection's multipliers; disp: the displacement since the neighbour list was built),
-    ``settings`` float64 (15,) as Simulation._step_settings, the factor cache's kernel_args
+    ``settings`` float64 (16,) as Simulation._step_settings, the factor cache's kernel_args
     and FactorCache.compiled_sets. ``carried``: the last DONE step's (r_all, dist_all,
     was_active) of this state and neighbour list, to start from (empty arrays: computed here).
     Returns (status, made, refactorised, out, solve, carried): made / refactorised as
@@ -288,7 +288,9 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
     rebuild (rebuild_due). A step that refactorises hands its factor to the next, which
     factorises in supernodes or not as FactorCache would after adopting it.
 
-    ``extremes`` float64 (6,): the run's min_f, min_w, max_fw, backward (folded only when
+    ``extremes`` float64 (6,): the run's min_f, min_w, max_fw (folded only up to the floor check
+    ``settings[15]``: a step whose max_fw exceeds it ends the window, for Simulation to classify
+    its solve), backward (folded only when
     ``check_backward``), largest overlap and largest closed gap, folded in place over the
     steps made as Simulation folds them. Returns (status of the last attempt, steps made,
     events among them, projection passes, projection fallbacks, active keys after them, and
@@ -310,7 +312,8 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
         last_out, last_solve, x_before, strain_before = out, solve, x, strain
         x, strain, dt, which, pending_key, disp, n_passes, n_fallbacks, proj_keys, proj_forces = out
         keys, forces, active, kkt, h_min, max_gap = solve[9], solve[5], solve[6], solve[10], solve[12], solve[13]
-        for k in range(3):  # min_f, min_w: the smaller; max_fw: the larger (as Simulation._track_kkt)
+        floor_check = not kkt[2] <= settings[15]
+        for k in range(2 if floor_check else 3):  # min_f, min_w: the smaller; max_fw: the larger (as Simulation)
             if (kkt[k] < extremes[k]) if k < 2 else (kkt[k] > extremes[k]):
                 extremes[k] = kkt[k]
         if check_backward and np.isfinite(kkt[3]) and kkt[3] > extremes[3]:
@@ -332,7 +335,7 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
             h, slot_keys, sorted_keys, sorted_slots = made[0], made[1], made[2], made[3]
             supernodal = adopted_supernodal(h, made[4])
         count = steps + made_steps
-        if (count % every == 0 or count % resync_steps == 0 or not strain < until
+        if (floor_check or count % every == 0 or count % resync_steps == 0 or not strain < until
                 or rebuild_due(reach, strain, strain_at_build, disp, skin)):
             break
         guess_keys, guess_forces = keys, forces

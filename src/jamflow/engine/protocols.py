@@ -60,7 +60,12 @@ class RunRecord:
 
 
 def run_stats(sim: Simulation, wall: float) -> dict:
-    """Attributes describing the numerics of a run."""
+    """Attributes describing the numerics of a run. kkt_max_fw: the worst complementarity
+    residual of every force solve; kkt_max_fw_regular: of the solves not at the
+    double-precision floor of their active set (Simulation.kkt_floor, at_precision_floor);
+    kkt_floor_max_fw, kkt_floor_cond, kkt_floor_strain: the worst solve at that floor, its
+    cond(N_AA) and the run's strain there (all 0 when no solve was at it)."""
+    floor = sim.kkt_floor
     return {
         "events": sim.events,
         "steps": sim.steps,
@@ -69,7 +74,11 @@ def run_stats(sim: Simulation, wall: float) -> dict:
         "time_search": sim.time_search,
         "kkt_min_f": sim.max_kkt["min_f"],
         "kkt_min_w": sim.max_kkt["min_w"],
-        "kkt_max_fw": sim.max_kkt["max_fw"],
+        "kkt_max_fw": max(sim.max_kkt["max_fw"], floor["max_fw"]),
+        "kkt_max_fw_regular": sim.max_kkt["max_fw"],
+        "kkt_floor_max_fw": floor["max_fw"],
+        "kkt_floor_cond": floor["cond"],
+        "kkt_floor_strain": floor["strain"],
         "kkt_backward": sim.max_kkt["backward"],
         "max_overlap": sim.max_overlap,
         "max_closed_gap": sim.max_gap_closed,
@@ -92,6 +101,11 @@ def jammed_checks(sim: Simulation, pairs: np.ndarray, f0: np.ndarray) -> dict:
         "isostatic": coord.n_contacts == isostatic_count(coord.n_nonrattlers, sim.dim),
         "mu_star": float(-(net.gamma @ f0) * sim.dim / (net.dist @ f0)),
     }
+
+
+PROGRESS = {"shear-jam": ("rows", "start", "wall"), "flow": ("rows", "samples", "start", "next_sample", "wall")}
+"""The entries of the progress that shear_to_jam and sample_flow save with their checkpoints
+(a checkpoint without them is refused: Checkpoints' progress)."""
 
 
 def _continued(sim: Simulation, resumed: dict | None) -> tuple[RunRecord, float, float]:

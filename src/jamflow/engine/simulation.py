@@ -28,6 +28,7 @@ from jamflow.core.errors import EngineError
 from jamflow.core.geometry import Box, neighbour_pairs, separations, wrap
 from jamflow.core.keys import insert_key, lookup, member, positions_in
 from jamflow.core.network import apply_T, contact_operator
+from jamflow.core.state_file import check_configuration
 from jamflow.engine import compiled_step
 from jamflow.engine.compiled_step import collision_time, max_speeds, rebuild_due, row_norms
 from jamflow.engine.contact_forces import LCPResult, kkt_dict, solve_contact_forces
@@ -54,9 +55,24 @@ PROJECTION_CG_ATOL = 0.5
 fraction of the settled threshold (PROJECTION_SETTLED gap_tol): to first order
 the residual is the gap it leaves, so no pass is spent on drifts smaller than that."""
 KKT_KEYS = ("min_f", "min_w", "max_fw", "backward")
+KKT_FLOOR_CHECK = 1e-6
+"""A force solve whose complementarity residual max_fw exceeds this is checked against the
+double-precision floor of its active set: it is at the floor when N_AA is numerically singular
+(cond(N_AA) >= 1/eps) or max_fw <= eps cond(N_AA); measured, max_fw ~ 0.1 eps cond(N_AA)
+on every solve of 3D N = 64 runs, 1e-9 at cond 1e8 up to 0.66 at cond 3e16 (docs/numerics.md).
+Solves at the floor are kept apart from the regular ones (Simulation.kkt_floor); a compiled
+window ends after such a solve, whose cond(N_AA) is then computed here."""
+FLOOR_KEYS = ("max_fw", "cond", "strain")
+"""Simulation.kkt_floor: the worst solve at the precision floor, its cond(N_AA), its strain."""
+COND_DENSE_LIMIT = 3000
+"""cond(N_AA) of active sets up to this many contacts by a dense eigvalsh (3 s at 3000), of
+larger ones by Lanczos (lambda_max) and inverse iteration with a factor (lambda_min)."""
 STATE_SCALARS = ("strain", "_strain0", "pending_key", "events", "steps", "max_gap_closed", "max_overlap",
                  "projection_fallbacks", "step_rejections", "projection_passes", "time_solve", "time_search")
 """The scalars of Simulation.engine_state besides its arrays."""
+SCALAR_TYPES = {name: int for name in ("pending_key", "events", "steps", "projection_fallbacks", "step_rejections",
+                                       "projection_passes")}
+"""The integer ones among STATE_SCALARS (the others are floats)."""
 JAM_CLOSE_PASSES = 4
 """Newton passes of Simulation.close_jam (each squares the gaps' residual)."""
 PROJECTION_AMPLIFICATION = 1e3
@@ -144,7 +160,8 @@ class Simulation:
         self.pending_key = -1  # the pair that collided at the end of the last step
         self.events = 0
         self.steps = 0
-        self.max_kkt = dict.fromkeys(KKT_KEYS, 0.0)
+        self.max_kkt = dict.fromkeys(KKT_KEYS, 0.0)  # max_fw of the regular solves (not at the floor)
+        self.kkt_floor = dict.fromkeys(FLOOR_KEYS, 0.0)  # the worst solve at the precision floor (none: 0)
         self.max_gap_closed = 0.0
         self.max_overlap = 0.0
         self.projection_fallbacks = 0
@@ -170,7 +187,7 @@ class Simulation:
         """The box at elapsed strain ``strain``: its own strain (the Lees-Edwards
         offset) is the same for shear_rate = +1 and mirrored about the start for
         -1 (rebuilt only when it changed)."""
-        box_strain = strain if self.config.shear_rate > 0 else 2.0 * self._strain0 - strain
+        box_strain = _box_strain(strain, self._strain0, self.config.shear_rate)
         if self._box.strain != box_strain:
             self._box = Box(self.lengths, box_strain)
         return self._box
@@ -277,7 +294,7 @@ class Simulation:
         info = StepInfo(0.0, False, res.jammed, p, pairs.shape[0], int(res.active.sum()), res.kkt)
         if res.jammed:
             return info
-        self._track_kkt(res.kkt)
+        self._track_kkt(res)
         vel = self.last.velocities
         vmax, urel = max_speeds(vel, r_closed, pairs, cfg.shear_rate)  # fastest particle, fastest contact
         t_cap = min(cfg.max_strain_step, strain_limit - self.strain)
@@ -313,13 +330,45 @@ class Simulation:
         info.collision = which >= 0
         return info
 
-    def _track_kkt(self, kkt: dict) -> None:
-        """Fold one force solve's KKT residuals into the run's extremes (max_kkt)."""
+    def _track_kkt(self, res: LCPResult) -> None:
+        """Fold the last force solve's KKT residuals (``res``, of self.last) into the run's
+        extremes: max_fw into kkt_floor when the solve is at the precision floor
+        (at_precision_floor, checked above KKT_FLOOR_CHECK), into max_kkt otherwise."""
+        kkt = res.kkt
         for key in ("min_f", "min_w"):
             self.max_kkt[key] = min(self.max_kkt[key], kkt[key])
-        self.max_kkt["max_fw"] = max(self.max_kkt["max_fw"], kkt["max_fw"])
+        self._track_max_fw(res, self.strain)
         if np.isfinite(kkt["backward"]):  # unchecked with LCPTolerances(backward=inf)
             self.max_kkt["backward"] = max(self.max_kkt["backward"], kkt["backward"])
+
+    def _track_max_fw(self, res: LCPResult, strain: float) -> None:
+        """Fold max_fw of the last force solve (``res``, made at ``strain``) into kkt_floor
+        when it exceeds KKT_FLOOR_CHECK and is at the precision floor, else into max_kkt."""
+        max_fw = res.kkt["max_fw"]
+        if not max_fw <= KKT_FLOOR_CHECK:
+            cond = self._active_condition(res)
+            if at_precision_floor(max_fw, cond):
+                if max_fw > self.kkt_floor["max_fw"]:
+                    self.kkt_floor = {"max_fw": max_fw, "cond": cond, "strain": strain}
+                return
+        self.max_kkt["max_fw"] = max(self.max_kkt["max_fw"], max_fw)
+
+    def _active_condition(self, res: LCPResult) -> float:
+        """cond(N_AA) = lambda_max / |lambda_min| of the last force solve's active set (a rounded
+        lambda_min of a singular N_AA can be negative; inf when it is 0)."""
+        pairs, r = self.last.pairs[res.active], self.last.r[res.active]
+        if pairs.shape[0] == 0:
+            return 1.0
+        normals = r / row_norms(r)[:, None]
+        dense = pairs.shape[0] <= COND_DENSE_LIMIT
+        N = contact_operator(pairs, normals, self.n, dense=dense)
+        if dense:
+            values = np.linalg.eigvalsh(N)
+            lo, hi = values[0], values[-1]
+        else:
+            hi = float(spla.eigsh(N, k=1, which="LA", return_eigenvectors=False)[0])
+            lo = SPDFactor(N).null_vector()[1] ** 2
+        return float(hi / abs(lo)) if lo != 0 else float("inf")
 
     def _end_step(self, held_keys: np.ndarray, which: int) -> None:
         """Count the step (an event if it ended in the collision of neighbour pair ``which``,
@@ -347,7 +396,7 @@ class Simulation:
         cfg, tol, proj = self.config, self.config.lcp, self._projection_tol
         return np.array([cfg.gap_tol, cfg.hold_tol, cfg.overlap_tol, cfg.max_strain_step, cfg.max_displacement,
                          tol.force, tol.rate, tol.cg_rtol, tol.cg_atol, tol.backward, proj.cg_rtol, proj.cg_atol,
-                         PROJECTION_SETTLED, PROJECTION_AMPLIFICATION, tol.pivot])
+                         PROJECTION_SETTLED, PROJECTION_AMPLIFICATION, tol.pivot, KKT_FLOOR_CHECK])
 
     def _compiled_window(self, strain_limit: float, until: float, every: int) -> tuple[StepInfo | None, bool]:
         """Steps by compiled_step.window from the current state (as advance asks): (the last
@@ -379,6 +428,8 @@ class Simulation:
             self.last = ForceSolve(pairs, r, dist, res, mask, r_all, vel, keys, idx,
                                    (x_before, strain_before, self.nbr))
             self.max_kkt = {k: float(v) for k, v in zip(KKT_KEYS, extremes[:4])}
+            if not res.kkt["max_fw"] <= KKT_FLOOR_CHECK:  # the window ended after this solve, unfolded
+                self._track_max_fw(res, strain_before)
             self.max_overlap, self.max_gap_closed = float(extremes[4]), float(extremes[5])
             self.x, self.strain, self._disp_since_build, self.pending_key = x, strain, disp, int(pending)
             self.projection_passes += passes
@@ -490,24 +541,23 @@ class Simulation:
         resync point continues bit for bit as if it had not stopped (timers aside)."""
         state = {"x": self.x.copy(), "radii": self.radii.copy(), "lengths": self.lengths.copy(),
                  "active_keys": self.active_keys.copy(),
-                 "max_kkt": np.array([self.max_kkt[k] for k in KKT_KEYS])}
+                 "max_kkt": np.array([self.max_kkt[k] for k in KKT_KEYS]),
+                 "kkt_floor": np.array([self.kkt_floor[k] for k in FLOOR_KEYS])}
         state.update({name: getattr(self, name) for name in STATE_SCALARS})
         return state
 
     @classmethod
-    def restore(cls, state: dict, config: EngineConfig) -> "Simulation":
-        """The Simulation that engine_state() described, resynced (see resync). Raises
-        ValueError when ``state`` lacks an entry or has the wrong shapes."""
-        missing = [k for k in ("x", "radii", "lengths", "active_keys", "max_kkt", *STATE_SCALARS) if k not in state]
-        if missing:
-            raise ValueError(f"engine state lacks {', '.join(missing)}")
-        x = np.array(state["x"], dtype=np.float64)
+    def restore(cls, state: dict, config: EngineConfig, header: dict) -> "Simulation":
+        """The Simulation that engine_state() described, resynced (see resync), after checking
+        ``state`` (check_engine_state; header: dim, n, phi of the run). Raises ValueError (one
+        line) for a state that engine_state() cannot have written."""
+        check_engine_state(state, config, header)
+        x = state["x"]
         sim = cls(x, state["radii"], Box(state["lengths"], float(state["_strain0"])), config)
-        if x.shape != sim.x.shape or np.asarray(state["max_kkt"]).shape != (len(KKT_KEYS),):
-            raise ValueError("engine state has inconsistent shapes")
         sim.x = x  # as saved, not re-wrapped
-        sim.active_keys = np.array(state["active_keys"], dtype=np.int64)
+        sim.active_keys = state["active_keys"]
         sim.max_kkt = {k: float(v) for k, v in zip(KKT_KEYS, state["max_kkt"])}
+        sim.kkt_floor = {k: float(v) for k, v in zip(FLOOR_KEYS, state["kkt_floor"])}
         for name in STATE_SCALARS:
             setattr(sim, name, type(getattr(sim, name))(state[name]))
         sim.resync()
@@ -586,6 +636,60 @@ class Simulation:
         pairs, res = self.last.pairs, self.last.result
         keep = res.forces > 0
         return pairs[keep], res.forces[keep]
+
+
+def _box_strain(strain: float, strain0: float, shear_rate: float) -> float:
+    """The box's own strain at elapsed strain ``strain`` of a run that started at ``strain0``."""
+    return strain if shear_rate > 0 else 2.0 * strain0 - strain
+
+
+ENGINE_ARRAYS = {"x": (np.float64, 2), "radii": (np.float64, 1), "lengths": (np.float64, 1),
+                 "active_keys": (np.int64, 1), "max_kkt": (np.float64, 1), "kkt_floor": (np.float64, 1)}
+"""The arrays of Simulation.engine_state: dtype and number of dimensions."""
+
+
+def check_engine_state(state: dict, config: EngineConfig, header: dict) -> None:
+    """ValueError (one line) unless ``state`` is what engine_state() writes for a run of
+    header's dim, n and phi: every entry present, ENGINE_ARRAYS of their dtype, max_kkt and
+    kkt_floor of their lengths, STATE_SCALARS finite numbers of the attributes' types
+    (integers where those are), the configuration (x, radii, lengths, the pairs of the strictly
+    ascending active keys) valid as a state file's (state_file.check_configuration, with
+    config's overlap_tol) and the pending key -1 or a pair's key."""
+    missing = [k for k in (*ENGINE_ARRAYS, *STATE_SCALARS) if k not in state]
+    if missing:
+        raise ValueError(f"engine state lacks {', '.join(missing)}")
+    for name, (dtype, ndim) in ENGINE_ARRAYS.items():
+        value = state[name]
+        if not (isinstance(value, np.ndarray) and value.dtype == dtype and value.ndim == ndim):
+            raise ValueError(f"engine state {name} is not a {ndim}-d {np.dtype(dtype).name} array")
+    if state["max_kkt"].shape != (len(KKT_KEYS),) or state["kkt_floor"].shape != (len(FLOOR_KEYS),):
+        raise ValueError("engine state max_kkt or kkt_floor has the wrong length")
+    for name in STATE_SCALARS:
+        value, kind = state[name], SCALAR_TYPES.get(name, float)
+        allowed = (int,) if kind is int else (int, float)
+        if isinstance(value, bool) or not isinstance(value, allowed) or not np.isfinite(float(value)):
+            raise ValueError(f"engine state {name} = {value!r} is not a finite {kind.__name__}")
+    n, keys = header["n"], state["active_keys"]
+    if keys.size and not (np.diff(keys) > 0).all():
+        raise ValueError("engine state active_keys are not strictly ascending")
+    pairs = np.stack([keys // n, keys % n], axis=1)
+    strain = _box_strain(state["strain"], state["_strain0"], config.shear_rate)
+    arrays = {"positions": state["x"], "radii": state["radii"], "box": state["lengths"], "pairs": pairs,
+              "forces": np.zeros(keys.size)}
+    check_configuration(ValueError, "engine state", arrays, strain, {},
+                        header | {"engine_overlap_tol": config.overlap_tol})
+    pending = state["pending_key"]
+    if pending != -1 and not (0 <= pending // n < pending % n < n):
+        raise ValueError(f"engine state pending_key = {pending} is not a pair's key")
+
+
+def at_precision_floor(max_fw: float, cond: float) -> bool:
+    """Whether a force solve's complementarity residual max_fw (relative, LCPResult.kkt) is
+    explained by the conditioning of its active set: N_AA numerically singular (cond >= 1/eps:
+    its forces have no correct digit) or max_fw <= eps cond(N_AA). Such solves are the last
+    ones before a shear jam, or a near-jam that the shear undoes (docs/numerics.md)."""
+    eps = np.finfo(np.float64).eps
+    return bool(cond >= 1.0 / eps or max_fw <= eps * cond)
 
 
 def warm_sparse_solves(n_particles: int = 300, seed: int = 0) -> int:

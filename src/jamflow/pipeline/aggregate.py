@@ -49,16 +49,33 @@ def failed_run_writer(error: str, header: dict):
     return hdf5_writer(fill)
 
 
-NUMERICS = ("max_overlap", "kkt_max_fw", "kkt_backward")
-"""Run attributes of the numerics whose worst value over a scene is in summary.json."""
+NUMERICS = ("max_overlap", "kkt_max_fw", "kkt_max_fw_regular", "kkt_backward")
+"""Run attributes of the numerics whose worst value over a scene is in summary.json
+(kkt_max_fw of every force solve, kkt_max_fw_regular of those not at the precision floor)."""
+FLOOR_NUMERICS = ("kkt_floor_max_fw", "kkt_floor_cond", "kkt_floor_strain")
+"""Run attributes of a run's worst force solve at the double-precision floor of its active set
+(jamflow.engine.protocols.run_stats): its residual, cond(N_AA) and strain."""
 
 
 def worst_numerics(records: pd.DataFrame) -> dict:
-    """Largest value of each NUMERICS attribute over run records (None where no run has it)."""
+    """Largest value of each NUMERICS attribute over run records (None where no run has it),
+    and ``kkt_floor``: the run with the worst solve at the precision floor (its FLOOR_NUMERICS
+    as max_fw, cond, strain, with its ens, seed and jam_strain; None when no run had one)."""
+    def column(key):
+        return pd.to_numeric(records[key], errors="coerce") if key in records else pd.Series(dtype=float)
+
     out = {}
     for key in NUMERICS:
-        values = pd.to_numeric(records[key], errors="coerce") if key in records else pd.Series(dtype=float)
+        values = column(key)
         out[key] = float(values.max()) if values.notna().any() else None
+    floor = column("kkt_floor_max_fw")
+    out["kkt_floor"] = None
+    if (floor > 0).any():
+        run = records.loc[floor.idxmax()]
+        number = {key: pd.to_numeric(run.get(key), errors="coerce") for key in (*FLOOR_NUMERICS, "jam_strain")}
+        out["kkt_floor"] = {key.removeprefix("kkt_floor_"): None if pd.isna(v) else float(v)
+                            for key, v in number.items()}
+        out["kkt_floor"] |= {"ens": run.get("ens"), "seed": None if pd.isna(run.get("seed")) else int(run["seed"])}
     return out
 
 
@@ -79,10 +96,10 @@ def run_record(path, kind: str, error: str | None = None, request: dict | None =
     if kind == "shear-jam":
         _, state = read_state(path)
         for key in ("outcome", "jammed", "jam_strain", "long_enough", "mu_star", "isostatic", "force_balance",
-                    "events", "wall_seconds") + NUMERICS:
+                    "events", "wall_seconds") + NUMERICS + FLOOR_NUMERICS:
             rec[key] = state.attrs.get(key)
     else:
-        for key in ("jammed", "jam_strain", "n_samples", "events", "wall_seconds") + NUMERICS:
+        for key in ("jammed", "jam_strain", "n_samples", "events", "wall_seconds") + NUMERICS + FLOOR_NUMERICS:
             rec[key] = header.get(key)
         rec["outcome"] = "jammed" if header.get("jammed") else "flowing"
     return rec

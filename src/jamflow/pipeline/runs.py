@@ -19,10 +19,12 @@ def _start(out: str, kind: str, args: dict, engine: EngineConfig, checkpoint_eve
     from jamflow.core.state_file import check_outputs
     from jamflow.engine.checkpoint import Checkpoints, checkpoint_path, run_identity
     from jamflow.engine.packing import isotropic_packing
+    from jamflow.engine.protocols import PROGRESS
     from jamflow.engine.simulation import Simulation
 
     check_outputs([out, checkpoint_path(out)])  # before the run, not after it
-    checkpoints = Checkpoints(checkpoint_path(out), run_identity(kind, args, engine), checkpoint_every)
+    checkpoints = Checkpoints(checkpoint_path(out), run_identity(kind, args, engine), checkpoint_every,
+                              progress=PROGRESS[kind] + ("phi",))
     resumed = checkpoints.resume(engine)
     if resumed is not None:
         sim, progress = resumed
