@@ -238,7 +238,9 @@ class Coordination:
     """Coordination of the non-rattler network.
 
     n_nonrattlers: N'. n_contacts: contacts among non-rattlers. z = 2 Nc / N'.
-    nc_iso = D (N' - 1) + 1, z_c = 2 nc_iso / N', delta_z = z_c - z.
+    nc_iso = D (N' - 1) + 1, z_c = 2 nc_iso / N', delta_z = z_c - z. When rattler removal
+    leaves no particle (N' = 0: no rigid force-bearing cluster, as in most snapshots of a
+    small loose flow) z is 0 and z_c, delta_z are undefined: NaN.
     """
 
     n_nonrattlers: int
@@ -283,7 +285,7 @@ class Stress:
 
     sigma = -<gamma|f> / Omega (particle shear stress), p_p = <r|f> / (D Omega),
     mu = sigma / p_p, p = p_p d^(D-2) / (gammadot xi0) (= p_p in these units),
-    eta = sigma / gammadot.
+    eta = sigma / gammadot. mu is undefined (NaN) when p_p = 0: no contact carries force.
     """
 
     sigma: float

@@ -192,7 +192,8 @@ def sample_flow(sim: Simulation, strain: float, transient: float, sample_every: 
                 resumed: dict | None = None) -> tuple[list[State], dict, np.ndarray]:
     """Shear for ``transient + strain``, saving a snapshot every ``sample_every``
     after the transient. Each snapshot has the LCP forces (contacts with f > 0)
-    and attrs p, z, delta_z, mu, sigma, strain. Stops early, flagged, if the
+    and attrs p, z, delta_z, mu, sigma, strain: delta_z is NaN when no non-rattler is left
+    (no rigid force-bearing cluster), mu when no contact carries force (p = 0). Stops early, flagged, if the
     system shear-jams (attrs jammed, and jam_strain: the strain from the start at which it jammed,
     NaN when it did not). checkpoints, resumed: as in shear_to_jam."""
     check_flow_request(strain, transient, sample_every)
