@@ -144,7 +144,7 @@ def test_smoke_scene_end_to_end(tmp_path):
     assert len(t1) == 6 and {"theta_route", "measured_rma", "measured_constructed"} <= set(t1.columns)
     md = (out / "table1.md").read_text()
     assert "provenance" in md
-    for section in ("theta three ways", "f* by the collapse", "against their window's upper edge",
+    for section in ("theta three ways", "f* by the collapse", "against their window's upper edge", "onset threshold",
                     "Where the flows sit"):
         assert section in md, section
     assert (out / "table1.tex").read_text().startswith("% provenance")

@@ -6,6 +6,7 @@ rule table1:
         fits=R + "/tables/fits.json",
         jammed=R + "/tables/jammed_forces.json",
         flow_forces=R + "/tables/flow_forces.json",
+        dos=[R + f"/tables/dos_{kind}.json" for kind in ("constructed", "flow")],
         config=R + "/config.json",
         src=src("aggregate"),
     output:
@@ -16,7 +17,8 @@ rule table1:
     localrule: True
     shell:
         "{JF} workflow table1 --fits {input.fits:q} --jammed {input.jammed:q} --flow-forces {input.flow_forces:q} "
-        "--config {input.config:q} --csv {output.csv:q} --md {output.md:q} --tex {output.tex:q} > {log:q} 2>&1"
+        "--dos {input.dos:q} --config {input.config:q} --csv {output.csv:q} --md {output.md:q} --tex {output.tex:q} "
+        "> {log:q} 2>&1"
 
 
 rule finite_size:

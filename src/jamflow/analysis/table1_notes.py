@@ -1,8 +1,9 @@
 """The Markdown sections under Table 1 that show how its numbers depend on the estimator and its
 window: theta three ways, the f* collapse, the delta z fits against their window's upper edge,
-and where the flows sit against the jammed states (mu, z per pressure bin). Each takes the JSON
-written by the aggregation steps (fits.json, jammed_forces.json, flow_forces.json) and returns
-a string ('' when there is nothing to show)."""
+delta against the onset threshold, and where the flows sit against the jammed states (mu, z per
+pressure bin). Each takes the JSON written by the aggregation steps (fits.json,
+jammed_forces.json, flow_forces.json, dos_*.json) and returns a string ('' when there is nothing
+to show)."""
 from __future__ import annotations
 
 import numpy as np
@@ -96,6 +97,22 @@ def window_scans_markdown(fits: dict) -> str:
         return ""
     return ("\n\n## The delta z fits against their window's upper edge\n\n"
             "Where the scaling holds, the exponent does not move with the edge.\n\n" + _table(rows))
+
+
+def delta_markdown(dos: dict) -> str:
+    """delta of omega* ~ p^-delta per set of spectra (``dos``: {name: dos JSON}, e.g.
+    constructed, flow) with its CI, against the threshold fraction of the plateau level."""
+    rows = []
+    for name, stats in sorted(dos.items()):
+        for r in stats.get("delta_threshold_scan") or []:
+            rows.append({"spectra": name, "threshold": r["frac"], "delta": r["delta"],
+                         "95 % CI": _ci(r["ci_low"], r["ci_high"]), "pressure bins": r["n_bins"]})
+    if not rows:
+        return ""
+    return ("\n\n## delta against the onset threshold\n\n"
+            "omega* is where D(omega) first falls below the threshold times the curve's own plateau level "
+            "(the median of D at and above its median mode frequency); delta from omega* ~ p^-delta over the "
+            "pressure bins, CIs from resampled states or runs.\n\n" + _table(rows))
 
 
 def regime_markdown(fits: dict, jammed: dict, tolerance: float) -> str:

@@ -247,6 +247,7 @@ def cmd_table1(args) -> int:
                         + notes.theta_markdown(jammed, table1.theta_for_table(jammed))
                         + notes.fstar_markdown(flow_forces)
                         + notes.window_scans_markdown(fits)
+                        + notes.delta_markdown({Path(d).stem.removeprefix("dos_"): load(d) for d in args.dos or []})
                         + notes.regime_markdown(fits, jammed, REGIME_TOLERANCE)
                         + table1.coordination_markdown(fits.get("flow_coordination", [])))
     return 0
@@ -331,8 +332,9 @@ def add_workflow_parser(sub) -> None:
     s.set_defaults(step_func=cmd_aggregate)
     _add_step(steps, "fits", "scaling fits of the constructed and flow tables", cmd_fits,
               ("--constructed", "--flow", "--config", "--out"))
-    _add_step(steps, "table1", "Table 1 as CSV, Markdown and LaTeX", cmd_table1,
-              ("--fits", "--jammed", "--flow-forces", "--config", "--csv", "--md", "--tex"))
+    s = _add_step(steps, "table1", "Table 1 as CSV, Markdown and LaTeX", cmd_table1,
+                  ("--fits", "--jammed", "--flow-forces", "--config", "--csv", "--md", "--tex"))
+    s.add_argument("--dos", nargs="*", default=[], help="dos_<kind>.json of the spectra (delta's threshold scan)")
     s = _add_step(steps, "summary", "summary.json", cmd_summary,
                   ("--outcomes", "--jammed", "--fits", "--flow-forces", "--config", "--out"))
     s.add_argument("--dos", nargs="*", default=[])
