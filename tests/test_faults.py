@@ -11,13 +11,15 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from processes import wait_for_cpu, wait_for_handler
 from test_runs_robustness import TIMING_ATTRS, assert_same_state_file
 from test_workflow import SNAKEMAKE, _copy_repo, _snakemake
 
 
 def _start_long_run(out):
+    """A shear-jam run of ~15 CPU s (0.7 of them start-up)."""
     cmd = [sys.executable, "-m", "jamflow", "shear-jam", "--dim", "2", "--n", "32", "--phi", "0.70", "--seed", "1",
-           "--min-strain", "0", "--max-strain", "50", "--out", str(out)]
+           "--min-strain", "0", "--max-strain", "200", "--out", str(out)]
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
@@ -27,8 +29,9 @@ def test_stopped_run_leaves_no_file_and_no_traceback(tmp_path, stop):
     (KeyboardInterrupt's among them), nothing written."""
     out = tmp_path / "stopped.h5"
     proc = _start_long_run(out)
-    time.sleep(4.0)
-    assert proc.poll() is None, "the run finished before it could be stopped"
+    # not a fixed sleep: under load, 4 s once ended before the handlers were installed (exit -2)
+    wait_for_handler(proc)
+    wait_for_cpu(proc, 2.0)  # mid-run
     proc.send_signal(stop)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + stop

@@ -2,10 +2,11 @@
 import signal
 import subprocess
 import sys
-import time
 
 import h5py
 import numpy as np
+
+from processes import wait_for_cpu
 
 TIMING_ATTRS = {"wall_seconds", "time_solve", "time_search"}
 
@@ -71,10 +72,9 @@ def test_the_blas_thread_count_does_not_change_a_run(tmp_path):
 def test_killed_run_leaves_no_file(tmp_path):
     out = tmp_path / "killed.h5"
     cmd = [sys.executable, "-m", "jamflow", "shear-jam", "--dim", "2", "--n", "32", "--phi", "0.70", "--seed", "1",
-           "--min-strain", "0", "--max-strain", "50", "--out", str(out)]
+           "--min-strain", "0", "--max-strain", "200", "--out", str(out)]  # ~15 CPU s, 0.7 of them start-up
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    time.sleep(4.0)
-    assert proc.poll() is None, "the run finished before it could be killed"
+    wait_for_cpu(proc, 2.0)  # mid-run however loaded the machine is (a 4 s sleep may not reach the run)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
     assert list(tmp_path.iterdir()) == []

@@ -6,6 +6,7 @@ from jamflow.analysis.jamming_strains import outcome_fractions, wilson_interval
 from jamflow.cli import main
 from jamflow.core.state_file import read_state
 from jamflow.pipeline.scan import jamming_scan
+from processes import wait_for_children, wait_until_gone
 
 
 def test_scan_agrees_with_shear_jam_runs(tmp_path, capsys):
@@ -81,20 +82,15 @@ def test_a_stopped_scan_stops_its_workers(tmp_path):
     import signal
     import subprocess
     import sys
-    import time
 
     cmd = [sys.executable, "-m", "jamflow", "scan", "--dim", "3", "--n", "64", "--phi", "0.58", "--seeds", "1,2",
            "--min-strain", "0", "--max-strain", "50", "--jobs", "2", "--out", str(tmp_path / "s.csv")]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    time.sleep(5.0)
-    assert proc.poll() is None, "the scan finished before it could be stopped"
-    children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+    children = wait_for_children(proc, 2)  # the pool is up (a 5 s sleep assumed an idle machine)
     assert len(children) == 2, children
     proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=15)
+    _, err = proc.communicate(timeout=60)  # seconds when idle; a full run would be minutes
     assert proc.returncode == 128 + signal.SIGTERM
     assert "Traceback" not in err, err
-    time.sleep(0.5)
-    alive = [c for c in children if subprocess.run(["kill", "-0", c], capture_output=True).returncode == 0]
-    assert alive == [], "workers left running"
+    assert wait_until_gone(children) == [], "workers left running"
     assert not (tmp_path / "s.csv").exists()
