@@ -30,6 +30,15 @@ def test_horizontal_collapse_recovers_kappa_and_chi(kappa):
     assert all(0.3 < f.cost < 2 for f in fits)  # the collapsed curves agree within their Poisson noise
 
 
+def test_a_kappa_on_the_grids_edge_is_flagged():
+    draw = eroded_flow(np.random.default_rng(1), kappa=1.5)
+    bins = np.digitize(draw["p"], pressure_edges(draw["p"], 5)) - 1
+    fit = fstar_collapse(draw["forces"], draw["p"], draw["delta_z"], bins, draw["run"],
+                         kappas=np.linspace(0.0, 0.5, 11), n_boot=0)
+    assert fit.kappa == 0.5 and fit.at_grid_edge
+    assert not _collapse(draw, n_boot=0)[0].at_grid_edge
+
+
 def test_collapse_needs_two_pressure_bins():
     draw = eroded_flow(np.random.default_rng(0), n_runs=2, samples_per_run=3)
     with pytest.raises(ValueError, match="fewer than 2 pressure bins"):

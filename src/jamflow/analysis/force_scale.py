@@ -28,7 +28,8 @@ U_WINDOW = (None, 0.5)
 """The low tail over which the curves are compared, in u = f/f*: from the data's resolution
 (the smallest u whose bins hold ``min_count`` contacts) to f/f* = 0.5."""
 
-KAPPAS = np.linspace(0.0, 2.0, 41)
+KAPPAS = np.linspace(0.0, 4.0, 81)
+"""The kappa grid of the collapse (a minimum on its edge is flagged: CollapseFit.at_grid_edge)."""
 
 
 @dataclass(frozen=True)
@@ -40,7 +41,8 @@ class CollapseFit:
     at kappa (about 1 when the curves agree within their Poisson noise). chi, chi_ci_low,
     chi_ci_high: the slope of the collapsed tail P ~ u^chi and its interval (the same
     resamples). u_lo, u_hi: the window in u; n_bins: pressure bins compared; n_groups: runs;
-    n_boot: resamples."""
+    n_boot: resamples; at_grid_edge: kappa is the first or last value of the grid searched (the
+    collapse did not determine it there: read kappa as a bound)."""
 
     kappa: float
     ci_low: float
@@ -55,6 +57,7 @@ class CollapseFit:
     n_bins: int
     n_groups: int
     n_boot: int
+    at_grid_edge: bool
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -230,7 +233,8 @@ def fstar_collapse(forces: list, scale, delta_z, bins, groups=None, u_window=U_W
     (klo, khi), (clo, chi_hi) = _interval(boot, 0, ci), _interval(boot, 1, ci)
     return CollapseFit(kappa=kappa, ci_low=float(klo), ci_high=float(khi), cost=cost, chi=chi,
                        chi_ci_low=float(clo), chi_ci_high=float(chi_hi), ci=ci, u_lo=float(np.exp(edges[0])),
-                       u_hi=float(np.exp(edges[-1])), n_bins=c.n_bins, n_groups=c.n_groups, n_boot=len(boot))
+                       u_hi=float(np.exp(edges[-1])), n_bins=c.n_bins, n_groups=c.n_groups, n_boot=len(boot),
+                       at_grid_edge=bool(kappa <= kappas.min() or kappa >= kappas.max()))
 
 
 def _interval(draws: list, column: int, ci: float) -> tuple[float, float]:

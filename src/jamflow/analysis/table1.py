@@ -216,11 +216,12 @@ def theta_for_table(jammed: dict) -> dict:
 
 def _collapse_fit(d):
     """A ``force_scale.CollapseFit`` dict as a PowerLawFit of Table 1 (exponent kappa; x_lo and
-    x_hi: the window in u = f/f*; n_points: the pressure bins), None when there is none."""
+    x_hi: the window in u = f/f*; n_points: the pressure bins), None when there is none or its
+    kappa lies on the edge of the searched grid."""
     from jamflow.analysis.fits import PowerLawFit
 
-    if not isinstance(d, dict) or "kappa" not in d:
-        return None
+    if not isinstance(d, dict) or "kappa" not in d or d.get("at_grid_edge"):
+        return None  # a kappa on the grid's edge is a bound: table1.md's f* section shows it
     return PowerLawFit(exponent=d["kappa"], prefactor=float("nan"), ci_low=d["ci_low"], ci_high=d["ci_high"],
                        ci=d["ci"], x_lo=d["u_lo"], x_hi=d["u_hi"], n_points=d["n_bins"], n_groups=d["n_groups"],
                        n_boot=d["n_boot"])

@@ -69,7 +69,9 @@ def fstar_markdown(flow_forces: dict) -> str:
     return ("\n\n## f* by the collapse of the low-force tail\n\n"
             "kappa makes the pressure bins' P(f/s) coincide against f/(s delta z^kappa) over the window in "
             "u = f/f* (shifted horizontally, as in the paper's Fig. 4b); cost: chi-square per degree of freedom of "
-            "the collapse (about 1: within Poisson noise). CIs resample runs.\n\n" + _table(rows))
+            "the collapse (about 1: within Poisson noise). CIs resample runs. A kappa on the edge of the searched "
+            "grid (0-4) is a bound, not a measurement: the tail then changes too little with delta z to fix "
+            "it.\n\n" + _table(rows))
 
 
 def _collapse_row(label: str, d: dict) -> dict:
@@ -79,7 +81,7 @@ def _collapse_row(label: str, d: dict) -> dict:
     return {"scale": label, "u window": f"[{d['u_lo']:.3g}, {d['u_hi']:.3g}]", "kappa": d["kappa"],
             "95 % CI": _ci(d["ci_low"], d["ci_high"]), "chi": d["chi"],
             "chi 95 % CI": _ci(d["chi_ci_low"], d["chi_ci_high"]), "cost": d["cost"], "bins": d["n_bins"],
-            "runs": d["n_groups"]}
+            "runs": d["n_groups"], "kappa at the grid's edge": bool(d.get("at_grid_edge"))}
 
 
 def window_scans_markdown(fits: dict) -> str:
