@@ -65,8 +65,9 @@ def test_flow_analysis_pressure_from_N_matches_forces(jammed_file, tmp_path):
 @pytest.mark.parametrize("argv, needle", [
     (["--m=-1"], "m = -1 is outside"), (["--m", "0,999"], "m = 999 is outside"),
     (["--spectra-m", "5000"], "spectra_m = 5000 is outside"), (["--m", "1,x"], "comma-separated integers"),
-    (["--singular-tol", "nan"], "not a finite number"), (["--singular-tol", "0"], "singular_tol must be in (0, 1)"),
-    (["--delta-z-max", "-1"], "delta_z_max > 0"),
+    (["--singular-tol", "nan"], "not a finite number"),
+    (["--singular-tol", "0"], "singular_tol = 0: expected number in (0, 1)"),
+    (["--delta-z-max", "-1"], "delta_z_max = -1: expected number in (0, 6]"),
 ])
 def test_prune_arguments_out_of_range_are_one_line(jammed_file, tmp_path, capsys, argv, needle):
     """They used to end deep inside pandas (IndexError) or prune (AttributeError)."""

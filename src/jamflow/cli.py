@@ -16,7 +16,7 @@ from jamflow._signals import STOP_SIGNALS
 from jamflow._signals import exit_on_signal as _exit_on_signal
 from jamflow.bench.cli import add_bench_parser
 from jamflow.core.errors import EXPECTED_ERRORS
-from jamflow.pipeline.arguments import ANALYSES, RUNS, add_scan_arguments, seed_list_arg
+from jamflow.pipeline.arguments import ANALYSES, RUNS, add_scan_arguments, relation_error, seed_list_arg
 from jamflow.pipeline.commands import add_workflow_parser
 
 
@@ -179,6 +179,10 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # a bad argument (one line printed) or --help
         return int(exc.code or 0)
+    problem = relation_error(args)  # two flags that bound each other, before any work
+    if problem:
+        print(f"jamflow: error: {args.command}: {problem}", file=sys.stderr)
+        return 2
     main_thread = threading.current_thread() is threading.main_thread()
     previous = {s: signal.signal(s, _exit_on_signal) for s in STOP_SIGNALS} if main_thread else {}
     try:

@@ -16,4 +16,5 @@ rule prune:
         runtime=30,
     shell:
         NUMBA_ENV + "{JF} workflow prune-batch --batch {input.jam:q} --dir {output:q} --m-dense {params.pr[m_dense]} "
-        "--n-log {params.pr[n_log]} --delta-z-max {params.pr[delta_z_max]} > {log:q} 2>&1"
+        "--n-log {params.pr[n_log]} --delta-z-max {params.pr[delta_z_max]} --singular-tol {params.pr[singular_tol]} "
+        "> {log:q} 2>&1"

@@ -9,7 +9,9 @@ rule spectra_constructed:
         jam=R + "/runs/jam/{ens}/seeds{batch}",
         src=src("spectra"),
     output: directory(R + "/spectra/constructed/{ens}/seeds{batch}")
-    params: dz=lambda wc: ",".join(str(v) for v in scene_cfg(wc)["spectra"]["delta_z"])
+    params:
+        dz=lambda wc: ",".join(str(v) for v in scene_cfg(wc)["spectra"]["delta_z"]),
+        pr=lambda wc: scene_cfg(wc)["prune"],
     log: R + "/logs/spectra/constructed/{ens}/seeds{batch}.log"
     benchmark: R + "/benchmarks/spectra/constructed/{ens}/seeds{batch}.tsv"  # CPU s and max RSS of the job, measured by Snakemake
     threads: 1
@@ -18,7 +20,7 @@ rule spectra_constructed:
         runtime=60,
     shell:
         NUMBA_ENV + "{JF} workflow prune-batch --batch {input.jam:q} --dir {output:q} --spectra "
-        "--spectra-delta-z {params.dz} > {log:q} 2>&1"
+        "--spectra-delta-z {params.dz} --singular-tol {params.pr[singular_tol]} > {log:q} 2>&1"
 
 
 rule spectra_flow:

@@ -1,5 +1,8 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
-description: A jamflow scene (config/scenes/<scene>.yaml merged with config/config.yaml)
+description: >-
+  A jamflow scene (config/scenes/<scene>.yaml merged with config/config.yaml). The bounds and defaults
+  of its numeric and choice settings are those of jamflow.core.bounds (SCENE_SETTINGS; held equal by
+  tests/test_settings.py)
 type: object
 additionalProperties: false
 required: [scene, shear_jam, prune, spectra, flow, fits]
@@ -19,14 +22,14 @@ definitions:
         items: {type: integer, minimum: 0, maximum: 9223372036854775807}
   phi:
     type: number
-    exclusiveMinimum: 0
+    minimum: 0.001
     exclusiveMaximum: 1
+  n: {type: integer, minimum: 2, maximum: 200000, multipleOf: 2}
   window:
     type: array
     minItems: 2
     maxItems: 2
     items: {type: [number, "null"]}
-  positive: {type: number, exclusiveMinimum: 0}
 properties:
   scene: {type: string, pattern: "^[A-Za-z0-9_-]+$"}
   description: {type: string}
@@ -44,18 +47,19 @@ properties:
           required: [dim, n, phi, seeds]
           properties:
             dim: {type: integer, enum: [2, 3]}
-            n: {type: integer, minimum: 4, multipleOf: 2}
+            n: {$ref: "#/definitions/n"}
             phi: {$ref: "#/definitions/phi"}
             seeds: {$ref: "#/definitions/seeds"}
-      min_strain: {type: number, minimum: 0}
-      max_strain: {$ref: "#/definitions/positive"}
-      target_jammed: {type: integer, minimum: 0, default: 0}
+      min_strain: {type: number, minimum: 0, maximum: 10000.0, default: 2.0}
+      max_strain: {type: number, exclusiveMinimum: 0, maximum: 10000.0, default: 20.0}
+      target_jammed: {type: integer, minimum: 0, maximum: 100000, default: 0}
       runs_per_job:
         description: >-
           consecutive seeds of an ensemble run in one job (one process: saves its ~3 CPU s of start-up
           per run; a rerun or failure concerns the whole job)
         type: integer
         minimum: 1
+        maximum: 100000
         default: 1
   snapshot:
     type: object
@@ -73,9 +77,10 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      m_dense: {type: integer, minimum: 0, default: 20}
-      n_log: {type: integer, minimum: 0, default: 25}
-      delta_z_max: {$ref: "#/definitions/positive"}
+      m_dense: {type: integer, minimum: 0, maximum: 1000000, default: 20}
+      n_log: {type: integer, minimum: 0, maximum: 10000, default: 25}
+      delta_z_max: {type: number, exclusiveMinimum: 0, maximum: 6.0, default: 1.0}
+      singular_tol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1.0, default: 1.0e-12}
       dims:
         description: >-
           dimensions whose jammed states are pruned (constructed configurations: Fig. 2, Fig. 3,
@@ -93,17 +98,17 @@ properties:
       delta_z:
         type: array
         minItems: 1
-        items: {$ref: "#/definitions/positive"}
-      p_bins: {type: integer, minimum: 1, default: 4}
+        items: {type: number, exclusiveMinimum: 0, maximum: 6.0}
+      p_bins: {type: integer, minimum: 1, maximum: 1000, default: 4}
       omega_grid:
         type: object
         additionalProperties: false
         default: {lo: 1.0e-4, hi: 3.0, n_bins: 60}
         properties:
-          lo: {$ref: "#/definitions/positive"}
-          hi: {$ref: "#/definitions/positive"}
-          n_bins: {type: integer, minimum: 2}
-      delta: {type: number, default: 0.35}
+          lo: {type: number, exclusiveMinimum: 0, maximum: 100.0, default: 1.0e-4}
+          hi: {type: number, exclusiveMinimum: 0, maximum: 100.0, default: 3.0}
+          n_bins: {type: integer, minimum: 2, maximum: 10000, default: 60}
+      delta: {type: number, minimum: 0, maximum: 2.0, default: 0.35}
   flow:
     type: object
     additionalProperties: false
@@ -118,15 +123,15 @@ properties:
           required: [dim, n, phi, seeds]
           properties:
             dim: {type: integer, enum: [2, 3]}
-            n: {type: integer, minimum: 4, multipleOf: 2}
+            n: {$ref: "#/definitions/n"}
             phi:
               type: array
               minItems: 1
               items: {$ref: "#/definitions/phi"}
             seeds: {$ref: "#/definitions/seeds"}
-      transient: {type: number, minimum: 0}
-      strain: {$ref: "#/definitions/positive"}
-      sample_every: {$ref: "#/definitions/positive"}
+      transient: {type: number, minimum: 0, maximum: 10000.0, default: 1.0}
+      strain: {type: number, exclusiveMinimum: 0, maximum: 10000.0}
+      sample_every: {type: number, exclusiveMinimum: 0, maximum: 10000.0}
   fits:
     type: object
     additionalProperties: false
@@ -134,7 +139,7 @@ properties:
       theta_window: {$ref: "#/definitions/window"}
       omega_p_window: {$ref: "#/definitions/window"}
       p_dz_window: {$ref: "#/definitions/window"}
-      n_boot: {type: integer, minimum: 0, default: 1000}
+      n_boot: {type: integer, minimum: 0, maximum: 100000, default: 1000}
       theta_m_max: {type: integer, minimum: 2, maximum: 1000, default: 20}
       theta_for_table: {type: string, enum: [order_statistics, tail_fit], default: order_statistics}
       fstar_u_hi: {type: number, exclusiveMinimum: 0, maximum: 10, default: 0.5}

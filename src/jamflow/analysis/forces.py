@@ -23,6 +23,7 @@ import pandas as pd
 from scipy.optimize import curve_fit
 
 from jamflow.analysis.fits import PowerLawFit
+from jamflow.core import bounds
 from jamflow.core.network import build_network, contact_counts, remove_rattlers, stress
 from jamflow.core.state_file import State
 
@@ -167,7 +168,7 @@ def log_a_model(lx, log_a, gap, lx_top):
     return log_a - np.log(lx_top + np.exp(gap) - lx)
 
 
-THETA_M_MAX = 20
+THETA_M_MAX = bounds.THETA_M_MAX.default
 THETA_M_MAX_SCAN = (5, 10, 20, 40)
 
 

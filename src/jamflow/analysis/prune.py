@@ -38,6 +38,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from jamflow.core import bounds
 from jamflow.core.network import (
     build_network,
     contact_counts,
@@ -47,7 +48,7 @@ from jamflow.core.network import (
 )
 from jamflow.core.state_file import State, read_state
 
-SINGULAR_TOL = 1e-12
+SINGULAR_TOL = bounds.SINGULAR_TOL.default
 # Above this cond = lambda_max / omega_min^2 the direct float64 solve N^-1 gamma is refused:
 # ``float64_unreliable`` is set and p, sigma, mu are NaN (p_deflated is kept). Measured by
 # jamflow.bench.precision against a longdouble QR reference: the direct p errs by <= 3e-17 cond,
@@ -55,8 +56,8 @@ SINGULAR_TOL = 1e-12
 COND_MAX_FLOAT64 = 1e10
 
 
-def default_m_grid(nc: int, n_prime: int, m_dense: int = 20, n_log: int = 25,
-                   delta_z_max: float = 1.0) -> np.ndarray:
+def default_m_grid(nc: int, n_prime: int, m_dense: int = bounds.M_DENSE.default, n_log: int = bounds.N_LOG.default,
+                   delta_z_max: float = bounds.DELTA_Z_MAX.default) -> np.ndarray:
     """m = 0, 1, ..., m_dense, then ``n_log`` log-spaced m up to delta z = delta_z_max.
 
     delta z = 2 m / N' (docs/physics.md §4), so m_max = delta_z_max N' / 2, capped at

@@ -30,6 +30,7 @@ import scipy.sparse as sp
 
 from jamflow.analysis.fits import PowerLawFit, log_log_slopes, power_law_fit
 from jamflow.analysis.prune import lowest_mode
+from jamflow.core import bounds
 
 
 def omega_min(T: sp.spmatrix) -> float:
@@ -44,7 +45,8 @@ def full_spectrum(T: sp.spmatrix) -> np.ndarray:
     return sla.eigvalsh((T.T @ T).toarray())
 
 
-def log_grid(omega_lo: float = 1e-4, omega_hi: float = 3.0, n_bins: int = 60) -> np.ndarray:
+def log_grid(omega_lo: float = bounds.OMEGA_LO.default, omega_hi: float = bounds.OMEGA_HI.default,
+             n_bins: int = bounds.OMEGA_BINS.default) -> np.ndarray:
     """Bin edges (n_bins + 1,) log-spaced in omega."""
     return np.geomspace(omega_lo, omega_hi, n_bins + 1)
 

@@ -6,17 +6,23 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 
+from jamflow.core.bounds import Bound, Setting
+
 MIN_STEP = 1e-9
 """Smallest step cap accepted (max_strain_step [strain], max_displacement [d]): below it a
 run of unit strain takes more than 1e9 steps."""
+HOLD_TOL = 1e-6
+"""Default hold band [d] (EngineConfig.hold_tol): an active contact stays closed while its gap is below
+it, so a contact's gap_tol may not exceed it."""
 CHECKPOINT_EVERY = 600.0
 """Default CPU seconds between a run's checkpoints (jamflow.engine.checkpoint): the first
 resync point after each interval."""
 
 
-def _user(help_text: str, unit: str) -> dict:
-    """Field metadata of a setting the user may change (a CLI flag, a scene key)."""
-    return {"help": help_text, "unit": unit}
+def _user(help_text: str, unit: str, bound: Bound) -> dict:
+    """Field metadata of a setting the user may change (a CLI flag, a scene key): its help text,
+    unit and Bound (jamflow.core.bounds), which EngineConfig enforces."""
+    return {"help": help_text, "unit": unit, "bound": bound}
 
 
 @dataclass(frozen=True)
@@ -76,12 +82,18 @@ class EngineConfig:
     flags and the scene schema's ``engine`` entries are made from their fields.
     """
 
-    max_strain_step: float = field(default=1e-2, metadata=_user("cap on one step's strain increment", "strain"))
-    max_displacement: float = field(default=3e-3,
-                                    metadata=_user("cap on one step's largest relative displacement", "d"))
-    gap_tol: float = field(default=1e-9, metadata=_user("gap below which a pair is in contact", "d"))
-    overlap_tol: float = field(default=1e-7, metadata=_user("overlap that aborts the run", "d"))
-    hold_tol: float = 1e-6
+    # step caps: below MIN_STEP a run never ends; a displacement beyond skin / 2 would outrun the neighbour list
+    max_strain_step: float = field(default=1e-2, metadata=_user("cap on one step's strain increment", "strain",
+                                                                Bound("number", MIN_STEP, 1.0)))
+    max_displacement: float = field(default=3e-3, metadata=_user("cap on one step's largest relative displacement",
+                                                                 "d", Bound("number", MIN_STEP, 0.1)))
+    # tolerances, far below the particle size: a closed contact's gap at most the hold band HOLD_TOL (gap_tol
+    # 10 closed contacts across 0.29 d gaps), an overlap at most 1e-3 d (hard spheres)
+    gap_tol: float = field(default=1e-9, metadata=_user("gap below which a pair is in contact", "d",
+                                                        Bound("number", 0.0, HOLD_TOL, lo_open=True)))
+    overlap_tol: float = field(default=1e-7, metadata=_user("overlap that aborts the run", "d",
+                                                            Bound("number", 0.0, 1e-3, lo_open=True)))
+    hold_tol: float = HOLD_TOL
     skin: float = 0.3
     lcp: LCPTolerances = field(default_factory=LCPTolerances)
     reuse_factor: bool = True
@@ -92,29 +104,31 @@ class EngineConfig:
         if self.shear_rate not in (1.0, -1.0) or isinstance(self.shear_rate, bool):
             raise ValueError(f"engine setting shear_rate must be +1 or -1 (units gammadot = 1), "
                              f"got {self.shear_rate!r}")
-        for name in ("max_strain_step", "max_displacement", "gap_tol", "overlap_tol", "hold_tol", "skin"):
+        for f in user_settings():
+            f.metadata["bound"].check(f"engine setting {f.name}", getattr(self, f.name))
+        for name in ("hold_tol", "skin"):
             value = getattr(self, name)
             if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"engine setting {name} must be a positive number, got {value!r}")
         if isinstance(self.resync_steps, bool) or not (isinstance(self.resync_steps, int) and self.resync_steps > 0):
             raise ValueError(f"engine setting resync_steps must be a positive integer, got {self.resync_steps!r}")
-        for name in ("max_strain_step", "max_displacement"):
-            if getattr(self, name) < MIN_STEP:
-                raise ValueError(f"engine setting {name} = {getattr(self, name)!r} is below {MIN_STEP:g}: "
-                                 f"a run would take forever")
 
 
 def user_settings() -> list:
     """The dataclass fields of EngineConfig a user may set (those with a help text), in
-    declaration order: name, default, metadata["help"] and metadata["unit"]."""
+    declaration order: name, default, metadata["help"], metadata["unit"] and metadata["bound"]."""
     return [f for f in fields(EngineConfig) if "help" in f.metadata]
 
 
+def engine_settings() -> list[Setting]:
+    """The user settings as jamflow.core.bounds Settings, keyed ``engine.<name>`` (their scene keys)."""
+    return [Setting(f"engine.{f.name}", f.metadata["bound"], f.default, f.metadata["unit"], f.metadata["help"])
+            for f in user_settings()]
+
+
 def settings_schema() -> dict:
-    """JSON schema of the scene's ``engine`` object: the user settings, each a positive
-    number (exclusiveMinimum 0), no other key."""
-    props = {f.name: {"type": "number", "exclusiveMinimum": 0,
-                      "description": f"{f.metadata['help']} [{f.metadata['unit']}] (default {f.default:g})"}
-             for f in user_settings()}
+    """JSON schema of the scene's ``engine`` object: the user settings within their bounds, no other key."""
+    props = {s.name: s.bound.schema() | {"description": f"{s.help} [{s.unit}] (default {s.default:g})"}
+             for s in engine_settings()}
     return {"description": "optional overrides of the engine's numerical settings (jamflow.engine.settings)",
             "type": "object", "additionalProperties": False, "default": {}, "properties": props}

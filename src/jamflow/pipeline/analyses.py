@@ -6,25 +6,28 @@ from __future__ import annotations
 
 import json
 
+from jamflow.core import bounds as b
+
 
 def prune(file: str, out: str, spectra_out: str | None = None, m_grid: list[int] | None = None,
-          spectra_m: list[int] | None = None, m_dense: int = 20, n_log: int = 25, delta_z_max: float = 1.0,
-          singular_tol: float = 1e-12, warm_start: bool = True, spectra_delta_z: list[float] | None = None) -> str:
+          spectra_m: list[int] | None = None, m_dense: int = b.M_DENSE.default, n_log: int = b.N_LOG.default,
+          delta_z_max: float = b.DELTA_Z_MAX.default, singular_tol: float = b.SINGULAR_TOL.default,
+          warm_start: bool = True, spectra_delta_z: list[float] | None = None) -> str:
     """Constructed configurations of a jammed state file: the m weakest contacts removed for
     each m of ``m_grid`` (default: every m up to m_dense, then n_log log-spaced values up to
     delta z = delta_z_max), one CSV row per m at ``out``; full spectra of N for ``spectra_m``
     at ``spectra_out``. With ``spectra_delta_z``, both the grid and ``spectra_m`` are the m
-    nearest to those delta z (analysis.prune.m_for_delta_z)."""
+    nearest to those delta z (analysis.prune.m_for_delta_z). The settings' bounds and defaults are
+    jamflow.core.bounds' (ValueError, one line, outside them)."""
     from jamflow.analysis.prune import default_m_grid, jammed_network, m_for_delta_z, prune_file
     from jamflow.core.provenance import provenance
     from jamflow.core.state_file import check_outputs, read_state
     from jamflow.core.table_files import write_outputs
 
     check_outputs([out, spectra_out], [file])
-    if not 0 < singular_tol < 1:
-        raise ValueError(f"prune: singular_tol must be in (0, 1), got {singular_tol!r}")
-    if m_dense < 0 or n_log < 0 or not delta_z_max > 0:
-        raise ValueError("prune: need m_dense >= 0, n_log >= 0 and delta_z_max > 0")
+    for setting, value in ((b.M_DENSE, m_dense), (b.N_LOG, n_log), (b.DELTA_Z_MAX, delta_z_max),
+                           (b.SINGULAR_TOL, singular_tol)):
+        setting.check(value)
     _, state = read_state(file)
     jn = jammed_network(state)
     if spectra_delta_z:

@@ -2,15 +2,17 @@
 the workflow's ``jamflow workflow run|if-ok <command>``: each ``add_*`` fills a parser
 and sets ``call``, the function from the parsed arguments to the jamflow.pipeline.runs
 (or .analyses) call (returning its report line). Engine flags are made from EngineConfig's user
-settings (jamflow.engine.settings). Every float must be finite (NaN and infinities are
-refused in one line)."""
+settings (jamflow.engine.settings), the others from the settings of jamflow.core.bounds: their
+defaults, help and bounds (a value outside is refused in one line, as NaN and infinities are);
+bounds between two flags (jamflow.core.bounds.RELATIONS) are checked by ``relation_error``."""
 from __future__ import annotations
 
 import argparse
 import math
 import os
 
-from jamflow.engine.settings import CHECKPOINT_EVERY, EngineConfig, user_settings
+from jamflow.core import bounds as b
+from jamflow.engine.settings import CHECKPOINT_EVERY, EngineConfig, engine_settings, user_settings
 
 
 def finite_float(text: str) -> float:
@@ -59,12 +61,55 @@ def seed_list_arg(text: str) -> list[int]:
     return seeds
 
 
-def delta_z_list(text: str) -> list[float]:
-    """argparse type: comma-separated delta z, each finite in (0, 6] (delta z <= z_c <= 2 D)."""
-    values = [finite_float(v) for v in text.split(",") if v.strip()]
-    if not values or not all(0 < v <= 6 for v in values):
-        raise argparse.ArgumentTypeError(f"expected delta z values in (0, 6], got {text!r}")
-    return values
+def setting_type(setting: b.Setting):
+    """argparse type of ``setting``: an integer, a finite float or one of its choices, within its
+    bounds; ArgumentTypeError (one line naming the setting) otherwise."""
+    def parse(text: str):
+        if setting.bound.kind == "integer":
+            try:
+                value = int(text)
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
+        else:
+            value = finite_float(text) if setting.bound.kind == "number" else text
+        problem = setting.bound.problem(value)
+        if problem:
+            raise argparse.ArgumentTypeError(f"{setting.name} = {text}: {problem}")
+        return value
+
+    return parse
+
+
+def setting_list_type(setting: b.Setting):
+    """argparse type: comma-separated values of ``setting`` (setting_type), at least one."""
+    parse = setting_type(setting)
+
+    def parse_list(text: str) -> list:
+        values = [parse(v) for v in text.split(",") if v.strip()]
+        if not values:
+            raise argparse.ArgumentTypeError(f"expected comma-separated values of {setting.name}, got {text!r}")
+        return values
+
+    return parse_list
+
+
+def add_setting(p, setting: b.Setting, required: bool = False, as_list: bool = False) -> None:
+    """The flag ``--<setting name>`` of ``setting`` (with ``as_list``: comma-separated values):
+    its type and bounds, its default unless ``required``, its help with unit and bounds."""
+    default = None if required else setting.default
+    shown = "" if default is None else f"; default {default:g}" if isinstance(default, float) else \
+        f"; default {default}"
+    unit = f" [{setting.unit}]" if setting.unit else ""
+    p.add_argument(_flag(setting.name), type=(setting_list_type if as_list else setting_type)(setting),
+                   required=required, default=default,
+                   help=f"{setting.help.replace('`', '')}{unit} ({setting.bound.text()}{shown})")
+
+
+def relation_error(args) -> str | None:
+    """The first broken bound between two of the parsed ``args`` (jamflow.core.bounds.RELATIONS,
+    e.g. min_strain below max_strain) as one line, None when there is none."""
+    problems = b.relation_problems(vars(args))
+    return problems[0] if problems else None
 
 
 def int_list(text: str) -> list[int]:
@@ -84,29 +129,20 @@ def engine_config(args) -> EngineConfig:
     return EngineConfig(**{f.name: getattr(args, f.name) for f in user_settings()})
 
 
-def float_list(text: str) -> list[float]:
-    """argparse type: comma-separated finite floats."""
-    values = [finite_float(v) for v in text.split(",") if v.strip()]
-    if not values:
-        raise argparse.ArgumentTypeError("expected comma-separated numbers")
-    return values
-
-
 def _engine_flags(p) -> None:
-    for f in user_settings():
-        p.add_argument(_flag(f.name), type=finite_float, default=f.default,
-                       help=f"{f.metadata['help']} [{f.metadata['unit']}] (default {f.default:g})")
+    for setting in engine_settings():
+        add_setting(p, setting)
 
 
 def add_scan_arguments(p) -> None:
     """``jamflow scan``: D, N, the phi and seeds to try, the strain window, workers, the CSV."""
     p.add_argument("--dim", type=int, required=True, choices=(2, 3), help="dimension D")
-    p.add_argument("--n", type=int, required=True, help="number of particles (even)")
-    p.add_argument("--phi", type=float_list, required=True, help="comma-separated packing fractions")
+    add_setting(p, b.N, required=True)
+    add_setting(p, b.PHI, required=True, as_list=True)
     p.add_argument("--seeds", type=seed_list_arg, required=True, help="comma-separated seeds (each phi)")
-    p.add_argument("--min-strain", type=finite_float, default=2.0, help="jams before this are 'early' (paper: 2)")
-    p.add_argument("--max-strain", type=finite_float, required=True, help="give up (unjammed) after this strain")
-    p.add_argument("--jobs", type=int, default=1, help="runs at once (processes; default 1)")
+    add_setting(p, b.MIN_STRAIN)
+    add_setting(p, b.MAX_STRAIN, required=True)
+    add_setting(p, b.JOBS)
     p.add_argument("--out", required=True, help="CSV, one row per run")
     _engine_flags(p)
 
@@ -115,8 +151,8 @@ def add_run_arguments(p, batch: bool = False) -> None:
     """The start of a run (D, N, phi, seed), its output, and one flag per engine user setting;
     with ``batch``, several seeds (--seeds) into one folder (--dir) instead of --seed, --out."""
     p.add_argument("--dim", type=int, required=True, choices=(2, 3), help="dimension D")
-    p.add_argument("--n", type=int, required=True, help="number of particles (even)")
-    p.add_argument("--phi", type=finite_float, required=True, help="packing fraction")
+    add_setting(p, b.N, required=True)
+    add_setting(p, b.PHI, required=True)
     if batch:
         p.add_argument("--seeds", type=seed_list_arg, required=True, help="comma-separated seeds, one run each")
         p.add_argument("--dir", required=True, help="batch folder (jamflow.pipeline.batches), must not exist")
@@ -141,9 +177,8 @@ def _shear_jam(args) -> str:
 
 def add_shear_jam(p, batch: bool = False) -> None:
     add_run_arguments(p, batch)
-    p.add_argument("--min-strain", type=finite_float, default=2.0,
-                   help="jams before this strain are flagged (paper: 2)")
-    p.add_argument("--max-strain", type=finite_float, default=20.0, help="give up (unjammed) after this strain")
+    add_setting(p, b.MIN_STRAIN)
+    add_setting(p, b.MAX_STRAIN)
     p.set_defaults(call=_shear_jam, kind="shear-jam")
 
 
@@ -156,9 +191,9 @@ def _flow(args) -> str:
 
 def add_flow(p) -> None:
     add_run_arguments(p)
-    p.add_argument("--strain", type=finite_float, required=True, help="sampled strain after the transient")
-    p.add_argument("--transient", type=finite_float, default=1.0, help="strain discarded first (default 1)")
-    p.add_argument("--sample-every", type=finite_float, required=True, help="strain between snapshots")
+    add_setting(p, b.STRAIN, required=True)
+    add_setting(p, b.TRANSIENT)
+    add_setting(p, b.SAMPLE_EVERY, required=True)
     p.set_defaults(call=_flow, kind="flow")
 
 
@@ -181,15 +216,13 @@ def add_prune(p, batch: bool = False) -> None:
         p.add_argument("--out", required=True, help="CSV table, one row per m")
         p.add_argument("--spectra-out", help="HDF5 file with full spectra of N for --spectra-m")
     p.add_argument("--spectra-m", type=int_list, default=[], help="comma-separated m values for full spectra")
-    p.add_argument("--spectra-delta-z", type=delta_z_list, default=[],
-                   help="comma-separated delta z: the m nearest to each is both the grid and --spectra-m")
+    p.add_argument("--spectra-delta-z", type=setting_list_type(b.DELTA_Z), default=[],
+                   help=f"comma-separated delta z, each a {b.DELTA_Z.bound.text()}: the m nearest to each is both "
+                        "the grid and --spectra-m")
     p.add_argument("--m", type=int_list, default=[],
                    help="comma-separated m grid (default: 0..m-dense, then log-spaced)")
-    p.add_argument("--m-dense", type=int, default=20, help="every m up to this (default 20)")
-    p.add_argument("--n-log", type=int, default=25, help="log-spaced m values above m-dense (default 25)")
-    p.add_argument("--delta-z-max", type=finite_float, default=1.0, help="largest delta z of the grid (default 1)")
-    p.add_argument("--singular-tol", type=finite_float, default=1e-12,
-                   help="omega_min^2 / lambda_max below which N is singular")
+    for setting in (b.M_DENSE, b.N_LOG, b.DELTA_Z_MAX, b.SINGULAR_TOL):
+        add_setting(p, setting)
     p.add_argument("--no-warm-start", action="store_true", help="do not warm-start Lanczos from the previous m")
     p.set_defaults(call=_prune)
 

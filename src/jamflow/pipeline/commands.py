@@ -5,7 +5,7 @@ become an outcome record), if-ok (an analysis of a run's file unless the run
 failed), write-json (the scene's config.json), digest (a stage's sources),
 jam-batch (shear-jam runs of several seeds in one folder), outcomes, jamming-strains,
 prune-batch (every jammed run of such a folder), aggregate, fits, finite-size, figure, table1,
-summary.
+summary, settings-table (config/README.md's rows of the settings with bounds).
 """
 from __future__ import annotations
 
@@ -275,6 +275,14 @@ def cmd_figure(args) -> int:
     return 0
 
 
+def cmd_settings_table(args) -> int:
+    """Print config/README.md's table rows of every bounded setting (jamflow.pipeline.scenes.settings_rows)."""
+    from jamflow.pipeline.scenes import settings_rows
+
+    print("\n".join(settings_rows(args.root)))
+    return 0
+
+
 def _add_step(steps, name: str, helptext: str, func, required=()):
     """A ``jamflow workflow`` step whose options ``required`` are all required."""
     s = steps.add_parser(name, help=helptext)
@@ -346,6 +354,9 @@ def add_workflow_parser(sub) -> None:
     s.add_argument("--png", required=True)
     s.add_argument("--in", dest="inputs", nargs="*", default=[], help="name=path of the figure's inputs")
     s.set_defaults(step_func=cmd_figure)
+    s = steps.add_parser("settings-table", help="config/README.md's rows of the settings: bounds, help, default")
+    s.add_argument("--root", default=".", help="the checkout holding workflow/schemas (default: .)")
+    s.set_defaults(step_func=cmd_settings_table)
 
 
 def _dispatch(args) -> int:

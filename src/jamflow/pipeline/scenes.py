@@ -19,6 +19,7 @@ from pathlib import Path
 
 import yaml
 
+from jamflow.core.bounds import MAX_RUNS, RELATIONS
 from jamflow.core.errors import ConfigError
 from jamflow.core.provenance import provenance as core_provenance
 
@@ -165,34 +166,37 @@ def _one_line(cfg: dict, schema: dict, source: str) -> str:
     return f"{source}: {_where(best)}: {best.message}"
 
 
-MAX_RUNS = 100_000
-"""Most shear-jam and flow runs a scene may ask for (the paper scene has ~800): a larger
-count is refused before Snakemake builds its DAG."""
+def _section(cfg: dict, key: str):
+    """The scene object holding the setting at dotted ``key`` (``spectra.omega_grid.lo`` ->
+    cfg['spectra']['omega_grid']), {} when a part is absent."""
+    section = cfg
+    for part in key.split(".")[:-1]:
+        section = section.get(part, {}) if isinstance(section, dict) else {}
+    return section
 
 
 def _physical_checks(cfg: dict, source: str) -> None:
+    """ConfigError (one line, prefixed by ``source``) at the first check of the validated scene
+    ``cfg`` that fails: two settings that bound each other (RELATIONS), a phi above the densest
+    packing, an empty fit window, more than MAX_RUNS runs, a run asked for twice."""
     def fail(msg):
         raise ConfigError(f"{source}: {msg}")
 
-    sj = cfg["shear_jam"]
-    if sj["min_strain"] >= sj["max_strain"]:
-        fail(f"shear_jam: min_strain ({sj['min_strain']}) must be below max_strain ({sj['max_strain']})")
-    ensembles = [(f"shear_jam/ensembles/{k}", e, [e["phi"]]) for k, e in enumerate(sj["ensembles"])]
+    for relation in RELATIONS:  # bounds between two settings of a section (jamflow.core.bounds)
+        problem = relation.problem(_section(cfg, relation.low.key))
+        if problem:
+            fail(f"{relation.low.key.rpartition('.')[0].replace('.', '/')}: {problem}")
+    ensembles = [(f"shear_jam/ensembles/{k}", e, [e["phi"]]) for k, e in enumerate(cfg["shear_jam"]["ensembles"])]
     ensembles += [(f"flow/ensembles/{k}", e, e["phi"]) for k, e in enumerate(cfg["flow"]["ensembles"])]
     for where, ens, phis in ensembles:
         for phi in phis:
             if phi >= PHI_MAX[ens["dim"]]:
                 fail(f"{where}: phi = {phi} is impossible in D = {ens['dim']} "
                      f"(densest packing {PHI_MAX[ens['dim']]:.4f})")
-    grid = cfg["spectra"]["omega_grid"]
-    if grid["lo"] >= grid["hi"]:
-        fail(f"spectra/omega_grid: lo ({grid['lo']}) must be below hi ({grid['hi']})")
     for name in ("theta_window", "omega_p_window", "p_dz_window"):
         lo, hi = cfg["fits"].get(name, [None, None])
         if lo is not None and hi is not None and lo >= hi:
             fail(f"fits/{name}: [{lo}, {hi}] is empty")
-    if cfg["flow"]["sample_every"] > cfg["flow"]["strain"]:
-        fail("flow: sample_every exceeds the sampled strain (no sample would be taken)")
     runs = 0
     for where, ens, phis in ensembles:
         spec = ens["seeds"]
@@ -443,3 +447,42 @@ def provenance(cfg: dict) -> dict:
     and the seeds of every ensemble."""
     seeds = {kind: _seeds_by_ensemble(cfg, kind) for kind in ("shear_jam", "flow")}
     return core_provenance(config=cfg) | {"scene": cfg["scene"], "seeds": seeds}
+
+
+def schema_at(schema: dict, key: str) -> tuple[dict, bool]:
+    """The fragment of the scene schema ``schema`` that validates the setting at ``key``
+    (jamflow.core.bounds: dotted, ``[]`` for a list's items; ``$ref`` followed) and whether the
+    scene must give it (its object's ``required``, for a list's items the list's). KeyError when
+    the schema has no such place."""
+    node, required = schema, True
+
+    def resolved(fragment: dict) -> dict:
+        ref = fragment.get("$ref", "")
+        return schema["definitions"][ref.rpartition("/")[2]] if ref else fragment
+
+    for part in key.split("."):
+        name = part.removesuffix("[]")
+        required = required and name in node.get("required", ())
+        node = resolved(node["properties"][name])
+        if part.endswith("[]"):
+            node = resolved(node["items"])
+    return node, required
+
+
+def settings_rows(root) -> list[str]:
+    """config/README.md's table rows of every setting with bounds: the scene's
+    (jamflow.core.bounds.SCENE_SETTINGS, 'required' when the schema at ``root`` says so) and the
+    engine's, each ``| `key` | bounds | help [unit] | default |``."""
+    from jamflow.core.bounds import SCENE_SETTINGS
+    from jamflow.engine.settings import engine_settings
+
+    schema = yaml.safe_load((Path(root) / SCHEMA).read_text())
+    rows = []
+    for key, setting in list(SCENE_SETTINGS.items()) + [(s.key, s) for s in engine_settings()]:
+        required = key in SCENE_SETTINGS and schema_at(schema, key)[1]
+        default = setting.default
+        shown = "required" if required else "—" if default is None else f"`{default}`" if isinstance(default, str) \
+            else f"{default:g}"
+        unit = f" [{setting.unit}]" if setting.unit else ""
+        rows.append(f"| `{key}` | {setting.bound.text()} | {setting.help}{unit} | {shown} |")
+    return rows
