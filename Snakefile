@@ -1,57 +1,21 @@
 # jamflow workflow: `snakemake --cores 2` regenerates results/<scene>/ (scene from config/config.yaml).
 # Rules are thin: they call the `jamflow` CLI (python -m jamflow ...); the science lives in src/jamflow.
+# Every rule's software: workflow/envs/jamflow.yaml (see there); helpers: workflow/rules/common.smk.
 import os
-import shlex
 import sys
 from pathlib import Path
 
 
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))
-from jamflow.core.provenance import config_hash
-from jamflow.pipeline import scenes as wfc
 
 configfile: "config/config.yaml"
 
 # One HDF5 file per job; readers tolerate shared file systems without locking.
 os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")
 
-ROOT = Path(workflow.basedir)
-SRC = ROOT / "src" / "jamflow"
-PY = sys.executable
-JF = f"{shlex.quote(PY)} -m jamflow"  # quoted: a checkout path may hold spaces or $(...)
+include: "workflow/rules/common.smk"
 
-
-def _load(scene=None):
-    try:
-        return wfc.load_scene(config, ROOT, scene)
-    except wfc.ConfigError as exc:
-        print(f"jamflow config error: {exc}", file=sys.stderr)
-        raise SystemExit(1)
-
-
-SCENE = _load()
-_SCENES = {SCENE["scene"]: SCENE}
-
-
-def scene_cfg(wildcards):
-    """Validated config of the scene named by the {scene} wildcard."""
-    name = wildcards.scene
-    if name not in _SCENES:
-        _SCENES[name] = _load(name)
-    return _SCENES[name]
-
-
-def src_files(stage):
-    """The source files of a stage (the import closure of what its command calls)."""
-    return wfc.stage_sources(stage, SRC)
-
-
-def src(stage):
-    """The digest of a stage's source files (rule stage_digest): one input per job instead of
-    the ~25 files, which keeps the DAG of a large scene fast; it changes when a file's content
-    changes, and only then."""
-    return f"{R}/.sources/{stage}.sha256"
-
+shell.prefix(SHELL_PREFIX)
 
 wildcard_constraints:
     scene=r"[A-Za-z0-9_-]+",
@@ -60,7 +24,7 @@ wildcard_constraints:
     batch=r"\d+-\d+",
     stage=r"[a-z_]+",
 
-include: "workflow/rules/common.smk"
+include: "workflow/rules/setup.smk"
 include: "workflow/rules/runs.smk"
 include: "workflow/rules/prune.smk"
 include: "workflow/rules/spectra.smk"

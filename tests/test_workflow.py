@@ -187,6 +187,19 @@ def test_smoke_scene_end_to_end(tmp_path):
     # nothing to do on a second run; a figure target after removing derived files runs no spectrum
     again = _snakemake(repo, "-n", "--config", "scene=smoke")
     assert "Nothing to be done" in again.stdout + again.stderr
+    # a scene key reruns only the stages that read it (jamflow.pipeline.scenes.CONFIG_PARTS): the
+    # description only summary.json (its provenance is the whole scene), spectra.delta the density
+    # of states and what shows it, never the runs, the force aggregations or the scaling fits
+    scene_file = repo / "config" / "scenes" / "smoke.yaml"
+    scene_text = scene_file.read_text()
+    for old, new, planned in (("Tiny 2D systems", "Small 2D systems", {"scene_config", "summary"}),
+                              ("delta: 0.35", "delta: 0.4", {"scene_config", "config_part", "agg_dos", "fig2",
+                                                             "table1", "summary"})):
+        assert scene_text.count(old) == 1, old
+        scene_file.write_text(scene_text.replace(old, new))
+        counts = _dry(repo, "--config", "scene=smoke")
+        assert set(counts) - {"all"} == planned, (new, counts)
+    scene_file.write_text(scene_text)
     for path in ("fig3.pdf", "tables/fits.json", "tables/dos_constructed.csv"):
         (out / path).unlink()
     counts = _dry(repo, "results/smoke/fig3.pdf")

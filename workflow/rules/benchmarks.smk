@@ -6,40 +6,10 @@
 # section (params) or the engine / benchmarking sources change. Timed rules claim every core
 # (threads: 2) so that no other job of this workflow runs beside them, and pin numba / BLAS to one
 # thread; the machine may still be shared: every time is a minimum over repeats.
-from jamflow.bench import cli as bcli
-
-BENCH = "results/benchmarks"
-BENCH_CONFIG = str(bcli.config_path(ROOT))
-BJF = f"{JF} bench --config {shlex.quote(BENCH_CONFIG)}"
+BJF = f"jamflow bench --config {shlex.quote(BENCH_CONFIG)}"
 ONE_THREAD = "export NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1; "
 MEASURE_SRC = src_files("bench_measure")
 REPORT_SRC = src_files("bench_report")
-_BENCH = {}
-
-
-def bench_cfg():
-    """The validated benchmarks config, loaded when a benchmarks rule is first needed."""
-    if not _BENCH:
-        try:
-            _BENCH.update(bcli.load_config(BENCH_CONFIG, ROOT))
-        except wfc.ConfigError as exc:
-            print(f"jamflow config error: {exc}", file=sys.stderr)
-            raise SystemExit(1)
-    return _BENCH
-
-
-def section(name):
-    """params: one section of the benchmarks config (its change reruns the rule)."""
-    return lambda wc: json.dumps(bench_cfg()[name], sort_keys=True)
-
-
-def scaling_point_files(wc=None):
-    return [f"{BENCH}/scaling/D{p['dim']}_N{p['n']}.csv" for p in bcli.scaling_points(bench_cfg())]
-
-
-def figures(name):
-    return [f"{BENCH}/{name}.{ext}" for ext in ("md", "pdf", "png")]
-
 
 # Numerical-stress / precision tables of workflow/rules/stress.smk (another part of issue #6),
 # listed in the `benchmarks` target when that rule file exists.
@@ -54,7 +24,8 @@ rule bench_accuracy:
     params: section=section("accuracy")
     log: f"{BENCH}/logs/accuracy.log"
     threads: 2
-    shell: ONE_THREAD + BJF + f" accuracy --out {BENCH}/accuracy > {{log:q}} 2>&1"
+    conda: ENV
+    shell: f"{ONE_THREAD}{BJF} accuracy --out {BENCH}/accuracy > {{log:q}} 2>&1"
 
 
 rule bench_solver:
@@ -64,7 +35,8 @@ rule bench_solver:
     params: section=section("solver")
     log: f"{BENCH}/logs/solver.log"
     threads: 2
-    shell: ONE_THREAD + BJF + f" solver --out {BENCH}/solver > {{log:q}} 2>&1"
+    conda: ENV
+    shell: f"{ONE_THREAD}{BJF} solver --out {BENCH}/solver > {{log:q}} 2>&1"
 
 
 rule bench_scaling_point:
@@ -75,15 +47,16 @@ rule bench_scaling_point:
     params: section=section("scaling")
     log: f"{BENCH}/logs/scaling/D{{dim}}_N{{n}}.log"
     threads: 2
-    shell: ONE_THREAD + BJF + " scaling-point --dim {wildcards.dim} --n {wildcards.n} --out {output:q} > {log:q} 2>&1"
+    conda: ENV
+    shell: f"{ONE_THREAD}{BJF} scaling-point --dim {{wildcards.dim}} --n {{wildcards.n}} --out {{output:q}} > {{log:q}} 2>&1"
 
 
 rule bench_statistics:
     """CI width of each Table 1 exponent against the number of jammed states / flow runs of a scene."""
     input:
-        scene_config=R + "/config.json",
-        constructed=R + "/tables/constructed.csv",
-        flow=R + "/tables/flow.csv",
+        scene_config="results/{scene}/config.json",
+        constructed="results/{scene}/tables/constructed.csv",
+        flow="results/{scene}/tables/flow.csv",
         jammed=batch_dirs("runs/jam", jammed_runs),
         src=sorted(set(MEASURE_SRC + src_files("aggregate"))),
     output:
@@ -92,8 +65,9 @@ rule bench_statistics:
         subsets=f"{BENCH}/statistics_{{scene}}.subsets.csv",
     params: section=section("statistics"), jammed=batch_files("runs/jam", jammed_runs, ".h5")
     log: f"{BENCH}/logs/statistics_{{scene}}.log"
+    conda: ENV
     shell:
-        ONE_THREAD + BJF + " statistics --scene-config {input.scene_config:q} --constructed {input.constructed:q} "
+        f"{ONE_THREAD}{BJF} statistics --scene-config {{input.scene_config:q}} --constructed {{input.constructed:q}} "
         f"--flow {{input.flow:q}} --jammed {{params.jammed}} --out {BENCH}/statistics_{{wildcards.scene}} > {{log:q}} 2>&1"
 
 
@@ -108,8 +82,10 @@ rule bench_report:
     params:
         kind=lambda wc: wc.part.split("_")[0],
         section=lambda wc: section(wc.part.split("_")[0])(wc),
+    log: f"{BENCH}/logs/report_{{part}}.log"
     localrule: True
-    shell: BJF + " report {params.kind} --in {input.tables:q} --out " + BENCH + "/{wildcards.part}"
+    conda: ENV
+    shell: f"{BJF} report {{params.kind}} --in {{input.tables:q}} --out {BENCH}/{{wildcards.part}} > {{log:q}} 2>&1"
 
 
 rule bench_scaling:
@@ -119,7 +95,8 @@ rule bench_scaling:
     params: section=section("scaling")
     log: f"{BENCH}/logs/scaling.log"
     localrule: True
-    shell: BJF + f" report scaling --in {{input.points:q}} --out {BENCH}/scaling > {{log:q}} 2>&1"
+    conda: ENV
+    shell: f"{BJF} report scaling --in {{input.points:q}} --out {BENCH}/scaling > {{log:q}} 2>&1"
 
 
 rule bench_estimators:
@@ -127,7 +104,8 @@ rule bench_estimators:
     input: src=src_files("bench_estimators")
     output: csv=f"{BENCH}/estimators.csv", md=f"{BENCH}/estimators.md"
     log: f"{BENCH}/logs/estimators.log"
-    shell: ONE_THREAD + BJF + f" estimators --draws 20 --out {BENCH}/estimators > {{log:q}} 2>&1"
+    conda: ENV
+    shell: f"{ONE_THREAD}{BJF} estimators --draws 20 --out {BENCH}/estimators > {{log:q}} 2>&1"
 
 
 rule benchmarks:
@@ -139,5 +117,7 @@ rule benchmarks:
         rest=[f"{BENCH}/{name}.{ext}" for name in ("accuracy", "solver", f"statistics_{SCENE['scene']}", "scaling")
               for ext in ("csv", "pdf", "png")] + [p for p in PRECISION if p.endswith(".csv")],
     output: f"{BENCH}/README.md"
+    log: f"{BENCH}/logs/index.log"
     localrule: True
-    shell: BJF + " index --md {input.md:q} --out {output:q}"
+    conda: ENV
+    shell: f"{BJF} index --md {{input.md:q}} --out {{output:q}} > {{log:q}} 2>&1"

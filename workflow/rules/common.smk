@@ -1,24 +1,88 @@
-# Shared helpers: scene config file, numba warm-up, run lists (the checkpoint gate lives in runs.smk).
+# Shared helpers (every function of the workflow lives here): the scene, its config parts,
+# source digests, run lists; the CLI as the shell function `jamflow`; the benchmarks' config.
 import json
+import shlex
+import sys
+from pathlib import Path
 
 import pandas as pd
 
+from jamflow.bench import cli as bcli
+from jamflow.core.provenance import config_hash
+from jamflow.pipeline import scenes
+from snakemake.settings.types import DeploymentMethod
+
+ROOT = Path(workflow.basedir)
+SRC = ROOT / "src" / "jamflow"
 R = "results/{scene}"
+
+# The rules call the CLI as `jamflow ...`: a shell function of every job's shell prefix (so no
+# rule reads a variable from outside it) that runs `python -m jamflow` with this interpreter,
+# quoted (a checkout path may hold spaces or $(...)). Under --use-conda the rule's environment
+# (workflow/envs/jamflow.yaml) has the locked packages but not jamflow: its python runs src/.
+# The prefix also gives numba the job's threads (Snakemake exports OMP_NUM_THREADS and the BLAS
+# thread counts of every job, not NUMBA_NUM_THREADS).
+if DeploymentMethod.CONDA in workflow.deployment_settings.deployment_method:
+    JAMFLOW = f"PYTHONPATH={shlex.quote(str(SRC.parent))} python -m jamflow"
+else:
+    JAMFLOW = f"{shlex.quote(sys.executable)} -m jamflow"
+_BRACES = str.maketrans({"{": "{{", "}": "}}"})  # shell.prefix formats its text like a shell command
+SHELL_PREFIX = (f'set -euo pipefail; export NUMBA_NUM_THREADS="$OMP_NUM_THREADS"; '
+                f'jamflow() {{{{ {JAMFLOW.translate(_BRACES)} "$@"; }}}}; ')
+ENV = "../envs/jamflow.yaml"  # the conda environment of each rule, relative to the rule files
+
+
+def _load(scene=None):
+    try:
+        return scenes.load_scene(config, ROOT, scene)
+    except scenes.ConfigError as exc:
+        print(f"jamflow config error: {exc}", file=sys.stderr)
+        raise SystemExit(1)
+
+
+SCENE = _load()
+_SCENES = {SCENE["scene"]: SCENE}
+
+
+def scene_cfg(wildcards):
+    """Validated config of the scene named by the {scene} wildcard."""
+    name = wildcards.scene
+    if name not in _SCENES:
+        _SCENES[name] = _load(name)
+    return _SCENES[name]
+
+
+def config_file(part):
+    """The input of a stage that reads the part `part` of the scene (jamflow.pipeline.scenes.CONFIG_PARTS)."""
+    return f"{R}/config/{part}.json"
+
+
+def src_files(stage):
+    """The source files of a stage (the import closure of what its command calls)."""
+    return scenes.stage_sources(stage, SRC)
+
+
+def src(stage):
+    """The digest of a stage's source files (written by the stage_digest rule): one input per job
+    instead of the ~25 files, which keeps the DAG of a large scene fast; it changes when a file's
+    content changes, and only then."""
+    return f"{R}/.sources/{stage}.sha256"
+
 
 
 def jam_runs(wc):
-    return wfc.shear_jam_runs(scene_cfg(wc))
+    return scenes.shear_jam_runs(scene_cfg(wc))
 
 
 def ensemble_params(wc):
     """{dim, n, phi} of the ensemble {ens}, looked up in the scene by its name: a job runs the
     exact phi the scene asks for (a folder name is never read back into parameters)."""
-    return wfc.ensemble(scene_cfg(wc), wc.ens)
+    return scenes.ensemble(scene_cfg(wc), wc.ens)
 
 
 def batch_seeds(wc):
     """The seeds of the shear-jam batch {batch} of ensemble {ens}."""
-    for b in wfc.jam_batches(scene_cfg(wc)):
+    for b in scenes.jam_batches(scene_cfg(wc)):
         if b["ens"] == wc.ens and b["batch"] == wc.batch:
             return b["seeds"]
     raise ValueError(f"scene {wc.scene}: no shear-jam batch seeds{wc.batch} in ensemble {wc.ens}")
@@ -50,7 +114,7 @@ def quoted(paths):
 
 
 def flow_run_list(wc):
-    return wfc.flow_runs(scene_cfg(wc))
+    return scenes.flow_runs(scene_cfg(wc))
 
 
 def jammed_runs(wc):
@@ -80,33 +144,52 @@ def engine_args(wc):
     return " ".join(f"--{k.replace('_', '-')} {shlex.quote(str(v))}" for k, v in eng.items())
 
 
-# Snakemake does not set NUMBA_NUM_THREADS: every rule that runs numba / BLAS starts with this.
-NUMBA_ENV = ("export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} OPENBLAS_NUM_THREADS={threads} "
-             "MKL_NUM_THREADS={threads}; ")
+def named(*keys):
+    """params: 'key=path ...' for the named inputs of a figure rule."""
+    return lambda wc, input: " ".join(shlex.quote(f"{k}={input[k]}") for k in keys)
 
 
-rule scene_config:
-    """The validated scene as JSON (input of every output that records provenance)."""
-    output: R + "/config.json"
-    params:
-        digest=lambda wc: config_hash(scene_cfg(wc)),
-        scene=lambda wc: json.dumps(scene_cfg(wc), sort_keys=True),
-    localrule: True
-    # a shell command, not a run: block (Snakemake runs those through an unquoted interpreter path)
-    shell: "{JF} workflow write-json --out {output:q} --json {params.scene:q}"
+def snapshot_run(wc):
+    """Fig. 1a: the first jammed run of the snapshot dimension (else the first jammed run), or None."""
+    runs = jammed_runs(wc)
+    dim = scene_cfg(wc).get("snapshot", {}).get("dim", 2)
+    pick = [r for r in runs if r["dim"] == dim] or runs
+    return pick[0] if pick else None
 
 
-rule stage_digest:
-    """sha256 of a stage's source files (names within the package and contents)."""
-    input: lambda wc: src_files(wc.stage)
-    output: R + "/.sources/{stage}.sha256"
-    localrule: True
-    shell: "{JF} workflow digest --out {output:q} {input:q}"
+def snapshot_named(wc, input):
+    """params of fig1: its named tables and the snapshot's state file (inside input.snapshot_batch)."""
+    run = snapshot_run(wc)
+    snapshot = shlex.quote(f"snapshot={batch_file(wc.scene, 'runs/jam', run, '.h5')}") if run else "snapshot="
+    return f"{named('pdf_table', 'stats')(wc, input)} {snapshot}"
 
 
-rule warm_numba:
-    """Compile the numba kernels once (cache=True) before parallel jobs race to compile them."""
-    output: touch(R + "/.numba_warm")
-    log: R + "/logs/warm_numba.log"
-    threads: 1
-    shell: "{JF} workflow warm > {log:q} 2>&1"
+
+# The benchmarks (workflow/rules/benchmarks.smk): config/benchmarks.yaml or $JAMFLOW_BENCHMARKS_CONFIG.
+BENCH = "results/benchmarks"
+BENCH_CONFIG = str(bcli.config_path(ROOT))
+_BENCH = {}
+
+
+def bench_cfg():
+    """The validated benchmarks config, loaded when a benchmarks rule is first needed."""
+    if not _BENCH:
+        try:
+            _BENCH.update(bcli.load_config(BENCH_CONFIG, ROOT))
+        except scenes.ConfigError as exc:
+            print(f"jamflow config error: {exc}", file=sys.stderr)
+            raise SystemExit(1)
+    return _BENCH
+
+
+def section(name):
+    """params: one section of the benchmarks config (its change reruns the rule)."""
+    return lambda wc: json.dumps(bench_cfg()[name], sort_keys=True)
+
+
+def scaling_point_files(wc=None):
+    return [f"{BENCH}/scaling/D{p['dim']}_N{p['n']}.csv" for p in bcli.scaling_points(bench_cfg())]
+
+
+def figures(name):
+    return [f"{BENCH}/{name}.{ext}" for ext in ("md", "pdf", "png")]

@@ -3,23 +3,24 @@
 
 rule flow_run:
     input:
-        warm=ancient(R + "/.numba_warm"),
+        warm=ancient("results/{scene}/.numba_warm"),
         src=src("runs"),
     output:
-        h5=R + "/runs/flow/{ens}/seed{seed}.h5",
-        outcome=R + "/runs/flow/{ens}/seed{seed}.json",
+        h5="results/{scene}/runs/flow/{ens}/seed{seed}.h5",
+        outcome="results/{scene}/runs/flow/{ens}/seed{seed}.json",
     params:
         ens=ensemble_params,
         fl=lambda wc: scene_cfg(wc)["flow"],
         engine=engine_args,
-    log: R + "/logs/flow/{ens}/seed{seed}.log"
-    benchmark: R + "/benchmarks/flow/{ens}/seed{seed}.tsv"  # CPU s and max RSS of the job, measured by Snakemake
+    log: "results/{scene}/logs/flow/{ens}/seed{seed}.log"
+    benchmark: "results/{scene}/benchmarks/flow/{ens}/seed{seed}.tsv"  # CPU s and max RSS of the job, measured by Snakemake
     threads: 1
     resources:
         mem_mb=2000,
         runtime=120,
+    conda: ENV
     shell:
-        NUMBA_ENV + "{JF} workflow run --outcome {output.outcome:q} flow --out {output.h5:q} "
+        "jamflow workflow run --outcome {output.outcome:q} flow --out {output.h5:q} "
         "--dim {params.ens[dim]} --n {params.ens[n]} --phi {params.ens[phi]} --seed {wildcards.seed} "
         "--transient {params.fl[transient]} --strain {params.fl[strain]} --sample-every {params.fl[sample_every]} "
         "{params.engine} > {log:q} 2>&1"
@@ -28,15 +29,16 @@ rule flow_run:
 rule flow_analysis:
     """p, z, delta z, omega_min per snapshot (no full spectra: see spectra_flow)."""
     input:
-        h5=R + "/runs/flow/{ens}/seed{seed}.h5",
-        outcome=R + "/runs/flow/{ens}/seed{seed}.json",
+        h5="results/{scene}/runs/flow/{ens}/seed{seed}.h5",
+        outcome="results/{scene}/runs/flow/{ens}/seed{seed}.json",
         src=src("flow_analysis"),
-    output: R + "/flow/{ens}/seed{seed}.csv"
-    log: R + "/logs/flow_analysis/{ens}/seed{seed}.log"
-    benchmark: R + "/benchmarks/flow_analysis/{ens}/seed{seed}.tsv"  # CPU s and max RSS of the job, measured by Snakemake
+    output: "results/{scene}/flow/{ens}/seed{seed}.csv"
+    log: "results/{scene}/logs/flow_analysis/{ens}/seed{seed}.log"
+    benchmark: "results/{scene}/benchmarks/flow_analysis/{ens}/seed{seed}.tsv"  # CPU s and max RSS of the job, measured by Snakemake
     threads: 1
     resources:
         mem_mb=2000,
         runtime=30,
+    conda: ENV
     shell:
-        NUMBA_ENV + "{JF} workflow if-ok --outcome {input.outcome:q} flow-analysis {input.h5:q} --out {output:q} > {log:q} 2>&1"
+        "jamflow workflow if-ok --outcome {input.outcome:q} flow-analysis {input.h5:q} --out {output:q} > {log:q} 2>&1"

@@ -16,6 +16,7 @@ rule precision:
     resources:
         mem_mb=1000,
         runtime=10,
+    conda: ENV
     shell:
-        NUMBA_ENV + "{JF} precision {params.systems} --seeds {params.seeds} --out {output.csv:q} --md {output.md:q} "
+        "jamflow precision {params.systems} --seeds {params.seeds} --out {output.csv:q} --md {output.md:q} "
         "> {log:q} 2>&1"

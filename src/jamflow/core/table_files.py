@@ -97,12 +97,13 @@ def read_json(path, kind=dict):
     return data
 
 
-SCENE_KEYS = ("scene", "shear_jam", "flow", "prune", "spectra", "fits")
-"""Top-level keys of a validated scene (results/<scene>/config.json)."""
+SCENE_KEYS = ("scene", "shear_jam", "flow")
+"""Top-level keys of a validated scene (results/<scene>/config.json) that each part of it holds
+(results/<scene>/config/<part>.json: jamflow.pipeline.scenes.config_part)."""
 
 
 def read_scene_json(path) -> dict:
-    """A scene's config.json, as written by the workflow; ValueError (one line) otherwise."""
+    """A scene's config.json or a part of it, as written by the workflow; ValueError (one line) otherwise."""
     cfg = read_json(path)
     missing = [key for key in SCENE_KEYS if key not in cfg]
     if missing:

@@ -22,6 +22,7 @@ import yaml
 from jamflow.core.bounds import MAX_RUNS, RELATIONS
 from jamflow.core.errors import ConfigError
 from jamflow.core.provenance import provenance as core_provenance
+from jamflow.core.table_files import SCENE_KEYS
 
 SCHEMA = Path("workflow") / "schemas" / "scene.schema.yaml"
 SCENES = Path("config") / "scenes"
@@ -447,6 +448,31 @@ def provenance(cfg: dict) -> dict:
     and the seeds of every ensemble."""
     seeds = {kind: _seeds_by_ensemble(cfg, kind) for kind in ("shear_jam", "flow")}
     return core_provenance(config=cfg) | {"scene": cfg["scene"], "seeds": seeds}
+
+
+CONFIG_PARTS = {
+    "runs": (),
+    "jammed_forces": ("fits",),
+    "flow_forces": ("fits", "spectra.p_bins"),
+    "dos": ("spectra", "fits.n_boot"),
+    "fits": ("fits", "spectra.p_bins"),
+}
+"""The keys (a section, or ``section.setting``) that each part of a scene holds beyond SCENE_KEYS
+(the runs, whose seeds every output's provenance names). The workflow writes each part to
+results/<scene>/config/<part>.json, the input of the stages that read it, so that a change of
+another key (``description``, ``spectra.delta`` for the fits) reruns none of them."""
+
+
+def config_part(cfg: dict, part: str) -> dict:
+    """The part ``part`` of the validated scene ``cfg`` (CONFIG_PARTS): SCENE_KEYS and its keys."""
+    out = {key: cfg[key] for key in SCENE_KEYS}
+    for key in CONFIG_PARTS[part]:
+        section, _, name = key.partition(".")
+        if not name:
+            out[section] = cfg[section]
+        elif name in cfg[section]:
+            out.setdefault(section, {})[name] = cfg[section][name]
+    return out
 
 
 def schema_at(schema: dict, key: str) -> tuple[dict, bool]:
