@@ -1,5 +1,6 @@
 # Two entry points: `make reproduce` (default scene end to end) and `make test`.
-# Both create .venv from environment.lock when it is missing or older than the lock.
+# Both create .venv from environment.lock when it is missing or older than the lock, and compile
+# the numba kernels into their cache once (jamflow workflow warm), so that no first run looks hung.
 PYTHON ?= python3
 VENV   := .venv
 STAMP  := $(VENV)/.jamflow-installed
@@ -16,6 +17,7 @@ $(STAMP): environment.lock pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade --require-hashes --no-deps -r environment.lock
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
+	@$(BIN)/jamflow workflow warm
 	@touch $(STAMP)
 
 reproduce: $(STAMP)

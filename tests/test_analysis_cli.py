@@ -126,3 +126,31 @@ def test_workflow_steps_refuse_bad_inputs_and_outputs_in_one_line(jammed_file, t
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("jamflow: error:"), (argv, err)
     assert not out.exists() and not (tmp_path / "o.h5").exists() and not (tmp_path / "x.h5").exists()
+
+
+def test_a_run_says_once_that_numba_compiles_and_only_then(capsys, monkeypatch):
+    """A first use compiles for about a minute: the warm-up, and a run on a terminal, print one
+    stderr line when numba starts compiling (not for a kernel loaded from the cache, nor after the
+    command); a run whose stderr is a file or a pipe, and other commands, never do."""
+    import sys
+
+    import numba
+
+    from jamflow.cli import COMPILING, build_parser, compile_notice
+
+    def fresh():  # a function numba has not compiled in this process, and does not cache
+        return numba.njit(lambda x: x + 1)
+
+    def notices(args, terminal):
+        monkeypatch.setattr(sys.stderr, "isatty", lambda: terminal)
+        with compile_notice(args):
+            assert capsys.readouterr().err == ""
+            fresh()(1), fresh()(2.0)
+        fresh()(3)
+        return capsys.readouterr().err
+
+    parse = build_parser().parse_args
+    run = parse(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.7", "--seed", "1", "--out", "x.h5"])
+    warm = parse(["workflow", "warm"])
+    assert notices(run, True) == notices(warm, True) == notices(warm, False) == COMPILING + "\n"
+    assert notices(run, False) == notices(parse(["inspect", "x.h5"]), True) == ""

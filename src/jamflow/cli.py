@@ -6,6 +6,7 @@ the code detects) ends with one line ``jamflow: error: ...`` and exit code 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import sys
@@ -171,6 +172,35 @@ def _quiet_stdout() -> None:
     os.close(devnull)
 
 
+COMPILING = "[jamflow] compiling the numba kernels once (up to ~1 min; later runs load them from the cache)..."
+"""What a command that runs the engine prints (stderr) when numba starts compiling (a cold cache:
+a first use, or the first run after a source edit), so that a first use does not look like a hang."""
+
+
+def compile_notice(args):
+    """A context in which numba's first compilation prints COMPILING on stderr, once: for the
+    warm-up (`jamflow workflow warm`, whose work is compiling), and for a run (shear-jam, flow, the
+    workflow's runs) on a terminal; kernels loaded from the cache compile nothing and print nothing.
+    A null context otherwise: a script or a log sees only a run's own lines (an error's one line)."""
+    run = getattr(args, "kind", None) in RUNS and sys.stderr.isatty()
+    if not run and getattr(args, "step", None) != "warm":
+        return contextlib.nullcontext()
+    from numba.core import event
+
+    class Notice(event.Listener):
+        said = False
+
+        def on_start(self, _event):
+            if not self.said:
+                self.said = True
+                print(COMPILING, file=sys.stderr, flush=True)
+
+        def on_end(self, _event):
+            pass
+
+    return event.install_listener("numba:compile", Notice())
+
+
 def main(argv=None) -> int:
     if sys.stdout is None:  # started with stdout closed (`jamflow inspect F >&-`): reports go nowhere
         sys.stdout = open(os.devnull, "w")
@@ -186,7 +216,8 @@ def main(argv=None) -> int:
     main_thread = threading.current_thread() is threading.main_thread()
     previous = {s: signal.signal(s, _exit_on_signal) for s in STOP_SIGNALS} if main_thread else {}
     try:
-        code = args.func(args)
+        with compile_notice(args):
+            code = args.func(args)
         sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
         return code
     except BrokenPipeError:  # an OSError, but the reader's choice, not an error of ours
