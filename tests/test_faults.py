@@ -180,3 +180,24 @@ def test_unwritable_file_systems_are_refused_before_the_run(tmp_path, where):
     finally:
         if where == "read-only":
             subprocess.run(["umount", str(tmp_path / "ro")], capture_output=True)
+
+
+def test_a_stop_inside_numbas_compiler_ends_at_once():
+    """A stop landing in numba's compiler (a first call on a cold cache) used to end in a
+    RuntimeError traceback from its cache writer, or be swallowed by an llvmlite callback
+    ('Exception ignored on calling ctypes callback function') while the run went on. Stands in
+    for the compiler: code of a file in a folder named numba that swallows every exception."""
+    compiler = ("import os, signal, time\n"
+                "def compile_kernel():\n"
+                "    try:\n"
+                "        os.kill(os.getpid(), signal.SIGTERM)\n"
+                "        time.sleep(5)\n"
+                "    except BaseException:\n"
+                "        pass\n")
+    script = ("import signal\nfrom jamflow._signals import STOP_SIGNALS, exit_on_signal\n"
+              "for s in STOP_SIGNALS:\n    signal.signal(s, exit_on_signal)\n"
+              f"space = {{}}\nexec(compile({compiler!r}, '/site-packages/numba/core/compiler.py', 'exec'), space)\n"
+              "space['compile_kernel']()\nprint('the run went on')\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM and "went on" not in proc.stdout
+    assert proc.stderr.strip() == "jamflow: terminated (SIGTERM)", proc.stderr
