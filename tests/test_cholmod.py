@@ -97,7 +97,7 @@ def test_missing_library_ends_a_command_with_one_error_line(tmp_path):
     state = tmp_path / "none.h5"
     env = {"JAMFLOW_CHOLMOD": str(tmp_path / "gone.so"), "PATH": "/usr/bin:/bin"}
     out = subprocess.run([sys.executable, "-m", "jamflow", "shear-jam", "--dim", "3", "--n", "300", "--phi", "0.55",
-                          "--seed", "1", "--max-strain", "0.01", "--out", str(state)],
+                          "--seed", "1", "--min-strain", "0", "--max-strain", "0.01", "--out", str(state)],
                          capture_output=True, text=True, env=env, timeout=600)
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()

@@ -135,21 +135,21 @@ def test_a_flow_with_too_many_snapshots_is_refused_before_it_runs(tmp_path, caps
     assert main(["flow", "--dim", "2", "--n", "16", "--phi", "0.6", "--seed", "1", "--strain", "1",
                  "--transient", "0", "--sample-every", "1e-20", "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "below 1e-9" in err and not out.exists()
+    assert err.count("\n") == 1 and "more snapshots than a run keeps" in err and not out.exists()
     assert main(["flow", "--dim", "2", "--n", "16", "--phi", "0.6", "--seed", "1", "--strain", "1",
                  "--transient", "0", "--sample-every", "1e-6", "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "snapshots" in err and not out.exists()
     # 1e-21 cannot advance a strain of 1: refused, not an endless loop
-    assert main(["flow", "--dim", "2", "--n", "16", "--phi", "0.6", "--seed", "1", "--strain", "1e-16",
+    assert main(["flow", "--dim", "2", "--n", "16", "--phi", "0.6", "--seed", "1", "--strain", "1e-17",
                  "--transient", "1", "--sample-every", "1e-21", "--out", str(out)]) == 2
     assert "below 1e-9" in capsys.readouterr().err
 
 
 def test_an_unjammed_run_reports_the_strain_it_gave_up_at(tmp_path, capsys):
     out = tmp_path / "x.h5"
-    assert main(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.6", "--seed", "1", "--max-strain", "0.002",
-                 "--out", str(out)]) == 0
+    assert main(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.6", "--seed", "1", "--min-strain", "0",
+                 "--max-strain", "0.002", "--out", str(out)]) == 0
     line = capsys.readouterr().out.strip()
     assert "unjammed by strain 0.002," in line and "nan" not in line
     assert out.exists()
