@@ -1,11 +1,11 @@
 # cluster: 3D N = 512, the size between the large scene and the paper's N = 1000, for SLURM
 # (`snakemake --profile profiles/slurm --config scene=cluster`); price it with
 # `jamflow plan --scene cluster` (config/costs.yaml extrapolates N = 512 from N = 256 and 1000).
-# Not measured here: the N = 512 jamming edge and the fraction jammed after strain >= 2 at
-# phi = 0.636. Run `jamflow scan --dim 3 --n 512 --phi 0.632,0.636,0.64 --seeds 1,2,3,4 --max-strain 8`
-# first and move phi to where about a third of the runs jam after strain 2; the flow ladder follows
-# the default scene's rule (five phi in steps of 0.005 ending where half of the runs shear-jam
-# within strain 1.5), here extrapolated from N = 128 (0.63) and 256 (0.635).
+# The flow ladder follows the default scene's rule (five phi in steps of 0.005 ending where half of
+# the runs shear-jam within strain 1.5): N = 512 probes, 0.635 2 of 2 flowed (p ~ 70-200, mu
+# 0.18-0.20), 0.64 2 of 2 jammed. Not measured: the fraction jammed after strain >= 2 at
+# phi = 0.636; run `jamflow scan --dim 3 --n 512 --phi 0.632,0.636,0.64 --seeds 1,2,3,4 --max-strain 8`
+# first and move phi to where about a third of the runs jam after strain 2.
 description: >-
   3D N = 512 states jammed after strain >= 2 at phi = 0.636 and 3D N = 512 flows on a ladder of
   five packing fractions up to the (extrapolated) jamming edge, beside the default scene's N = 64
