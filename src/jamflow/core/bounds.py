@@ -128,11 +128,16 @@ INT, NUM = "integer", "number"
 STRAIN_MAX = 1e4
 """Largest strain of a run [strain]: at the default step cap (1e-2) at least 1e6 steps (the paper: 20)."""
 MAX_PARTICLES = 200_000
-"""Largest N a run accepts (jamflow.engine.packing.MAX_PARTICLES, held equal by a test)."""
+"""Largest N a run accepts (100x the largest measured, 3D N = 2000): above it the neighbour list
+and the contact operator outgrow a workstation, and a typo such as N = 1e9 would allocate until
+killed (read by jamflow.engine.packing)."""
 PHI_MIN = 1e-3
-"""Smallest packing fraction a run accepts (jamflow.engine.packing.PHI_MIN, held equal by a test)."""
+"""Smallest packing fraction a run accepts: a box of N particles at phi grows as (N / phi)^(1/D),
+and its cell list with it (phi = 1e-10 ran out of memory; read by jamflow.engine.packing)."""
 MAX_SAMPLES = 100_000
-"""Most snapshots one flow run keeps (jamflow.engine.protocols.MAX_SAMPLES, held equal by a test)."""
+"""Most snapshots one flow run keeps (each holds positions and contact forces: ~0.1 MB at
+N = 1000); it also keeps the sampling step far above the float spacing of the strain (read by
+jamflow.engine.protocols)."""
 MAX_RUNS = 100_000
 """Most shear-jam and flow runs a scene may ask for (the paper scene has ~800)."""
 DELTA_Z_TOP = 6.0

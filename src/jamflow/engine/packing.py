@@ -19,6 +19,7 @@ import numba as nb
 import numpy as np
 from scipy.optimize import minimize
 
+from jamflow.core.bounds import MAX_PARTICLES, PHI_MIN
 from jamflow.core.errors import PackingError
 from jamflow.core.geometry import Box, gaps, min_image_inplace, neighbour_pairs, particle_volume, wrap
 
@@ -35,17 +36,6 @@ def box_for(radii: np.ndarray, dim: int, phi: float) -> Box:
     """Cubic box of packing fraction phi."""
     side = (particle_volume(radii, dim) / phi) ** (1.0 / dim)
     return Box(np.full(dim, side), 0.0)
-
-
-MAX_PARTICLES = 200_000
-"""Largest N a run accepts (100x the largest measured, 3D N = 2000): above it the
-neighbour list and the contact operator outgrow a workstation, and a typo such as
-N = 1e9 would allocate until killed."""
-
-
-PHI_MIN = 1e-3
-"""Smallest packing fraction accepted: a box of N particles at phi grows as (N / phi)^(1/D), and
-its cell list with it (phi = 1e-10 ran out of memory)."""
 
 
 def validate_request(dim: int, n: int, phi: float) -> None:

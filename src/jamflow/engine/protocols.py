@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from jamflow.core.bounds import MAX_SAMPLES
 from jamflow.core.network import (
     Stress,
     build_network,
@@ -159,11 +160,6 @@ def shear_to_jam(sim: Simulation, min_strain: float, max_strain: float, progress
         attrs.update(jammed=False, jam_strain=float("nan"), long_enough=False, outcome="unjammed")
     state = State(sim.x.copy(), sim.radii.copy(), sim.box, pairs, forces, attrs)
     return state, attrs, record.table()
-
-
-MAX_SAMPLES = 100_000
-"""Most snapshots one flow run keeps (each holds positions and contact forces: ~0.1 MB
-at N = 1000); it also keeps the sampling step far above the float spacing of the strain."""
 
 
 def check_jam_request(min_strain: float, max_strain: float) -> None:
