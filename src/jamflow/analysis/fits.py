@@ -111,6 +111,25 @@ def log_log_slopes(x, y, method: str = "ols") -> np.ndarray:
     return np.where(S[..., 0] >= 2, slope, np.nan)
 
 
+def group_resamples(rng: np.random.Generator, n_groups: int, n_boot: int) -> np.ndarray:
+    """(n_boot, n_groups) multiplicities of a bootstrap over groups: each row counts how often
+    every group is drawn when n_groups are drawn with replacement (one rng.integers call a row)."""
+    rows = [np.bincount(rng.integers(0, n_groups, n_groups), minlength=n_groups) for _ in range(n_boot)]
+    return np.stack(rows) if rows else np.zeros((0, n_groups), dtype=np.int64)
+
+
+def percentile_interval(values, ci: float) -> tuple[float, float]:
+    """The percentile interval at level ``ci`` of the finite ``values`` (a bootstrap's
+    estimates); (NaN, NaN) when none is finite."""
+    values = np.asarray(values, dtype=np.float64).ravel()
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return float("nan"), float("nan")
+    alpha = (1.0 - ci) / 2.0
+    lo, hi = np.quantile(values, [alpha, 1.0 - alpha])
+    return float(lo), float(hi)
+
+
 def _log_log_fit(x, y, groups, window, method: str, n_boot: int, ci: float, seed: int) -> PowerLawFit:
     """The fit of ``power_law_fit`` with the slope of ``method`` (a key of SLOPES)."""
     x = np.asarray(x, dtype=np.float64).ravel()
@@ -126,13 +145,8 @@ def _log_log_fit(x, y, groups, window, method: str, n_boot: int, ci: float, seed
     slope, intercept = _line_from_sums(S.sum(axis=0), method)
     lo = hi = float("nan")
     if n_groups >= 2 and n_boot > 0:
-        rng = np.random.default_rng(seed)
-        counts = np.stack([np.bincount(rng.integers(0, n_groups, n_groups), minlength=n_groups)
-                           for _ in range(n_boot)])
-        boot, _ = _line_from_sums(counts @ S, method)
-        boot = boot[np.isfinite(boot)]
-        alpha = (1.0 - ci) / 2.0
-        lo, hi = (float(q) for q in np.quantile(boot, [alpha, 1.0 - alpha]))
+        boot, _ = _line_from_sums(group_resamples(np.random.default_rng(seed), n_groups, n_boot) @ S, method)
+        lo, hi = percentile_interval(boot, ci)
     xs = x[mask]
     return PowerLawFit(exponent=float(slope), prefactor=float(np.exp(intercept)), ci_low=lo, ci_high=hi,
                        ci=ci, x_lo=float(xs.min()), x_hi=float(xs.max()), n_points=int(mask.sum()),

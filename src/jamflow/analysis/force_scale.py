@@ -24,6 +24,8 @@ import numpy as np
 import pandas as pd
 from scipy.special import digamma
 
+from jamflow.analysis.fits import group_resamples, percentile_interval
+
 U_WINDOW = (None, 0.5)
 """The low tail over which the curves are compared, in u = f/f*: from the data's resolution
 (the smallest u whose bins hold ``min_count`` contacts) to f/f* = 0.5."""
@@ -224,28 +226,17 @@ def fstar_collapse(forces: list, scale, delta_z, bins, groups=None, u_window=U_W
         raise ValueError(f"fstar_collapse: the pressure bins' tails never overlap with >= {min_count} contacts")
     chi = _chi(c, kappa, edges, ones, min_count)
     boot = []
-    rng = np.random.default_rng(seed)
-    for _ in range(n_boot if c.n_groups >= 2 else 0):
-        w = np.bincount(rng.integers(0, c.n_groups, c.n_groups), minlength=c.n_groups).astype(np.float64)
+    for w in group_resamples(np.random.default_rng(seed), c.n_groups, n_boot if c.n_groups >= 2 else 0):
+        w = w.astype(np.float64)
         kb, _ = _best_kappa(c, kappas, edges, w, min_count, min_overlap)
         if np.isfinite(kb):
             boot.append((kb, _chi(c, kb, edges, w, min_count)))
-    (klo, khi), (clo, chi_hi) = _interval(boot, 0, ci), _interval(boot, 1, ci)
-    return CollapseFit(kappa=kappa, ci_low=float(klo), ci_high=float(khi), cost=cost, chi=chi,
-                       chi_ci_low=float(clo), chi_ci_high=float(chi_hi), ci=ci, u_lo=float(np.exp(edges[0])),
+    boot = np.array(boot, dtype=np.float64).reshape(-1, 2)
+    (klo, khi), (clo, chi_hi) = percentile_interval(boot[:, 0], ci), percentile_interval(boot[:, 1], ci)
+    return CollapseFit(kappa=kappa, ci_low=klo, ci_high=khi, cost=cost, chi=chi,
+                       chi_ci_low=clo, chi_ci_high=chi_hi, ci=ci, u_lo=float(np.exp(edges[0])),
                        u_hi=float(np.exp(edges[-1])), n_bins=c.n_bins, n_groups=c.n_groups, n_boot=len(boot),
                        at_grid_edge=bool(kappa <= kappas.min() or kappa >= kappas.max()))
-
-
-def _interval(draws: list, column: int, ci: float) -> tuple[float, float]:
-    """Percentile interval at level ci of one column of a list of tuples (NaN pair when empty)."""
-    values = np.array([d[column] for d in draws], dtype=np.float64)
-    values = values[np.isfinite(values)]
-    if values.size == 0:
-        return float("nan"), float("nan")
-    alpha = (1 - ci) / 2
-    lo, hi = np.quantile(values, [alpha, 1 - alpha])
-    return float(lo), float(hi)
 
 
 def collapse_curves(forces: list, scale, delta_z, bins, kappa: float, edges=None) -> pd.DataFrame:
@@ -291,13 +282,11 @@ def fstar_order_statistics(table: pd.DataFrame, m_max: int = 20, group_col: str 
     n_groups = int(codes.max()) + 1
     exact, plain = _centred_moments(x_exact, y, codes, n_groups), _centred_moments(np.log(m), y, codes, n_groups)
     b, b_plain = (float(mom[:, 1].sum() / mom[:, 0].sum()) for mom in (exact, plain))
-    rng = np.random.default_rng(seed)
-    draws = np.stack([np.bincount(rng.integers(0, n_groups, n_groups), minlength=n_groups) for _ in range(n_boot)])
+    draws = group_resamples(np.random.default_rng(seed), n_groups, n_boot)
     with np.errstate(invalid="ignore", divide="ignore"):
         boot = (draws @ exact[:, 1]) / (draws @ exact[:, 0])
-    alpha = (1 - ci) / 2
-    lo, hi = np.nanquantile(boot, [alpha, 1 - alpha])
-    return {"b": b, "b_ci": [float(lo), float(hi)], "theta": 1 / b - 1, "theta_ci": [1 / hi - 1, 1 / lo - 1],
+    lo, hi = percentile_interval(boot, ci)
+    return {"b": b, "b_ci": [lo, hi], "theta": 1 / b - 1, "theta_ci": [1 / hi - 1, 1 / lo - 1],
             "b_plain": b_plain, "theta_plain": 1 / b_plain - 1, "m_max": int(m_max), "n_states": n_groups,
             "n_points": int(len(rows)), "ci": ci}
 

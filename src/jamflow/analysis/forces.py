@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import curve_fit
 
-from jamflow.analysis.fits import PowerLawFit
+from jamflow.analysis.fits import PowerLawFit, percentile_interval
 from jamflow.core import bounds
 from jamflow.core.network import build_network, contact_counts, remove_rattlers, stress
 from jamflow.core.state_file import State
@@ -82,9 +82,8 @@ def tail_fit(samples: list, window=THETA_WINDOW, edges=None, min_count: int = 10
         c = per[rng.integers(0, len(samples), len(samples))].sum(axis=0)[use]
         if np.count_nonzero(c) >= 2 + bend:
             boot.append(_weighted_line(lx, c, lw, extra)[0])
-    alpha = (1 - ci) / 2
-    lo, hi = np.quantile(boot, [alpha, 1 - alpha]) if boot else (np.nan, np.nan)
-    fit = PowerLawFit(slope, float(np.exp(intercept) / sizes.sum()), float(lo), float(hi), ci,
+    lo, hi = percentile_interval(boot, ci)
+    fit = PowerLawFit(slope, float(np.exp(intercept) / sizes.sum()), lo, hi, ci,
                       float(centres[use].min()), float(centres[use].max()), int(use.sum()), len(samples), n_boot)
     return fit, pd.DataFrame({"x": centres, "pdf": pdf, "counts": counts})
 
@@ -172,6 +171,17 @@ THETA_M_MAX = bounds.THETA_M_MAX.default
 THETA_M_MAX_SCAN = (5, 10, 20, 40)
 
 
+def order_statistics_theta(samples: list, m_max: int, n_boot: int = 1000, seed: int = 0) -> dict:
+    """``force_scale.fstar_order_statistics`` of per-state forces (order_statistics_table up to
+    m_max), or {"error": reason, "m_max": m_max} when it cannot be estimated."""
+    from jamflow.analysis.force_scale import fstar_order_statistics
+
+    try:
+        return fstar_order_statistics(order_statistics_table(samples, m_max), m_max, n_boot=n_boot, seed=seed)
+    except ValueError as exc:
+        return {"error": str(exc), "m_max": int(m_max)}
+
+
 def theta_order_statistics(xs: list, bucklers: list, m_max: int = THETA_M_MAX, m_max_scan=THETA_M_MAX_SCAN,
                            n_boot: int = 1000, seed: int = 0) -> dict:
     """theta from eq. 6 on jammed states (``force_scale.fstar_order_statistics``): of all
@@ -179,20 +189,13 @@ def theta_order_statistics(xs: list, bucklers: list, m_max: int = THETA_M_MAX, m
     allows), and of bucklers (theta_l) and the rest (theta_e), each with the same quantile
     range m_max / Nc~ of its own contacts. xs, bucklers: per state f0~/<f0~> and the buckler mask
     (``jammed_contacts``). Entries that cannot be estimated hold {"error": reason}."""
-    from jamflow.analysis.force_scale import fstar_order_statistics
-
-    def estimate(samples, m):
-        try:
-            return fstar_order_statistics(order_statistics_table(samples, m), m, n_boot=n_boot, seed=seed)
-        except ValueError as exc:
-            return {"error": str(exc), "m_max": int(m)}
-
-    out = {"all": estimate(xs, m_max), "scan": [estimate(xs, m) for m in m_max_scan]}
+    out = {"all": order_statistics_theta(xs, m_max, n_boot, seed),
+           "scan": [order_statistics_theta(xs, m, n_boot, seed) for m in m_max_scan]}
     total = sum(np.size(x) for x in xs)
     for name, sel in (("theta_l", True), ("theta_e", False)):
         sub = [x[b == sel] for x, b in zip(xs, bucklers)]
         share = sum(np.size(x) for x in sub) / total if total else 0.0
-        out[name] = estimate(sub, max(int(round(m_max * share)), 2))
+        out[name] = order_statistics_theta(sub, max(int(round(m_max * share)), 2), n_boot, seed)
     return out
 
 
@@ -235,19 +238,13 @@ def theta_and_mu_star(states: list, window=THETA_WINDOW, n_boot: int = 1000, see
     order statistics at m_max (theta_order_statistics) and the mu* statistics of a list of
     jammed States (the finite-size table's entries of one size); mu* is kept when theta cannot
     be fitted (then theta_error says why)."""
-    from jamflow.analysis.force_scale import fstar_order_statistics
-
     xs, _, mus = _contacts_and_mu(states)
     out = {"n_states": len(states), "mu_star": mu_star_stats(mus)}
     try:
         out["theta"], _ = tail_fit(xs, window, n_boot=n_boot, seed=seed)
     except (ValueError, RuntimeError) as exc:
         out["theta_error"] = str(exc)
-    try:
-        out["theta_order_statistics"] = fstar_order_statistics(order_statistics_table(xs, m_max), m_max,
-                                                               n_boot=n_boot, seed=seed)
-    except ValueError as exc:
-        out["theta_order_statistics"] = {"error": str(exc)}
+    out["theta_order_statistics"] = order_statistics_theta(xs, m_max, n_boot, seed)
     return out
 
 

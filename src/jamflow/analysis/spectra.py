@@ -28,7 +28,7 @@ import pandas as pd
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from jamflow.analysis.fits import PowerLawFit, log_log_slopes, power_law_fit
+from jamflow.analysis.fits import PowerLawFit, group_resamples, log_log_slopes, percentile_interval, power_law_fit
 from jamflow.analysis.prune import lowest_mode
 from jamflow.core import bounds
 
@@ -173,9 +173,7 @@ def dos_bootstrap(spectra: list, p, p_edges: np.ndarray, edges: np.ndarray, grou
     groups = np.arange(p.size) if groups is None else np.asarray(groups).ravel()
     _, codes = np.unique(groups, return_inverse=True)
     n_groups = int(codes.max()) + 1
-    rng = np.random.default_rng(seed)
-    drawn = np.stack([np.bincount(rng.integers(0, n_groups, n_groups), minlength=n_groups)
-                      for _ in range(n_boot)]).astype(np.float64)
+    drawn = group_resamples(np.random.default_rng(seed), n_groups, n_boot).astype(np.float64)
     bins, members = _bin_members(p, p_edges)
     p_mean, dos, _, _ = _bin_curves(drawn[:, codes], mode_histograms(spectra, edges, zero_tol), p, members)
     return DosBootstrap(p_mean=p_mean, dos=dos, p_bins=np.array(bins), n_groups=n_groups, seed=seed)
@@ -260,10 +258,9 @@ def onset_fit(table: pd.DataFrame, boot: DosBootstrap | None = None, frac: float
     if boot is None:
         return fit
     slopes = log_log_slopes(boot.p_mean, plateau_onset(omega_centres(table), boot.dos, frac, plateau_range))
-    slopes = slopes[np.isfinite(slopes)]
-    alpha = (1.0 - ci) / 2.0
-    lo, hi = np.quantile(slopes, [alpha, 1.0 - alpha]) if slopes.size else (np.nan, np.nan)
-    return replace(fit, ci_low=float(lo), ci_high=float(hi), ci=ci, n_groups=boot.n_groups, n_boot=int(slopes.size))
+    lo, hi = percentile_interval(slopes, ci)
+    return replace(fit, ci_low=lo, ci_high=hi, ci=ci, n_groups=boot.n_groups,
+                   n_boot=int(np.isfinite(slopes).sum()))
 
 
 def delta_threshold_scan(table: pd.DataFrame, fracs=(0.3, 0.4, 0.5, 0.6, 0.7), boot: DosBootstrap | None = None,
