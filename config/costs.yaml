@@ -30,7 +30,7 @@ runs:
   - {dim: 3, n: 256, phi: 0.63, events_per_strain: 21400, ms_per_event: 0.71,
      source: "jamflow flow, 4 runs of strain 1.5, none jammed: 128,141 events in 91.2 user CPU s, one other job on the machine (2026-12-24, 295c5df)"}
   - {dim: 3, n: 512, phi: 0.635, events_per_strain: 89000, ms_per_event: 1.45,
-     source: "jamflow flow, 2 runs of strain 1.5, none jammed: 267,027 events in 387.8 user CPU s, the other core busy (2026-12-24, 295c5df + this session)"}
+     source: "jamflow flow, 2 runs of strain 1.5, none jammed: 267,027 events in 387.8 user CPU s, the other core busy (2026-12-24, 491a65a)"}
   - {dim: 3, n: 1000, phi: 0.62, events_per_strain: 50700, ms_per_event: 7.2,
      source: "whole flow from the isotropic start to strain 0.8: 40,564 events, 292 CPU s (ninth session)"}
   - {dim: 3, n: 64, phi: 0.615, events_per_strain: 1700, ms_per_event: 1.1,

@@ -30,11 +30,9 @@ class Case:
 
 
 def _pressure_bins(p, n_bins: int = 5) -> np.ndarray:
-    from jamflow.pipeline.aggregate import pressure_edges
+    from jamflow.pipeline.aggregate import pressure_bins, pressure_edges
 
-    bins = np.digitize(p, pressure_edges(p, n_bins)) - 1
-    bins[bins >= n_bins] = -1
-    return bins
+    return pressure_bins(p, pressure_edges(p, n_bins))
 
 
 def _collapse(field: str, kappa: float = 1.0, n_boot: int = 50):

@@ -267,6 +267,13 @@ def pressure_edges(p, n_bins: int, equal_counts: bool = False) -> np.ndarray:
     return edges
 
 
+def pressure_bins(p, edges: np.ndarray) -> np.ndarray:
+    """(n,) index of each pressure's bin among ``edges`` (pressure_edges), -1 outside them."""
+    bins = np.digitize(np.asarray(p, dtype=np.float64), edges) - 1
+    bins[bins >= len(edges) - 1] = -1
+    return bins
+
+
 FSTAR_U_HI_SCAN = (0.25, 0.5, 1.0)
 """Upper edges (in f/f*) of the low-tail window over which kappa is also reported."""
 
@@ -310,8 +317,7 @@ def flow_forces(paths, table: pd.DataFrame, cfg: dict) -> tuple[pd.DataFrame, di
         return pd.concat(parts, ignore_index=True), stats | {"collapse_error": "no sample with a finite delta z"}
     forces = [f for f, ok in zip(forces, has_dz) if ok]
     p, dz, runs = p[has_dz], dz[has_dz], runs[has_dz]
-    bins = np.digitize(p, edges) - 1
-    bins[bins >= len(edges) - 1] = -1
+    bins = pressure_bins(p, edges)
     mean_force = np.array([f.mean() for f in forces])
     fits = cfg["fits"]
     n_boot, u_hi = min(fits["n_boot"], 200), fits["fstar_u_hi"]
