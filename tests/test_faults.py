@@ -42,7 +42,7 @@ def test_stopped_run_leaves_no_file_and_no_traceback(tmp_path, stop):
 def test_sigterm_during_the_write_removes_the_temporary_file(tmp_path, monkeypatch):
     """The handler turns SIGTERM into SystemExit, which atomic_write cleans up after."""
     from jamflow import cli
-    from jamflow.core import state_file as io
+    from jamflow.core import atomic, state_file
 
     def slow_write(tmp):
         with open(tmp, "w") as fh:
@@ -50,7 +50,7 @@ def test_sigterm_during_the_write_removes_the_temporary_file(tmp_path, monkeypat
         os.kill(os.getpid(), signal.SIGTERM)
         time.sleep(5)
 
-    monkeypatch.setattr(io, "write_states", lambda path, *a, **k: io.atomic_write(path, slow_write))
+    monkeypatch.setattr(state_file, "write_states", lambda path, *a, **k: atomic.atomic_write(path, slow_write))
     out = tmp_path / "x.h5"
     with pytest.raises(SystemExit) as exc:
         cli.main(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.82", "--seed", "1", "--min-strain", "0",
@@ -66,7 +66,7 @@ def test_sigterm_wrapped_by_numba_exits_quietly(tmp_path, monkeypatch, capsys):
     function) comes back as SystemError from SystemExit(143): one line and exit 143, and the
     atomic writer still removes its temporary file."""
     from jamflow import cli
-    from jamflow.core import state_file as io
+    from jamflow.core import atomic, state_file
 
     def terminated_inside_numba(tmp):
         with open(tmp, "w") as fh:
@@ -76,14 +76,15 @@ def test_sigterm_wrapped_by_numba_exits_quietly(tmp_path, monkeypatch, capsys):
         except SystemExit as exit_:
             raise SystemError("CPUDispatcher returned a result with an exception set") from exit_
 
-    monkeypatch.setattr(io, "write_states", lambda path, *a, **k: io.atomic_write(path, terminated_inside_numba))
+    monkeypatch.setattr(state_file, "write_states",
+                        lambda path, *a, **k: atomic.atomic_write(path, terminated_inside_numba))
     code = cli.main(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.82", "--seed", "1", "--min-strain", "0",
                      "--max-strain", "1", "--out", str(tmp_path / "x.h5")])
     assert code == 128 + signal.SIGTERM
     assert capsys.readouterr().err.strip() == "jamflow: terminated (SIGTERM)"
     assert list(tmp_path.iterdir()) == []
     # any other SystemError is a bug and keeps its traceback
-    monkeypatch.setattr(io, "write_states", lambda *a, **k: (_ for _ in ()).throw(SystemError("other")))
+    monkeypatch.setattr(state_file, "write_states", lambda *a, **k: (_ for _ in ()).throw(SystemError("other")))
     with pytest.raises(SystemError):
         cli.main(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.82", "--seed", "1", "--min-strain", "0",
                   "--max-strain", "1", "--out", str(tmp_path / "y.h5")])

@@ -90,7 +90,7 @@ def test_outputs_never_replace_an_input_a_device_or_each_other(tmp_path, capsys)
     import os
 
     from jamflow.cli import main
-    from jamflow.core.state_file import atomic_write, check_outputs
+    from jamflow.core.atomic import atomic_write, check_outputs
     state = tmp_path / "run.h5"
     assert main(["shear-jam", "--dim", "2", "--n", "16", "--phi", "0.84", "--seed", "1", "--min-strain", "0",
                  "--max-strain", "1", "--out", str(state)]) == 0
@@ -133,7 +133,7 @@ def test_a_write_removes_the_temporaries_of_dead_writers_only(tmp_path):
     import subprocess
     import sys
 
-    from jamflow.core.state_file import atomic_write
+    from jamflow.core.atomic import atomic_write
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
     dead_pid = int(dead.stdout)
     host = socket.gethostname()
@@ -175,7 +175,7 @@ def test_an_output_that_cannot_be_written_is_refused_before_the_run(tmp_path, ca
 
 def test_the_outputs_of_one_command_appear_together_or_not_at_all(tmp_path):
     # prune --spectra-out to an unwritable place used to leave the CSV at --out
-    from jamflow.core.state_file import atomic_write_all
+    from jamflow.core.atomic import atomic_write_all
 
     def fails(tmp):
         open(tmp, "w").write("half")

@@ -4,7 +4,7 @@ the command line. A module may import its own layer and those below, never above
 no chain of imports may lead back to where it started."""
 from pathlib import Path
 
-from jamflow.pipeline.scenes import package_imports
+from jamflow.core.sources import package_imports
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "jamflow"
 LAYERS = ["core", "linalg", "engine", "analysis", "pipeline", "bench"]

@@ -1,38 +1,23 @@
 """jamflow: hard-sphere ASM flow near jamming (Lerner, During, Wyart 2012)."""
-import hashlib
 import os
 import sys
 
 __version__ = "0.1.0"
 
-
-def source_digest(subpackages=None) -> str:
-    """sha1 (16 hex digits) of the package's Python sources (names and bytes), or of those
-    in the given subpackages (e.g. ("core", "engine")) only."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    digest = hashlib.sha1()
-    sources = sorted(os.path.relpath(os.path.join(root, name), here)
-                     for root, dirs, files in os.walk(here) if "__pycache__" not in root
-                     for name in files if name.endswith(".py"))
-    if subpackages is not None:
-        sources = [name for name in sources if name.split(os.sep)[0] in subpackages]
-    for name in sources:
-        digest.update(name.encode())
-        with open(os.path.join(here, name), "rb") as handle:
-            digest.update(handle.read())
-    return digest.hexdigest()[:16]
+from jamflow.core.sources import package_sources, source_digest  # noqa: E402  (standard library only)
 
 
 def _numba_cache_dir() -> str:
     """numba's cache directory for this exact source tree.
 
     numba checks only the file of a cached function, so a compiled caller in one module
-    would keep running an edited compiled callee from another (factor_kernels called by
-    lcp, say); one directory per source_digest() makes any edit recompile everything.
+    would keep running an edited compiled callee from another (linalg.factor_kernels called
+    by engine.contact_forces, say); one directory per source digest of the package (its first 16 hex digits)
+    makes any edit recompile everything.
     Under JAMFLOW_NUMBA_CACHE_DIR when set, else the package's __pycache__."""
     base = os.environ.get("JAMFLOW_NUMBA_CACHE_DIR") or os.path.join(os.path.dirname(os.path.abspath(__file__)),
                                                                      "__pycache__")
-    return os.path.join(base, f"numba-{source_digest()}")
+    return os.path.join(base, f"numba-{source_digest(package_sources())[:16]}")
 
 
 BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")

@@ -58,7 +58,7 @@ def _cmd_plan(args) -> int:
 
 def _cmd_scan(args) -> int:
     from jamflow.analysis.jamming_strains import outcome_fractions
-    from jamflow.core.state_file import check_outputs
+    from jamflow.core.atomic import check_outputs
     from jamflow.core.table_files import write_csv
     from jamflow.pipeline.arguments import engine_config
     from jamflow.pipeline.scan import jamming_scan
@@ -86,7 +86,7 @@ def _cmd_precision(args) -> int:
     import json
 
     from jamflow.bench.precision import markdown, run, summarize
-    from jamflow.core.state_file import atomic_write_all, check_outputs
+    from jamflow.core.atomic import atomic_write_all, check_outputs
     from jamflow.core.table_files import csv_writer, text_writer
     from jamflow.engine.packing import validate_request
 

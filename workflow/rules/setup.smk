@@ -27,13 +27,15 @@ rule config_part:
 
 
 rule stage_digest:
-    """sha256 of a stage's source files (names within the package and contents)."""
+    """The source digest of a stage's files (jamflow.core.sources.source_digest: sha256 of their
+    names within the package and their contents)."""
     input: lambda wc: src_files(wc.stage)
     output: "results/{scene}/.sources/{stage}.sha256"
+    params: root=SRC
     log: "results/{scene}/logs/digest_{stage}.log"
     conda: ENV
     localrule: True
-    shell: "jamflow workflow digest --out {output:q} {input:q} > {log:q} 2>&1"
+    shell: "jamflow workflow digest --root {params.root:q} --out {output:q} {input:q} > {log:q} 2>&1"
 
 
 rule warm_numba:

@@ -246,7 +246,7 @@ def cmd_estimators(args, cfg, meta) -> int:
 
 def cmd_index(args, cfg, meta) -> int:
     from jamflow.bench.report import index
-    from jamflow.core.state_file import check_outputs
+    from jamflow.core.atomic import check_outputs
 
     missing = [p for p in args.md if not Path(p).is_file()]
     if missing:
@@ -309,7 +309,7 @@ def run_step(args) -> int:
     if args.step == "scaling-point" and not any(p["dim"] == args.dim and p["n"] == args.n
                                                 for p in scaling_points(cfg)):
         raise wfc.ConfigError(f"{path}: D = {args.dim}, N = {args.n} is not in scaling/ensembles")
-    from jamflow.core.state_file import check_outputs
+    from jamflow.core.atomic import check_outputs
 
     outputs = {"accuracy": (".runs", ""), "solver": ("",), "statistics": (".subsets", ".extrapolation", ""),
                "estimators": ("",)}

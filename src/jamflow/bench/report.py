@@ -38,7 +38,7 @@ def save_figure(fig, stem: Path, meta: dict) -> None:
     """PDF and PNG of ``fig`` next to ``stem``, atomically, provenance in the footer and metadata."""
     import matplotlib.pyplot as plt
 
-    from jamflow.core.state_file import atomic_write
+    from jamflow.core.atomic import atomic_write
 
     foot = ", ".join(f"{k}={meta[k]}" for k in FOOT_KEYS if k in meta)
     fig.text(0.01, 0.005, foot, fontsize=5, color="0.5")

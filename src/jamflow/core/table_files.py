@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from jamflow.core.state_file import atomic_write, atomic_write_all, hdf5_writer
+from jamflow.core.atomic import atomic_write, atomic_write_all
+from jamflow.core.state_file import hdf5_writer
 
 
 def provenance_line(meta: dict) -> str:
@@ -113,8 +114,6 @@ def read_scene_json(path) -> dict:
 
 def write_text(path, text: str) -> Path:
     """Atomic text write."""
-    from jamflow.core.state_file import atomic_write
-
     return atomic_write(path, text_writer(text))
 
 

@@ -23,10 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
-from jamflow import source_digest
+from jamflow.core.atomic import atomic_write
 from jamflow.core.errors import CheckpointError
 from jamflow.core.geometry import Box
-from jamflow.core.state_file import State, atomic_write, check_configuration
+from jamflow.core.sources import package_sources, source_digest
+from jamflow.core.state_file import State, check_configuration
 from jamflow.engine.settings import CHECKPOINT_EVERY, EngineConfig
 from jamflow.engine.simulation import Simulation
 
@@ -44,7 +45,7 @@ def run_identity(kind: str, args: dict, engine: EngineConfig) -> dict:
     """What a checkpoint must match to be continued: the command, its arguments (JSON
     values), every engine setting and the digest of the engine's sources."""
     return {"format": FORMAT, "kind": kind, "args": args, "engine": asdict(engine),
-            "source": source_digest(ENGINE_PACKAGES)}
+            "source": source_digest(package_sources(ENGINE_PACKAGES))}
 
 
 class Checkpoints:

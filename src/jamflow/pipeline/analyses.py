@@ -20,8 +20,9 @@ def prune(file: str, out: str, spectra_out: str | None = None, m_grid: list[int]
     nearest to those delta z (analysis.prune.m_for_delta_z). The settings' bounds and defaults are
     jamflow.core.bounds' (ValueError, one line, outside them)."""
     from jamflow.analysis.prune import default_m_grid, jammed_network, m_for_delta_z, prune_file
+    from jamflow.core.atomic import check_outputs
     from jamflow.core.provenance import provenance
-    from jamflow.core.state_file import check_outputs, read_state
+    from jamflow.core.state_file import read_state
     from jamflow.core.table_files import write_outputs
 
     check_outputs([out, spectra_out], [file])
@@ -53,8 +54,8 @@ def flow_analysis(file: str, out: str, spectra_out: str | None = None, spectra_e
     """Per-snapshot p, z, delta z, omega_min of a flow file, one CSV row per sample at
     ``out``; full spectra every ``spectra_every`` samples at ``spectra_out``."""
     from jamflow.analysis.flow_snapshots import flow_analysis as analyse
+    from jamflow.core.atomic import check_outputs
     from jamflow.core.provenance import provenance
-    from jamflow.core.state_file import check_outputs
     from jamflow.core.table_files import write_outputs
 
     check_outputs([out, spectra_out], [file])

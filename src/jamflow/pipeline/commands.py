@@ -58,7 +58,7 @@ def _recorded_run(args, out: str, outcome: str) -> None:
     """``args.call(args)`` (a run writing ``out``, its report line printed) and its outcome
     JSON ``outcome``; an expected failure becomes a failed-run marker at ``out`` and the
     outcome says why."""
-    from jamflow.core.state_file import atomic_write_all, check_outputs
+    from jamflow.core.atomic import atomic_write_all, check_outputs
     from jamflow.core.table_files import json_writer, write_json
     from jamflow.pipeline.aggregate import failed_run_writer, run_record
 
@@ -94,7 +94,7 @@ def cmd_if_ok(args) -> int:
     expected error): then its outputs are written empty, with the reason in their header."""
     import pandas as pd
 
-    from jamflow.core.state_file import check_outputs
+    from jamflow.core.atomic import check_outputs
     from jamflow.core.table_files import read_json, write_csv, write_spectra
 
     check_outputs([args.out, args.spectra_out], [args.outcome, args.file])
@@ -125,15 +125,12 @@ def cmd_write_json(args) -> int:
 
 
 def cmd_digest(args) -> int:
-    """sha256 over the files given (their names from the package folder on, and contents)."""
-    import hashlib
-
+    """The source digest (jamflow.core.sources.source_digest) of the files given, named from
+    the package folder ``--root`` on: a stage's digest."""
+    from jamflow.core.sources import source_digest
     from jamflow.core.table_files import write_text
 
-    digest = hashlib.sha256()
-    for path in sorted(Path(p) for p in args.files):
-        digest.update(path.as_posix().split("src/jamflow/")[-1].encode() + b"\0" + path.read_bytes())
-    write_text(args.out, digest.hexdigest() + "\n")
+    write_text(args.out, source_digest(args.files, args.root) + "\n")
     return 0
 
 
@@ -316,8 +313,9 @@ def add_workflow_parser(sub) -> None:
     s.add_argument("--out", required=True)
     s.add_argument("--json", required=True, help="the JSON text")
     s.set_defaults(step_func=cmd_write_json)
-    s = steps.add_parser("digest", help="sha256 of source files (a stage's digest)")
+    s = steps.add_parser("digest", help="the source digest of files (a stage's digest)")
     s.add_argument("files", nargs="+")
+    s.add_argument("--root", required=True, help="the package folder the files are in (src/jamflow)")
     s.add_argument("--out", required=True)
     s.set_defaults(step_func=cmd_digest)
     s = steps.add_parser("outcomes", help="table of shear-jam outcomes")

@@ -2,7 +2,7 @@
 parameters: the command line (jamflow.cli) and the workflow steps
 (jamflow.pipeline.commands) both call them (the analyses: jamflow.pipeline.analyses). Each
 checks its outputs before any work
-(jamflow.core.state_file.check_outputs), writes them atomically and returns the line
+(jamflow.core.atomic.check_outputs), writes them atomically and returns the line
 it reports. Units: lengths in d (the small diameter), strains and times in units of
 gammadot = 1. Expected failures raise the errors of jamflow.core.errors."""
 from __future__ import annotations
@@ -16,7 +16,7 @@ def _start(out: str, kind: str, args: dict, engine: EngineConfig, checkpoint_eve
     """(Simulation, phi reached, Checkpoints, resumed progress or None), after checking
     ``out``: the run continues from ``out``'s checkpoint when there is one (written by the
     same kind, args and engine), else starts from the isotropic packing of args."""
-    from jamflow.core.state_file import check_outputs
+    from jamflow.core.atomic import check_outputs
     from jamflow.engine.checkpoint import Checkpoints, checkpoint_path, run_identity
     from jamflow.engine.packing import isotropic_packing
     from jamflow.engine.protocols import PROGRESS
