@@ -5,6 +5,7 @@ import sys
 
 import h5py
 import numpy as np
+import pytest
 
 from processes import wait_for_cpu
 
@@ -68,6 +69,51 @@ def test_the_blas_thread_count_does_not_change_a_run(tmp_path):
         if key.endswith("positions"):
             assert np.array_equal(runs[0][key], runs[1][key]), key
 
+
+BLAS_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+PINNED = """
+import json, os
+import numpy
+from threadpoolctl import threadpool_info
+
+def blas():
+    return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+import jamflow.pipeline.runs
+from jamflow.engine.blas_threads import pinned_blas
+
+variables = {k: os.environ.get(k) for k in %r}
+before = blas()
+with pinned_blas():
+    inside = blas()
+print(json.dumps({"variables": variables, "before": before, "inside": inside, "after": blas()[:len(before)]}))
+""" % (BLAS_VARIABLES,)
+
+
+def test_importing_jamflow_sets_no_thread_count_and_a_run_pins_one():
+    """Importing jamflow leaves the thread variables and the BLAS limits alone (a notebook keeps its
+    own); pinned_blas, around every run and analysis, limits each BLAS library it loads (numpy's,
+    scipy's, CHOLMOD's) to one thread and gives the previous limits back."""
+    import json
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k not in BLAS_VARIABLES and k != "JAMFLOW_BLAS_THREADS"}
+    proc = subprocess.run([sys.executable, "-c", PINNED], capture_output=True, text=True, timeout=120, env=env)
+    assert proc.returncode == 0, proc.stderr
+    seen = json.loads(proc.stdout)
+    assert seen["variables"] == dict.fromkeys(BLAS_VARIABLES)
+    assert seen["after"] == seen["before"] and len(seen["inside"]) >= 3 and set(seen["inside"]) == {1}
+
+
+def test_the_thread_count_variable_is_checked(monkeypatch):
+    from jamflow.engine.blas_threads import blas_threads
+
+    monkeypatch.setenv("JAMFLOW_BLAS_THREADS", "2")
+    assert blas_threads() == 2
+    for bad in ("0", "-1", "two", ""):
+        monkeypatch.setenv("JAMFLOW_BLAS_THREADS", bad)
+        with pytest.raises(ValueError, match="JAMFLOW_BLAS_THREADS"):
+            blas_threads()
 
 def test_killed_run_leaves_no_file(tmp_path):
     out = tmp_path / "killed.h5"

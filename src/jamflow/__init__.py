@@ -20,22 +20,6 @@ def _numba_cache_dir() -> str:
     return os.path.join(base, f"numba-{source_digest(package_sources())[:16]}")
 
 
-BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-"""The thread pools of the BLAS libraries (numpy's, scipy's and the cvxopt wheel's OpenBLAS)."""
-
-
-def _pin_blas_threads() -> None:
-    """One BLAS thread (JAMFLOW_BLAS_THREADS to choose another count), set before numpy or
-    CHOLMOD load their BLAS: a threaded reduction sums in another order, so the same seed
-    would give another trajectory in the last bits (3e-14 d after 510 events of 2D N = 256)
-    depending on the environment. Has no effect when numpy was imported before jamflow."""
-    threads = os.environ.get("JAMFLOW_BLAS_THREADS", "1")
-    for name in BLAS_THREAD_VARIABLES:
-        os.environ[name] = threads
-
-
-_pin_blas_threads()
-
 # numba reads NUMBA_CACHE_DIR when it is imported, config.CACHE_DIR when each cached function is
 # defined: set whichever applies, without importing numba here (the workflow's DAG does not need it)
 _CACHE_DIR = _numba_cache_dir()

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from jamflow.core.provenance import CODE_ROOT, config_hash, provenance
+from jamflow.engine.blas_threads import pinned_blas
 from jamflow.pipeline import scenes as wfc
 
 SCHEMA = Path("workflow") / "schemas" / "benchmarks.schema.yaml"
@@ -302,8 +303,10 @@ def add_bench_parser(commands) -> None:
     p.set_defaults(step_func=cmd_index)
 
 
+@pinned_blas()
 def run_step(args) -> int:
-    """Load and check the benchmarks config, then run the step (errors: ConfigError, one line)."""
+    """Load and check the benchmarks config, then run the step with one BLAS thread
+    (jamflow.engine.blas_threads; errors: ConfigError, one line)."""
     path = Path(args.config) if args.config else config_path()
     cfg = load_config(path)
     if args.step == "scaling-point" and not any(p["dim"] == args.dim and p["n"] == args.n

@@ -35,6 +35,7 @@ import scipy.sparse as sp
 
 from jamflow.analysis.prune import COND_MAX_FLOAT64, analyze_operator, jammed_network
 from jamflow.core.network import build_T, coordination
+from jamflow.engine.blas_threads import pinned_blas
 
 LD = np.longdouble
 EPS_LD = float(np.finfo(LD).eps)
@@ -240,6 +241,7 @@ def ring_network(delta: float) -> Net:
 
 # -- the benchmark ------------------------------------------------------------------------------
 
+@pinned_blas()
 def run(systems, seeds, deltas=tuple(10.0 ** -np.arange(1, 10.5, 0.5)), keep: int = 12) -> pd.DataFrame:
     """Rows of ``compare`` for every system (dim, n, phi) x seed (pruned + approach
     families) and the ring at every delta."""

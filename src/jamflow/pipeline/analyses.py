@@ -1,14 +1,17 @@
 """The analyses behind ``jamflow prune`` and ``jamflow flow-analysis``, as functions with
 explicit parameters, called by the command line and the workflow steps alike. Each checks
 its outputs before any work, writes them together or not at all (atomic_write_all), with
-the provenance of its input file, and returns the line it reports."""
+the provenance of its input file, and returns the line it reports; each runs with one BLAS
+thread (jamflow.engine.blas_threads), so that its spectra do not depend on the machine's cores."""
 from __future__ import annotations
 
 import json
 
 from jamflow.core import bounds as b
+from jamflow.engine.blas_threads import pinned_blas
 
 
+@pinned_blas()
 def prune(file: str, out: str, spectra_out: str | None = None, m_grid: list[int] | None = None,
           spectra_m: list[int] | None = None, m_dense: int = b.M_DENSE.default, n_log: int = b.N_LOG.default,
           delta_z_max: float = b.DELTA_Z_MAX.default, singular_tol: float = b.SINGULAR_TOL.default,
@@ -49,6 +52,7 @@ def prune(file: str, out: str, spectra_out: str | None = None, m_grid: list[int]
     return f"{out}: {len(table)} configurations, {int(table.singular.sum())} singular"
 
 
+@pinned_blas()
 def flow_analysis(file: str, out: str, spectra_out: str | None = None, spectra_every: int = 0,
                   force_tol: float = 1e-12) -> str:
     """Per-snapshot p, z, delta z, omega_min of a flow file, one CSV row per sample at

@@ -1,12 +1,13 @@
 """The runs behind ``jamflow shear-jam`` and ``jamflow flow``, as functions with explicit
 parameters: the command line (jamflow.cli) and the workflow steps
 (jamflow.pipeline.commands) both call them (the analyses: jamflow.pipeline.analyses). Each
-checks its outputs before any work
-(jamflow.core.atomic.check_outputs), writes them atomically and returns the line
-it reports. Units: lengths in d (the small diameter), strains and times in units of
-gammadot = 1. Expected failures raise the errors of jamflow.core.errors."""
+checks its outputs before any work (jamflow.core.atomic.check_outputs), runs with one BLAS
+thread (jamflow.engine.blas_threads), writes them atomically and returns the line it reports.
+Units: lengths in d (the small diameter), strains and times in units of gammadot = 1.
+Expected failures raise the errors of jamflow.core.errors."""
 from __future__ import annotations
 
+from jamflow.engine.blas_threads import pinned_blas
 from jamflow.engine.settings import CHECKPOINT_EVERY, EngineConfig, user_settings
 
 UNITS = "d=1 (small diameter), xi0=1, gammadot=1; p = p_p d^(D-2)/(gammadot xi0)"
@@ -54,6 +55,7 @@ def _run_header(phi_requested: float, phi: float, seed: int, engine: EngineConfi
     return header
 
 
+@pinned_blas()
 def shear_jam(out: str, dim: int, n: int, phi: float, seed: int, min_strain: float, max_strain: float,
               engine: EngineConfig = EngineConfig(), checkpoint_every: float = CHECKPOINT_EVERY) -> str:
     """Shear an isotropic packing until it shear-jams or reaches ``max_strain``; the state
@@ -77,6 +79,7 @@ def shear_jam(out: str, dim: int, n: int, phi: float, seed: int, min_strain: flo
     return f"{out}: {attrs['outcome']} {where}, {attrs['events']} events, {attrs['wall_seconds']:.1f} s"
 
 
+@pinned_blas()
 def flow(out: str, dim: int, n: int, phi: float, seed: int, strain: float, transient: float, sample_every: float,
          engine: EngineConfig = EngineConfig(), checkpoint_every: float = CHECKPOINT_EVERY) -> str:
     """Steady shear flow: ``transient`` strain discarded, then snapshots every

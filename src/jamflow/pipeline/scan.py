@@ -13,6 +13,7 @@ import time
 
 import pandas as pd
 
+from jamflow.engine.blas_threads import pinned_blas
 from jamflow.engine.settings import EngineConfig
 
 
@@ -25,6 +26,7 @@ def _worker_signals() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+@pinned_blas()
 def _one_run(task: tuple) -> dict:
     """The outcome of one shear-to-jam run (no state file). A run that fails in the engine, in
     the sparse factor or in its geometry, or cannot build its start, is the outcome 'failed',
