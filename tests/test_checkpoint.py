@@ -16,17 +16,21 @@ has ~400 closed contacts there, above DENSE_LIMIT, so the trajectory goes throug
 cache and the warm starts that a resync forgets (smaller sets are solved densely afresh, and a
 run that did not resync would still pass)."""
 
-SCRIPT = """
+STEPPED_STEP = 4e-5
+"""The stepped engine's strain step in these runs: 750 steps over their strain 0.03."""
+
+SCRIPT = f"STEPPED_STEP = {STEPPED_STEP!r}\n" + """
 import os, signal, sys
 from jamflow.engine.checkpoint import Checkpoints
 from jamflow.engine.settings import EngineConfig
 from jamflow.engine.simulation import Simulation
+from jamflow.engine.stepped import SteppedSimulation
 from jamflow.pipeline import runs
 
 kind, out, kill_after, resync, kill_at = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
+engine_name = sys.argv[6]
 saved = []  # steps at which checkpoints were written
 windows = []  # runs of steps (Simulation.advance) ended after the kill_at-th checkpoint
-save, advance = Checkpoints.save, Simulation.advance
 
 def save_and_count(self, sim, progress):
     save(self, sim, progress)
@@ -40,8 +44,11 @@ def advance_or_die(self, *args):  # SIGKILL at the end of the (kill_after + 1)-t
             os.kill(os.getpid(), signal.SIGKILL)
     return info
 
-Checkpoints.save, Simulation.advance = save_and_count, advance_or_die
-engine = EngineConfig(resync_steps=resync)
+moved_by = SteppedSimulation if engine_name == "stepped" else Simulation
+save, advance = Checkpoints.save, moved_by.advance
+Checkpoints.save, moved_by.advance = save_and_count, advance_or_die
+step = {"strain_step": STEPPED_STEP} if engine_name == "stepped" else {}
+engine = EngineConfig(resync_steps=resync, engine=engine_name, **step)
 if kind == "shear-jam":
     print(runs.shear_jam(out, 2, 256, 0.83, 5, 0.0, 0.03, engine, checkpoint_every=0))
 else:
@@ -50,22 +57,23 @@ print("checkpoints", len(saved))
 """
 
 
-def _run(kind, out, kill_after, resync=RESYNC, kill_at=KILL_AT):
-    return subprocess.run([sys.executable, "-c", SCRIPT, kind, str(out), str(kill_after), str(resync), str(kill_at)],
-                          capture_output=True, text=True, timeout=600)
+def _run(kind, out, kill_after, resync=RESYNC, kill_at=KILL_AT, engine="exact"):
+    return subprocess.run([sys.executable, "-c", SCRIPT, kind, str(out), str(kill_after), str(resync), str(kill_at),
+                           engine], capture_output=True, text=True, timeout=600)
 
 
-@pytest.mark.parametrize("kind", ["shear-jam", "flow"])
-@pytest.mark.parametrize("kill_after", [0, 2])
-def test_a_killed_run_resumes_to_the_uninterrupted_result(tmp_path, kind, kill_after):
+@pytest.mark.parametrize("kind,kill_after,engine", [("shear-jam", 0, "exact"), ("shear-jam", 2, "exact"),
+                                                    ("flow", 0, "exact"), ("flow", 2, "exact"),
+                                                    ("shear-jam", 2, "stepped"), ("flow", 0, "stepped")])
+def test_a_killed_run_resumes_to_the_uninterrupted_result(tmp_path, kind, kill_after, engine):
     whole, resumed = tmp_path / "whole.h5", tmp_path / "resumed.h5"
-    done = _run(kind, whole, -1)
+    done = _run(kind, whole, -1, engine=engine)
     assert done.returncode == 0, done.stderr
     assert int(done.stdout.split()[-1]) > KILL_AT, "too short a run to test a resume"
-    killed = _run(kind, resumed, kill_after)
+    killed = _run(kind, resumed, kill_after, engine=engine)
     assert killed.returncode == -9, killed.stderr  # SIGKILL
     assert not resumed.exists() and resumed.with_suffix(".h5.ckpt").exists()
-    again = _run(kind, resumed, -1)
+    again = _run(kind, resumed, -1, engine=engine)
     assert again.returncode == 0, again.stderr
     assert not resumed.with_suffix(".h5.ckpt").exists()
     assert_same_state_file(whole, resumed)

@@ -44,9 +44,10 @@ def test_engine_limits_are_the_settings():
 @pytest.mark.parametrize("setting", engine_settings(), ids=lambda s: s.name)
 def test_engine_config_enforces_its_metadata_bounds(setting):
     EngineConfig(**{setting.name: setting.default})
-    too_big = setting.bound.hi * 10
-    with pytest.raises(ValueError, match=f"engine setting {setting.name} = .*: expected number in"):
-        EngineConfig(**{setting.name: too_big})
+    outside = "other" if setting.bound.kind == "choice" else setting.bound.hi * 10
+    expected = re.escape(setting.bound.text())
+    with pytest.raises(ValueError, match=f"engine setting {setting.name} = .*: expected {expected}"):
+        EngineConfig(**{setting.name: outside})
 
 
 @pytest.mark.parametrize("bound, good, bad, text", [

@@ -30,6 +30,7 @@ from jamflow.core.sources import package_sources, source_digest
 from jamflow.core.state_file import State, check_configuration
 from jamflow.engine.settings import CHECKPOINT_EVERY, EngineConfig
 from jamflow.engine.simulation import Simulation
+from jamflow.engine.stepped import restored
 
 FORMAT = "jamflow-checkpoint-2"
 ENGINE_PACKAGES = ("core", "linalg", "engine")
@@ -140,7 +141,7 @@ class Checkpoints:
                          "pairs": state.pairs, "forces": state.forces}
                 check_configuration(ValueError, f"sample {name}/{k}", parts, state.box.strain, state.attrs,
                                     header | {"engine_overlap_tol": config.overlap_tol})
-        return Simulation.restore(engine, config, header), progress
+        return restored(engine, config, header), progress
 
     def remove(self) -> None:
         self.path.unlink(missing_ok=True)

@@ -62,7 +62,9 @@ class RunRecord:
 
 def run_stats(sim: Simulation, wall: float) -> dict:
     """Attributes describing the numerics of a run. kkt_max_fw: the worst complementarity
-    residual of every force solve; kkt_max_fw_regular: of the solves not at the
+    residual of every force solve (in the stepped engine: of its steps' solves and of the
+    exact stretches'); exact_handovers: the stepped engine's exact stretches (0 for the exact
+    engine); kkt_max_fw_regular: of the solves not at the
     double-precision floor of their active set (Simulation.kkt_floor, at_precision_floor);
     kkt_floor_max_fw, kkt_floor_cond, kkt_floor_strain: the worst solve at that floor, its
     cond(N_AA) and the run's strain there (all 0 when no solve was at it)."""
@@ -85,6 +87,7 @@ def run_stats(sim: Simulation, wall: float) -> dict:
         "max_closed_gap": sim.max_gap_closed,
         "projection_fallbacks": sim.projection_fallbacks,
         "step_rejections": sim.step_rejections,
+        "exact_handovers": getattr(sim, "handovers", 0),
     }
 
 
@@ -149,16 +152,16 @@ def shear_to_jam(sim: Simulation, min_strain: float, max_strain: float, progress
     attrs = run_stats(sim, wall_before + time.perf_counter() - t0)
     if jammed:
         pairs, forces = sim.jammed_forces()  # closes the support's contacts: the strain moves by ~1e-7
+        x = sim.x
         jam_strain = sim.strain - start
         attrs.update(jammed_checks(sim, pairs, forces))
         attrs.update({f"jam_close_{key}": value for key, value in sim.jam_close.items()})
         attrs.update(jammed=True, jam_strain=jam_strain, long_enough=bool(jam_strain >= min_strain),
                      outcome="jammed" if jam_strain >= min_strain else "jammed_early")
     else:
-        sim.forces()
-        pairs, forces = sim.snapshot_forces()
+        x, pairs, forces = sim.sampled()
         attrs.update(jammed=False, jam_strain=float("nan"), long_enough=False, outcome="unjammed")
-    state = State(sim.x.copy(), sim.radii.copy(), sim.box, pairs, forces, attrs)
+    state = State(x.copy(), sim.radii.copy(), sim.box, pairs, forces, attrs)
     return state, attrs, record.table()
 
 
@@ -227,11 +230,10 @@ def sample_flow(sim: Simulation, strain: float, transient: float, sample_every: 
 
 
 def _flow_snapshot(sim: Simulation) -> State:
-    sim.forces()
-    pairs, forces = sim.snapshot_forces()
-    net = build_network(sim.x, pairs, sim.box)
+    x, pairs, forces = sim.sampled()
+    net = build_network(x, pairs, sim.box)
     coord = coordination(pairs, sim.n, sim.dim)
     st = stress(net, forces) if len(forces) else Stress(0.0, 0.0, float("nan"), 0.0, 0.0)
     attrs = {"p": st.p, "sigma": st.sigma, "mu": st.mu, "z": coord.z, "delta_z": coord.delta_z,
              "n_nonrattlers": coord.n_nonrattlers}
-    return State(sim.x.copy(), sim.radii.copy(), sim.box, pairs, forces, attrs)
+    return State(x.copy(), sim.radii.copy(), sim.box, pairs, forces, attrs)

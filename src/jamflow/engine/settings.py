@@ -14,6 +14,10 @@ run of unit strain takes more than 1e9 steps."""
 HOLD_TOL = 1e-6
 """Default hold band [d] (EngineConfig.hold_tol): an active contact stays closed while its gap is below
 it, so a contact's gap_tol may not exceed it."""
+ENGINES = ("exact", "stepped")
+"""EngineConfig.engine: jamflow.engine.simulation.Simulation or jamflow.engine.stepped.SteppedSimulation."""
+STRAIN_STEP = 1e-3
+"""Default strain step of the stepped engine (EngineConfig.strain_step) [strain]."""
 CHECKPOINT_EVERY = 600.0
 """Default CPU seconds between a run's checkpoints (jamflow.engine.checkpoint): the first
 resync point after each interval."""
@@ -78,7 +82,11 @@ class EngineConfig:
     the warm starts, the neighbour list: Simulation.resync), so that the trajectory
     from there depends only on what a checkpoint holds; checkpoints are taken there.
 
-    The first four are the user's settings (``user_settings``): the command line's
+    engine: 'exact' (event-driven, jamflow.engine.simulation) or 'stepped' (jamflow.engine.stepped).
+    strain_step: the stepped engine's strain per step (max_strain_step and max_displacement cap the
+    exact engine's steps between collisions, and its stretches near jams in the stepped one).
+
+    The first six are the user's settings (``user_settings``): the command line's
     flags and the scene schema's ``engine`` entries are made from their fields.
     """
 
@@ -93,6 +101,12 @@ class EngineConfig:
                                                         Bound("number", 0.0, HOLD_TOL, lo_open=True)))
     overlap_tol: float = field(default=1e-7, metadata=_user("overlap that aborts the run", "d",
                                                             Bound("number", 0.0, 1e-3, lo_open=True)))
+    # the engine that moves the particles (forces at sampled states are the exact LCP's in both)
+    engine: str = field(default="exact", metadata=_user(
+        "engine that moves the particles: `exact` (event-driven) or `stepped` (fixed strain steps, "
+        "jamflow.engine.stepped)", "", Bound("choice", choices=ENGINES)))
+    strain_step: float = field(default=STRAIN_STEP, metadata=_user("the stepped engine's strain step", "strain",
+                                                                   Bound("number", MIN_STEP, 0.1)))
     hold_tol: float = HOLD_TOL
     skin: float = 0.3
     lcp: LCPTolerances = field(default_factory=LCPTolerances)
@@ -126,9 +140,15 @@ def engine_settings() -> list[Setting]:
             for f in user_settings()]
 
 
+def _description(setting: Setting) -> str:
+    """The schema's description of an engine setting: help, unit and default."""
+    unit = f" [{setting.unit}]" if setting.unit else ""
+    default = f"{setting.default:g}" if isinstance(setting.default, float) else setting.default
+    return f"{setting.help}{unit} (default {default})"
+
+
 def settings_schema() -> dict:
     """JSON schema of the scene's ``engine`` object: the user settings within their bounds, no other key."""
-    props = {s.name: s.bound.schema() | {"description": f"{s.help} [{s.unit}] (default {s.default:g})"}
-             for s in engine_settings()}
+    props = {s.name: s.bound.schema() | {"description": _description(s)} for s in engine_settings()}
     return {"description": "optional overrides of the engine's numerical settings (jamflow.engine.settings)",
             "type": "object", "additionalProperties": False, "default": {}, "properties": props}

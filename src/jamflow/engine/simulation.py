@@ -637,6 +637,12 @@ class Simulation:
         keep = res.forces > 0
         return pairs[keep], res.forces[keep]
 
+    def sampled(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(positions (N, D), pairs (Nc, 2), forces (Nc,)) of a sample of the run now: the
+        positions and the contacts carrying force in the LCP solve at them (forces)."""
+        self.forces()
+        return (self.x, *self.snapshot_forces())
+
 
 def _box_strain(strain: float, strain0: float, shear_rate: float) -> float:
     """The box's own strain at elapsed strain ``strain`` of a run that started at ``strain0``."""

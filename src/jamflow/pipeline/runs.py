@@ -21,7 +21,7 @@ def _start(out: str, kind: str, args: dict, engine: EngineConfig, checkpoint_eve
     from jamflow.engine.checkpoint import Checkpoints, checkpoint_path, run_identity
     from jamflow.engine.packing import isotropic_packing
     from jamflow.engine.protocols import PROGRESS
-    from jamflow.engine.simulation import Simulation
+    from jamflow.engine.stepped import simulation
 
     check_outputs([out, checkpoint_path(out)])  # before the run, not after it
     checkpoints = Checkpoints(checkpoint_path(out), run_identity(kind, args, engine), checkpoint_every,
@@ -32,7 +32,7 @@ def _start(out: str, kind: str, args: dict, engine: EngineConfig, checkpoint_eve
         phi_actual = progress["phi"]
     else:
         x, radii, box, phi_actual = isotropic_packing(args["dim"], args["n"], args["phi"], args["seed"])
-        sim, progress = Simulation(x, radii, box, engine), None
+        sim, progress = simulation(x, radii, box, engine), None
     checkpoints.extra["phi"] = phi_actual
     return sim, phi_actual, checkpoints, progress
 

@@ -35,7 +35,7 @@ def _one_run(task: tuple) -> dict:
     from jamflow.core.errors import CholmodError, EngineError, GeometryError, LCPError, PackingError
     from jamflow.engine.packing import isotropic_packing
     from jamflow.engine.protocols import Progress, shear_to_jam
-    from jamflow.engine.simulation import Simulation
+    from jamflow.engine.stepped import simulation
 
     dim, n, phi, seed, min_strain, max_strain, engine = task
     cpu = time.process_time()
@@ -44,7 +44,7 @@ def _one_run(task: tuple) -> dict:
     sim = None
     try:
         x, radii, box, row["phi_actual"] = isotropic_packing(dim, n, phi, seed)
-        sim = Simulation(x, radii, box, engine)
+        sim = simulation(x, radii, box, engine)
         _, attrs, _ = shear_to_jam(sim, min_strain, max_strain, Progress("scan", enabled=False))
         row.update(outcome=attrs["outcome"], jam_strain=attrs["jam_strain"], events=attrs["events"])
     except (EngineError, LCPError, PackingError, CholmodError, GeometryError) as exc:
