@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from jamflow.pipeline import scenes as wfc
+from jamflow.pipeline import scenes
 from jamflow.pipeline.batches import run_batch
 from test_runs_robustness import assert_same_state_file
 
@@ -89,13 +89,13 @@ def test_scene_batches_cover_every_seed_once():
     cfg = {"shear_jam": {"runs_per_job": 4, "ensembles": [
         {"dim": 3, "n": 64, "phi": 0.62, "seeds": {"first": 1, "count": 10}},
         {"dim": 2, "n": 32, "phi": 0.8, "seeds": [7, 3, 9]}]}}
-    batches = wfc.jam_batches(cfg)
+    batches = scenes.jam_batches(cfg)
     assert [b["batch"] for b in batches] == ["1-4", "5-8", "9-10", "7-9"]
     assert [b["seeds"] for b in batches][-1] == [7, 3, 9]
-    runs = wfc.shear_jam_runs(cfg)
+    runs = scenes.shear_jam_runs(cfg)
     assert [(r["ens"], r["seed"]) for r in runs] == (
         [("D3_N64_phi0.62", s) for s in range(1, 11)] + [("D2_N32_phi0.8", s) for s in (7, 3, 9)])
-    assert wfc.ensemble_of("results/x/runs/jam/D3_N64_phi0.62/seeds1-4/seed2.json") == "D3_N64_phi0.62"
+    assert scenes.ensemble_of("results/x/runs/jam/D3_N64_phi0.62/seeds1-4/seed2.json") == "D3_N64_phi0.62"
 
 
 def test_a_batch_analysis_sees_the_jammed_runs_only(tmp_path):

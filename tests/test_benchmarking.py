@@ -14,7 +14,7 @@ import pytest
 
 from jamflow.bench import cli as bcli
 from jamflow.bench import measure as bm
-from jamflow.pipeline import scenes as wfc
+from jamflow.pipeline import scenes
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY_FLOW = {"dim": 2, "n": 16, "phi": 0.76, "seeds": [1, 2], "transient": 0.01, "window": 0.03, "samples": 3}
@@ -125,7 +125,7 @@ def test_shipped_config_validates_and_a_bad_key_is_one_line(tmp_path):
     assert len(bcli.scaling_points(cfg)) == 10 and cfg["statistics"]["subsets"] >= 1
     bad = tmp_path / "bad.yaml"
     bad.write_text((ROOT / "config" / "benchmarks.yaml").read_text().replace("  min_events:", "  min_event:"))
-    with pytest.raises(wfc.ConfigError) as err:
+    with pytest.raises(scenes.ConfigError) as err:
         bcli.load_config(bad, ROOT)
     msg = str(err.value)
     assert "\n" not in msg and "min_event" in msg and "scaling" in msg and "allowed" in msg

@@ -19,8 +19,7 @@ from jamflow.core.geometry import particle_volume
 from jamflow.core.provenance import provenance
 from jamflow.core.state_file import write_states
 from jamflow.core.table_files import write_csv, write_json
-from jamflow.pipeline import aggregate as ag
-from jamflow.pipeline import scenes as wfc
+from jamflow.pipeline import aggregate, scenes
 from synthetic import soft_packing
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,28 +32,28 @@ TRICKY = {"shear_jam": {"ensembles": [{"dim": 3, "n": 16, "phi": 0.6449999, "see
 
 
 def test_names_are_unique_and_keep_ordinary_values():
-    assert wfc.ensemble_name(3, 64, 0.62) == "D3_N64_phi0.62"  # existing results trees keep their paths
-    assert wfc.ensemble_name(2, 32, 0.82) == "D2_N32_phi0.82"
-    assert wfc.ensemble_name(3, 1000, 0.644) == "D3_N1000_phi0.644"
-    assert wfc.ensemble_name(3, 1000, 0.6449999) == "D3_N1000_phi0.6449999"  # ":g" wrote phi0.645
-    assert wfc.ensemble_name(2, 32, 0.8200001) != wfc.ensemble_name(2, 32, 0.82)
+    assert scenes.ensemble_name(3, 64, 0.62) == "D3_N64_phi0.62"  # existing results trees keep their paths
+    assert scenes.ensemble_name(2, 32, 0.82) == "D2_N32_phi0.82"
+    assert scenes.ensemble_name(3, 1000, 0.644) == "D3_N1000_phi0.644"
+    assert scenes.ensemble_name(3, 1000, 0.6449999) == "D3_N1000_phi0.6449999"  # ":g" wrote phi0.645
+    assert scenes.ensemble_name(2, 32, 0.8200001) != scenes.ensemble_name(2, 32, 0.82)
     for phi in (0.6449999, 0.8200001, 0.1 + 0.2, 0.7, 1e-5):
-        name = wfc.ensemble_name(2, 32, phi)
-        assert wfc.ENSEMBLE_PATTERN.fullmatch(name), name
+        name = scenes.ensemble_name(2, 32, phi)
+        assert scenes.ENSEMBLE_PATTERN.fullmatch(name), name
         assert float(name.split("_phi")[1]) == phi  # the name is exact, though never read back
-        assert wfc.ensemble_of(f"results/x/runs/flow/{name}/seed1.h5") == name
+        assert scenes.ensemble_of(f"results/x/runs/flow/{name}/seed1.h5") == name
 
 
 def test_a_job_gets_the_scenes_exact_parameters():
-    cfg = wfc.load_scene({"scene": "smoke"} | TRICKY, ROOT)
-    known = wfc.ensembles(cfg)
+    cfg = scenes.load_scene({"scene": "smoke"} | TRICKY, ROOT)
+    known = scenes.ensembles(cfg)
     assert len(known) == 4  # 0.82 and 0.8200001 are two ensembles
-    for run in wfc.shear_jam_runs(cfg) + wfc.flow_runs(cfg):
-        params = wfc.ensemble(cfg, run["ens"])
+    for run in scenes.shear_jam_runs(cfg) + scenes.flow_runs(cfg):
+        params = scenes.ensemble(cfg, run["ens"])
         assert params == {"dim": run["dim"], "n": run["n"], "phi": run["phi"]}
     assert {p["phi"] for p in known.values()} == {0.6449999, 0.62, 0.82, 0.8200001}
     with pytest.raises(ValueError, match="no ensemble named D2_N32_phi0.83"):
-        wfc.ensemble(cfg, "D2_N32_phi0.83")
+        scenes.ensemble(cfg, "D2_N32_phi0.83")
 
 
 def test_workflow_jobs_run_the_scenes_phi(tmp_path):
@@ -86,7 +85,7 @@ def _state_file(path: Path, phi_requested: float, samples: bool) -> tuple[Path, 
 
 
 def test_concat_runs_keeps_the_tables_phi_and_adds_phi_requested(tmp_path):
-    ens = wfc.ensemble_name(2, 32, 0.8600001)
+    ens = scenes.ensemble_name(2, 32, 0.8600001)
     flow_h5, _ = _state_file(tmp_path / "runs" / "flow" / ens / "seed1.h5", 0.8600001, samples=True)
     flow_csv = tmp_path / "flow" / ens / "seed1.csv"
     flow_csv.parent.mkdir(parents=True)
@@ -98,10 +97,10 @@ def test_concat_runs_keeps_the_tables_phi_and_adds_phi_requested(tmp_path):
     prune_csv.parent.mkdir(parents=True)
     write_csv(prune_csv, pd.DataFrame({"m": [0, 1], "p": [1.0, 2.0]}), provenance(inputs=jam_h5, commit=False))
 
-    flow = ag.concat_runs([flow_csv])
+    flow = aggregate.concat_runs([flow_csv])
     assert (flow.phi == 0.8599999).all() and (flow.phi_requested == 0.8600001).all()
     assert (flow.dim == 2).all() and (flow.n == 32).all() and (flow.ens == ens).all()
-    constructed = ag.concat_runs([prune_csv])  # no phi column: its state file's header
+    constructed = aggregate.concat_runs([prune_csv])  # no phi column: its state file's header
     assert (constructed.phi == jam_phi).all() and (constructed.phi_requested == 0.8600001).all()
     assert jam_phi != 0.8600001 and list(constructed.state) == [f"{ens}/seed1"] * 2
 
@@ -109,24 +108,24 @@ def test_concat_runs_keeps_the_tables_phi_and_adds_phi_requested(tmp_path):
     orphan = tmp_path / "prune" / ens / "seeds2-2" / "seed2.csv"
     orphan.parent.mkdir(parents=True)
     write_csv(orphan, pd.DataFrame({"m": [0]}), {"inputs": json.dumps({str(tmp_path / "gone.h5"): "0"})})
-    row = ag.concat_runs([orphan], ensembles={ens: {"dim": 2, "n": 32, "phi": 0.8600001}}).iloc[0]
+    row = aggregate.concat_runs([orphan], ensembles={ens: {"dim": 2, "n": 32, "phi": 0.8600001}}).iloc[0]
     assert row.phi_requested == 0.8600001 and row.dim == 2 and np.isnan(row.phi)
 
 
 def test_run_records_and_outcomes_have_both_phis(tmp_path):
-    ens = wfc.ensemble_name(2, 32, 0.8600001)
+    ens = scenes.ensemble_name(2, 32, 0.8600001)
     folder = tmp_path / "runs" / "jam" / ens / "seeds1-3"
     h5, phi = _state_file(folder / "seed1.h5", 0.8600001, samples=False)
     request = {"kind": "shear-jam", "dim": 2, "n": 32, "phi_requested": 0.8600001, "seed": 1}
-    ok = ag.run_record(h5, "shear-jam", None, request)
+    ok = aggregate.run_record(h5, "shear-jam", None, request)
     assert ok["phi"] == phi and ok["phi_requested"] == 0.8600001 and ok["outcome"] == "jammed"
-    failed = ag.run_record(folder / "seed2.h5", "shear-jam", "no packing", request | {"seed": 2})
+    failed = aggregate.run_record(folder / "seed2.h5", "shear-jam", "no packing", request | {"seed": 2})
     assert failed["phi"] is None and failed["phi_requested"] == 0.8600001 and failed["outcome"] == "failed"
     write_json(folder / "seed1.json", ok)
     write_json(folder / "seed2.json", failed)
     # an outcome written before runs recorded phi_requested: the scene's, by the ensemble's name
     write_json(folder / "seed3.json", {k: v for k, v in ok.items() if k != "phi_requested"} | {"seed": 3})
-    table = ag.outcomes_table(sorted(folder.glob("*.json")), {ens: {"dim": 2, "n": 32, "phi": 0.8600001}})
+    table = aggregate.outcomes_table(sorted(folder.glob("*.json")), {ens: {"dim": 2, "n": 32, "phi": 0.8600001}})
     assert list(table.columns[:6]) == ["ens", "dim", "n", "phi", "phi_requested", "seed"]
     assert (table.phi_requested == 0.8600001).all() and (table.ens == ens).all()
     assert table.phi.iloc[0] == phi and np.isnan(table.phi.iloc[1]) and table.phi.iloc[2] == phi
@@ -135,9 +134,9 @@ def test_run_records_and_outcomes_have_both_phis(tmp_path):
 def test_jamming_strains_group_on_the_requested_phi(tmp_path):
     from jamflow.cli import main
 
-    cfg = wfc.load_scene({"scene": "smoke"} | TRICKY, ROOT)
+    cfg = scenes.load_scene({"scene": "smoke"} | TRICKY, ROOT)
     (tmp_path / "config.json").write_text(json.dumps(cfg))
-    ens = wfc.ensemble_name(3, 16, 0.6449999)
+    ens = scenes.ensemble_name(3, 16, 0.6449999)
     runs = pd.DataFrame({"ens": [ens] * 3, "dim": 3, "n": 16, "phi": [0.6449998, 0.6450000, np.nan],
                          "phi_requested": 0.6449999, "seed": [1, 2, 3], "outcome": ["jammed", "unjammed", "failed"],
                          "jam_strain": [0.5, np.nan, np.nan]})

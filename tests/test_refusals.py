@@ -12,7 +12,7 @@ import jamflow.engine.packing
 from jamflow.cli import main
 from jamflow.core.errors import ConfigError
 from jamflow.core.state_file import write_states
-from jamflow.pipeline import scenes as wfc
+from jamflow.pipeline import scenes
 from synthetic import soft_packing
 from test_workflow import SNAKEMAKE, _copy_repo
 
@@ -89,32 +89,32 @@ def test_a_scene_that_makes_a_run_twice_is_refused(override, needle):
     """Identical or overlapping ensembles used to be accepted, their files fed twice into the
     aggregates (`snakemake -n -p` showed the same CSV twice in one command)."""
     with pytest.raises(ConfigError) as exc:
-        wfc.load_scene({"scene": "smoke", **override}, ROOT)
+        scenes.load_scene({"scene": "smoke", **override}, ROOT)
     assert "\n" not in str(exc.value) and needle in str(exc.value) and "the same run twice" in str(exc.value)
 
 
 def test_ensembles_that_are_not_the_same_run_are_kept():
     """Equal (dim, n, phi) with other seeds, phi 0.82 beside 0.8200001, and a shear-jam and a
     flow run of one system and seed are different runs; the provenance lists every seed."""
-    cfg = wfc.load_scene({"scene": "smoke",
+    cfg = scenes.load_scene({"scene": "smoke",
                           "shear_jam": {"ensembles": [{"dim": 2, "n": 32, "phi": 0.82, "seeds": [1, 2]},
                                                       {"dim": 2, "n": 32, "phi": 0.8200001, "seeds": [1]},
                                                       {"dim": 2, "n": 32, "phi": 0.82, "seeds": [3]}]},
                           "flow": {"ensembles": [{"dim": 2, "n": 32, "phi": [0.82], "seeds": [1]}]}}, ROOT)
-    assert wfc.provenance(cfg)["seeds"] == {"shear_jam": {"D2_N32_phi0.82": [1, 2, 3], "D2_N32_phi0.8200001": [1]},
+    assert scenes.provenance(cfg)["seeds"] == {"shear_jam": {"D2_N32_phi0.82": [1, 2, 3], "D2_N32_phi0.8200001": [1]},
                                             "flow": {"D2_N32_phi0.82": [1]}}
 
 
 def test_nested_config_overrides_are_read_as_yaml_scalars():
     """Snakemake's --config hands nested values over as strings ('0' is not of type 'number')."""
-    cfg = wfc.load_scene({"scene": "smoke", "shear_jam": {"max_strain": "0.05", "min_strain": "0"},
+    cfg = scenes.load_scene({"scene": "smoke", "shear_jam": {"max_strain": "0.05", "min_strain": "0"},
                           "fits": {"theta_window": ["null", "1e-1"], "theta_for_table": "tail_fit"},
                           "engine": {"gap_tol": "1.0e-9"}}, ROOT)
     assert (cfg["shear_jam"]["max_strain"], cfg["shear_jam"]["min_strain"]) == (0.05, 0)
     assert cfg["fits"]["theta_window"] == [None, 0.1] and cfg["fits"]["theta_for_table"] == "tail_fit"
     assert cfg["engine"]["gap_tol"] == 1e-9
     with pytest.raises(ConfigError, match="not a finite number"):
-        wfc.load_scene({"scene": "smoke", "shear_jam": {"max_strain": "nan"}}, ROOT)
+        scenes.load_scene({"scene": "smoke", "shear_jam": {"max_strain": "nan"}}, ROOT)
 
 
 def test_snakemake_takes_a_nested_config_override(tmp_path):
@@ -156,4 +156,4 @@ def test_unreadable_scene_files_are_one_line(tmp_path, name, content, needle):
 def test_config_overrides_are_bounded_too():
     big = {"a": [list(range(1000))] * 1000}  # 10**6 values, a few objects
     with pytest.raises(ConfigError, match="config overrides: more than"):
-        wfc.load_scene({"scene": "smoke", "shear_jam": big}, ROOT)
+        scenes.load_scene({"scene": "smoke", "shear_jam": big}, ROOT)

@@ -67,12 +67,12 @@ def repo(tmp_path_factory):
 
 @pytest.mark.parametrize("scene", ["smoke", "default", "large", "paper"])
 def test_dag_of_each_scene(repo, scene):
-    from jamflow.pipeline import scenes as wfc
+    from jamflow.pipeline import scenes
 
-    cfg = wfc.load_scene({"scene": scene}, ROOT)
+    cfg = scenes.load_scene({"scene": scene}, ROOT)
     counts = _dry(repo, "--config", f"scene={scene}")
-    assert counts["shear_jam"] == len(wfc.jam_batches(cfg))  # one job per batch of runs_per_job seeds
-    assert counts["flow_run"] == len(wfc.flow_runs(cfg))
+    assert counts["shear_jam"] == len(scenes.jam_batches(cfg))  # one job per batch of runs_per_job seeds
+    assert counts["flow_run"] == len(scenes.flow_runs(cfg))
     assert counts["flow_analysis"] == counts["spectra_flow"] == counts["flow_run"]
     for rule in ("outcomes", "warm_numba", "fig1", "fig2", "fig3", "fig4", "table1", "summary", "fits",
                  "jamming_strains", "fig_jamming_strains", "finite_size", "fig_finite_size"):

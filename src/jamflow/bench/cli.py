@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 
 from jamflow.core.provenance import CODE_ROOT, config_hash, provenance
 from jamflow.engine.blas_threads import pinned_blas
-from jamflow.pipeline import scenes as wfc
+from jamflow.pipeline import scenes
 
 SCHEMA = Path("workflow") / "schemas" / "benchmarks.schema.yaml"
 CONFIG = Path("config") / "benchmarks.yaml"
@@ -45,16 +45,16 @@ def load_config(path, root=CODE_ROOT) -> dict:
     from jamflow.engine.settings import user_settings
 
     path = Path(path)
-    cfg = wfc.read_yaml(path, "the benchmarks config")
-    wfc.validate_config(cfg, Path(root) / SCHEMA, str(path))
+    cfg = scenes.read_yaml(path, "the benchmarks config")
+    scenes.validate_config(cfg, Path(root) / SCHEMA, str(path))
     settings = {f.name for f in user_settings()}
     unknown = sorted(set(cfg["accuracy"]["sweeps"]) - settings)
     if unknown:
-        raise wfc.ConfigError(f"{path}: accuracy/sweeps: {', '.join(unknown)} not an engine setting "
+        raise scenes.ConfigError(f"{path}: accuracy/sweeps: {', '.join(unknown)} not an engine setting "
                               f"(allowed: {', '.join(sorted(settings))})")
     for k, ens in enumerate(cfg["scaling"]["ensembles"]):
-        if ens["phi"] >= wfc.PHI_MAX[ens["dim"]]:
-            raise wfc.ConfigError(f"{path}: scaling/ensembles/{k}: phi = {ens['phi']} is impossible "
+        if ens["phi"] >= scenes.PHI_MAX[ens["dim"]]:
+            raise scenes.ConfigError(f"{path}: scaling/ensembles/{k}: phi = {ens['phi']} is impossible "
                                   f"in D = {ens['dim']}")
     return cfg
 
@@ -91,13 +91,13 @@ def cmd_accuracy(args, cfg, meta) -> int:
     """Accuracy sweep: <stem>.csv (per setting), <stem>.runs.csv (per run)."""
     import pandas as pd
 
-    from jamflow.bench import measure as bm
+    from jamflow.bench import measure
 
     acc = cfg["accuracy"]
-    bm.warm_engine()
-    runs = pd.concat([bm.accuracy_runs(acc["flow"], acc["sweeps"], "flow", acc["repeats"], _log),
-                      bm.accuracy_runs(acc["jam"], acc["sweeps"], "jam", acc["repeats"], _log)], ignore_index=True)
-    summary = bm.accuracy_summary(runs)
+    measure.warm_engine()
+    runs = pd.concat([measure.accuracy_runs(acc["flow"], acc["sweeps"], "flow", acc["repeats"], _log),
+                      measure.accuracy_runs(acc["jam"], acc["sweeps"], "jam", acc["repeats"], _log)], ignore_index=True)
+    summary = measure.accuracy_summary(runs)
     _write(_csv(args.out, ".runs"), runs, meta | {"table": "accuracy runs"})
     _write(_csv(args.out), summary, meta | {"table": "accuracy"})
     print(summary.to_string())
@@ -108,14 +108,14 @@ def cmd_solver(args, cfg, meta) -> int:
     """Factor reuse against fresh factorisations: <stem>.csv, one row per case and seed."""
     import pandas as pd
 
-    from jamflow.bench import measure as bm
+    from jamflow.bench import measure
 
     sv = cfg["solver"]
-    bm.warm_engine()
+    measure.warm_engine()
     rows = []
     for case in sv["cases"]:
         for seed in case["seeds"]:
-            rows.append(bm.solver_comparison(case["dim"], case["n"], case["phi"], seed, case["warmup"],
+            rows.append(measure.solver_comparison(case["dim"], case["n"], case["phi"], seed, case["warmup"],
                                              case["strain"], sv["repeats"]))
             _log(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in rows[-1].items()))
     _write(_csv(args.out), pd.DataFrame(rows), meta | {"table": "solver"})
@@ -130,7 +130,7 @@ def _jammed_samples(paths) -> dict:
     out: dict = {}
     for path in paths:
         _, state = read_state(path)
-        out.setdefault(state.dim, {})[f"{wfc.ensemble_of(path)}/{Path(path).stem}"] = jammed_contacts(state)[0]
+        out.setdefault(state.dim, {})[f"{scenes.ensemble_of(path)}/{Path(path).stem}"] = jammed_contacts(state)[0]
     return out
 
 
@@ -138,7 +138,7 @@ def cmd_statistics(args, cfg, meta) -> int:
     """CI widths against subsample size: <stem>.csv, <stem>.extrapolation.csv, <stem>.subsets.csv."""
     import pandas as pd
 
-    from jamflow.bench import measure as bm
+    from jamflow.bench import measure
     from jamflow.core.table_files import read_scene_json as load_scene_json
     from jamflow.core.table_files import read_table
 
@@ -146,17 +146,17 @@ def cmd_statistics(args, cfg, meta) -> int:
     scene = load_scene_json(args.scene_config)
     if st["n_boot"]:
         scene["fits"]["n_boot"] = st["n_boot"]
-    sources = bm.table1_sources(read_table(args.constructed), read_table(args.flow), _jammed_samples(args.jammed),
+    sources = measure.table1_sources(read_table(args.constructed), read_table(args.flow), _jammed_samples(args.jammed),
                                 scene)
     parts, units = [], {}
     for name, (labels, fit) in sources.items():
-        sizes = bm.size_grid(len(labels), st["n_min"], st["n_sizes"])
+        sizes = measure.size_grid(len(labels), st["n_min"], st["n_sizes"])
         units[name] = len(labels)
         _log(f"{name}: {len(labels)} independent units, subsample sizes {sizes}")
-        parts.append(bm.subsample_fits(labels, fit, sizes, st["subsets"], st["seed"]).assign(source=name))
+        parts.append(measure.subsample_fits(labels, fit, sizes, st["subsets"], st["seed"]).assign(source=name))
     fits = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=["quantity", "n", "width", "source"])
-    widths = bm.ci_width_table(fits) if len(fits) else pd.DataFrame(columns=["quantity", "n", "width_median"])
-    extra = bm.precision_extrapolation(widths, st["targets"], st["n_ref"])
+    widths = measure.ci_width_table(fits) if len(fits) else pd.DataFrame(columns=["quantity", "n", "width_median"])
+    extra = measure.precision_extrapolation(widths, st["targets"], st["n_ref"])
     meta = meta | {"scene": scene["scene"], "scene_config_hash": config_hash(scene),
                    "n_boot": scene["fits"]["n_boot"], "units": json.dumps(units)}
     _write(_csv(args.out, ".subsets"), fits, meta | {"table": "statistics subsets"})
@@ -171,12 +171,12 @@ def cmd_scaling_point(args, cfg, meta) -> int:
     """Cost of one (D, N) flow window: a CSV of one row."""
     import pandas as pd
 
-    from jamflow.bench import measure as bm
+    from jamflow.bench import measure
 
     sc = cfg["scaling"]
     phi = next(e["phi"] for e in sc["ensembles"] if e["dim"] == args.dim and args.n in e["sizes"])
-    bm.warm_engine()
-    row = bm.scaling_point(args.dim, args.n, phi, sc["seed"], sc["warmup"], sc["strain"], sc["min_events"],
+    measure.warm_engine()
+    row = measure.scaling_point(args.dim, args.n, phi, sc["seed"], sc["warmup"], sc["strain"], sc["min_events"],
                            sc["windows"], sc.get("max_seconds", float("inf")),
                            sc.get("warmup_max_seconds", float("inf")))
     _write(args.out, pd.DataFrame([row]), meta | {"table": "scaling point"})
@@ -196,8 +196,7 @@ def cmd_report(args, cfg, meta) -> int:
     <stem>.csv and <stem>.exponents.csv)."""
     import pandas as pd
 
-    from jamflow.bench import measure as bm
-    from jamflow.bench import report as rep
+    from jamflow.bench import measure, report
     from jamflow.core.table_files import read_csv_meta
 
     tables = [read_csv_meta(p) for p in args.inputs]
@@ -209,18 +208,18 @@ def cmd_report(args, cfg, meta) -> int:
     measured = tables[0][1] if tables else meta
     stem = Path(args.out)
     if args.part == "accuracy":
-        rep.accuracy(tables[0][0], cfg, measured, stem)
+        report.accuracy(tables[0][0], cfg, measured, stem)
     elif args.part == "solver":
-        rep.solver(tables[0][0], cfg, measured, stem)
+        report.solver(tables[0][0], cfg, measured, stem)
     elif args.part == "statistics":
-        rep.statistics(tables[0][0], tables[1][0], cfg, measured, stem)
+        report.statistics(tables[0][0], tables[1][0], cfg, measured, stem)
     else:
         table = pd.concat([t for t, _ in tables], ignore_index=True).sort_values(["dim", "n"])
-        expo = bm.growth_exponents(table)
+        expo = measure.growth_exponents(table)
         measured = meta | {"git_commit": ";".join(sorted({m.get("git_commit", "?") for _, m in tables}))}
         _write(_csv(stem), table, measured)
         _write(_csv(stem, ".exponents"), expo, measured)
-        rep.scaling(table, expo, cfg, measured, stem)
+        report.scaling(table, expo, cfg, measured, stem)
         print(table.to_string())
         print(expo.to_string())
     return 0
@@ -311,7 +310,7 @@ def run_step(args) -> int:
     cfg = load_config(path)
     if args.step == "scaling-point" and not any(p["dim"] == args.dim and p["n"] == args.n
                                                 for p in scaling_points(cfg)):
-        raise wfc.ConfigError(f"{path}: D = {args.dim}, N = {args.n} is not in scaling/ensembles")
+        raise scenes.ConfigError(f"{path}: D = {args.dim}, N = {args.n} is not in scaling/ensembles")
     from jamflow.core.atomic import check_outputs
 
     outputs = {"accuracy": (".runs", ""), "solver": ("",), "statistics": (".subsets", ".extrapolation", ""),

@@ -22,7 +22,7 @@ import pandas as pd
 
 from jamflow.analysis.jamming_strains import OUTCOMES
 from jamflow.core.table_files import read_csv_meta
-from jamflow.pipeline import scenes as wfc
+from jamflow.pipeline import scenes
 
 FAILED_FORMAT = "jamflow-failed-run/1"
 
@@ -31,7 +31,7 @@ FAILED_FORMAT = "jamflow-failed-run/1"
 
 def provenance_meta(cfg: dict) -> dict:
     """Header lines of every table: version, commit, config hash, scene."""
-    prov = wfc.provenance(cfg)
+    prov = scenes.provenance(cfg)
     return {k: prov[k] for k in ("jamflow_version", "git_commit", "scene", "config_hash")}
 
 
@@ -125,7 +125,7 @@ def outcomes_table(paths, ensembles: dict | None = None) -> pd.DataFrame:
     rows = []
     for path in paths:
         rec = json.loads(Path(path).read_text())
-        rec["ens"] = wfc.ensemble_of(path)
+        rec["ens"] = scenes.ensemble_of(path)
         rows.append(rec)
     df = with_phi_requested(pd.DataFrame(rows), ensembles)
     return df[OUTCOME_COLUMNS + [c for c in df.columns if c not in OUTCOME_COLUMNS]]
@@ -161,7 +161,7 @@ def _run_labels(path, header: dict | None = None) -> dict:
     run's state file ``header``, also its dim, n, phi (reached) and phi_requested."""
     path = Path(path)
     seed = int(path.stem.split(".")[0].removeprefix("seed"))
-    ens = wfc.ensemble_of(path)
+    ens = scenes.ensemble_of(path)
     labels = {"ens": ens, "seed": seed, "run": f"{ens}/seed{seed}"}
     if header is not None:
         labels |= {"dim": header["dim"], "n": header["n"], "phi": header["phi"],
@@ -414,7 +414,7 @@ def summary(outcomes: pd.DataFrame, jammed: dict, fits: dict, flow_forces_stats:
     flow_df = pd.DataFrame(flow_runs)
     jam_wall = pd.to_numeric(outcomes.wall_seconds, errors="coerce")
     out = {
-        "provenance": wfc.provenance(cfg),
+        "provenance": scenes.provenance(cfg),
         "counts": counts | {"per_ensemble": per_ens, "target_jammed": target,
                             "target_met": counts["jammed"] >= target,
                             "seeds_needed_estimate": needed},

@@ -7,14 +7,14 @@ from __future__ import annotations
 
 import json
 
-from jamflow.core import bounds as b
+from jamflow.core import bounds
 from jamflow.engine.blas_threads import pinned_blas
 
 
 @pinned_blas()
 def prune(file: str, out: str, spectra_out: str | None = None, m_grid: list[int] | None = None,
-          spectra_m: list[int] | None = None, m_dense: int = b.M_DENSE.default, n_log: int = b.N_LOG.default,
-          delta_z_max: float = b.DELTA_Z_MAX.default, singular_tol: float = b.SINGULAR_TOL.default,
+          spectra_m: list[int] | None = None, m_dense: int = bounds.M_DENSE.default, n_log: int = bounds.N_LOG.default,
+          delta_z_max: float = bounds.DELTA_Z_MAX.default, singular_tol: float = bounds.SINGULAR_TOL.default,
           warm_start: bool = True, spectra_delta_z: list[float] | None = None) -> str:
     """Constructed configurations of a jammed state file: the m weakest contacts removed for
     each m of ``m_grid`` (default: every m up to m_dense, then n_log log-spaced values up to
@@ -29,8 +29,8 @@ def prune(file: str, out: str, spectra_out: str | None = None, m_grid: list[int]
     from jamflow.core.table_files import write_outputs
 
     check_outputs([out, spectra_out], [file])
-    for setting, value in ((b.M_DENSE, m_dense), (b.N_LOG, n_log), (b.DELTA_Z_MAX, delta_z_max),
-                           (b.SINGULAR_TOL, singular_tol)):
+    for setting, value in ((bounds.M_DENSE, m_dense), (bounds.N_LOG, n_log), (bounds.DELTA_Z_MAX, delta_z_max),
+                           (bounds.SINGULAR_TOL, singular_tol)):
         setting.check(value)
     _, state = read_state(file)
     jn = jammed_network(state)

@@ -11,7 +11,7 @@ import argparse
 import math
 import os
 
-from jamflow.core import bounds as b
+from jamflow.core import bounds
 from jamflow.engine.settings import CHECKPOINT_EVERY, EngineConfig, engine_settings, user_settings
 
 
@@ -61,7 +61,7 @@ def seed_list_arg(text: str) -> list[int]:
     return seeds
 
 
-def setting_type(setting: b.Setting):
+def setting_type(setting: bounds.Setting):
     """argparse type of ``setting``: an integer, a finite float or one of its choices, within its
     bounds; ArgumentTypeError (one line naming the setting) otherwise."""
     def parse(text: str):
@@ -80,7 +80,7 @@ def setting_type(setting: b.Setting):
     return parse
 
 
-def setting_list_type(setting: b.Setting):
+def setting_list_type(setting: bounds.Setting):
     """argparse type: comma-separated values of ``setting`` (setting_type), at least one."""
     parse = setting_type(setting)
 
@@ -93,7 +93,7 @@ def setting_list_type(setting: b.Setting):
     return parse_list
 
 
-def add_setting(p, setting: b.Setting, required: bool = False, as_list: bool = False) -> None:
+def add_setting(p, setting: bounds.Setting, required: bool = False, as_list: bool = False) -> None:
     """The flag ``--<setting name>`` of ``setting`` (with ``as_list``: comma-separated values):
     its type and bounds, its default unless ``required``, its help with unit and bounds."""
     default = None if required else setting.default
@@ -108,7 +108,7 @@ def add_setting(p, setting: b.Setting, required: bool = False, as_list: bool = F
 def relation_error(args) -> str | None:
     """The first broken bound between two of the parsed ``args`` (jamflow.core.bounds.RELATIONS,
     e.g. min_strain below max_strain) as one line, None when there is none."""
-    problems = b.relation_problems(vars(args))
+    problems = bounds.relation_problems(vars(args))
     return problems[0] if problems else None
 
 
@@ -137,12 +137,12 @@ def _engine_flags(p) -> None:
 def add_scan_arguments(p) -> None:
     """``jamflow scan``: D, N, the phi and seeds to try, the strain window, workers, the CSV."""
     p.add_argument("--dim", type=int, required=True, choices=(2, 3), help="dimension D")
-    add_setting(p, b.N, required=True)
-    add_setting(p, b.PHI, required=True, as_list=True)
+    add_setting(p, bounds.N, required=True)
+    add_setting(p, bounds.PHI, required=True, as_list=True)
     p.add_argument("--seeds", type=seed_list_arg, required=True, help="comma-separated seeds (each phi)")
-    add_setting(p, b.MIN_STRAIN)
-    add_setting(p, b.MAX_STRAIN, required=True)
-    add_setting(p, b.JOBS)
+    add_setting(p, bounds.MIN_STRAIN)
+    add_setting(p, bounds.MAX_STRAIN, required=True)
+    add_setting(p, bounds.JOBS)
     p.add_argument("--out", required=True, help="CSV, one row per run")
     _engine_flags(p)
 
@@ -151,8 +151,8 @@ def add_run_arguments(p, batch: bool = False) -> None:
     """The start of a run (D, N, phi, seed), its output, and one flag per engine user setting;
     with ``batch``, several seeds (--seeds) into one folder (--dir) instead of --seed, --out."""
     p.add_argument("--dim", type=int, required=True, choices=(2, 3), help="dimension D")
-    add_setting(p, b.N, required=True)
-    add_setting(p, b.PHI, required=True)
+    add_setting(p, bounds.N, required=True)
+    add_setting(p, bounds.PHI, required=True)
     if batch:
         p.add_argument("--seeds", type=seed_list_arg, required=True, help="comma-separated seeds, one run each")
         p.add_argument("--dir", required=True, help="batch folder (jamflow.pipeline.batches), must not exist")
@@ -177,8 +177,8 @@ def _shear_jam(args) -> str:
 
 def add_shear_jam(p, batch: bool = False) -> None:
     add_run_arguments(p, batch)
-    add_setting(p, b.MIN_STRAIN)
-    add_setting(p, b.MAX_STRAIN)
+    add_setting(p, bounds.MIN_STRAIN)
+    add_setting(p, bounds.MAX_STRAIN)
     p.set_defaults(call=_shear_jam, kind="shear-jam")
 
 
@@ -191,9 +191,9 @@ def _flow(args) -> str:
 
 def add_flow(p) -> None:
     add_run_arguments(p)
-    add_setting(p, b.STRAIN, required=True)
-    add_setting(p, b.TRANSIENT)
-    add_setting(p, b.SAMPLE_EVERY, required=True)
+    add_setting(p, bounds.STRAIN, required=True)
+    add_setting(p, bounds.TRANSIENT)
+    add_setting(p, bounds.SAMPLE_EVERY, required=True)
     p.set_defaults(call=_flow, kind="flow")
 
 
@@ -216,12 +216,12 @@ def add_prune(p, batch: bool = False) -> None:
         p.add_argument("--out", required=True, help="CSV table, one row per m")
         p.add_argument("--spectra-out", help="HDF5 file with full spectra of N for --spectra-m")
     p.add_argument("--spectra-m", type=int_list, default=[], help="comma-separated m values for full spectra")
-    p.add_argument("--spectra-delta-z", type=setting_list_type(b.DELTA_Z), default=[],
-                   help=f"comma-separated delta z, each a {b.DELTA_Z.bound.text()}: the m nearest to each is both "
+    p.add_argument("--spectra-delta-z", type=setting_list_type(bounds.DELTA_Z), default=[],
+                   help=f"comma-separated delta z, each a {bounds.DELTA_Z.bound.text()}: the m nearest to each is both "
                         "the grid and --spectra-m")
     p.add_argument("--m", type=int_list, default=[],
                    help="comma-separated m grid (default: 0..m-dense, then log-spaced)")
-    for setting in (b.M_DENSE, b.N_LOG, b.DELTA_Z_MAX, b.SINGULAR_TOL):
+    for setting in (bounds.M_DENSE, bounds.N_LOG, bounds.DELTA_Z_MAX, bounds.SINGULAR_TOL):
         add_setting(p, setting)
     p.add_argument("--no-warm-start", action="store_true", help="do not warm-start Lanczos from the previous m")
     p.set_defaults(call=_prune)

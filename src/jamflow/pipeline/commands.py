@@ -151,7 +151,7 @@ def cmd_jamming_strains(args) -> int:
     """The jamming-strain distribution of a scene's shear-jam runs (CSV and Markdown)."""
     import pandas as pd
 
-    from jamflow.analysis import jamming_strains as js
+    from jamflow.analysis import jamming_strains
     from jamflow.core.table_files import provenance_line, read_scene_json, read_table, write_csv, write_text
     from jamflow.pipeline.aggregate import provenance_meta, with_phi_requested
     from jamflow.pipeline.scenes import ensembles
@@ -162,27 +162,27 @@ def cmd_jamming_strains(args) -> int:
     # the runs reached (state file headers; NaN when none reached a state)
     runs = with_phi_requested(read_table(args.outcomes), ensembles(cfg))
     keys = ["dim", "n", "phi_requested"]
-    table = js.outcome_fractions(runs, by=keys)
+    table = jamming_strains.outcome_fractions(runs, by=keys)
     reached = runs.assign(phi=pd.to_numeric(runs.phi, errors="coerce")).groupby(keys, as_index=False).phi.mean()
     table = table.merge(reached, on=keys, how="left")
     table = table[keys + ["phi"] + [c for c in table.columns if c not in keys + ["phi"]]]
     prov = provenance_meta(cfg)
     write_csv(args.csv, table, prov | {"min_strain": sj["min_strain"], "max_strain": sj["max_strain"]})
-    md = js.markdown(table, sj["min_strain"], sj["max_strain"])
+    md = jamming_strains.markdown(table, sj["min_strain"], sj["max_strain"])
     write_text(args.md, md + f"\nprovenance: {provenance_line(prov)}\n")
     return 0
 
 
 def cmd_finite_size(args) -> int:
     """The finite-size table (CSV and Markdown) from the fits and jammed-force statistics."""
-    from jamflow.analysis import finite_size as fs
-    from jamflow.core import table_files as tf
+    from jamflow.analysis.finite_size import finite_size_table, markdown
+    from jamflow.core.table_files import provenance_line, read_json, read_scene_json, write_csv, write_text
     from jamflow.pipeline.aggregate import provenance_meta
 
-    meta = provenance_meta(tf.read_scene_json(args.config))
-    table = fs.finite_size_table(tf.read_json(args.jammed), tf.read_json(args.fits))
-    tf.write_csv(args.csv, table, meta)
-    tf.write_text(args.md, fs.markdown(table) + f"\nprovenance: {tf.provenance_line(meta)}\n")
+    meta = provenance_meta(read_scene_json(args.config))
+    table = finite_size_table(read_json(args.jammed), read_json(args.fits))
+    write_csv(args.csv, table, meta)
+    write_text(args.md, markdown(table) + f"\nprovenance: {provenance_line(meta)}\n")
     return 0
 
 
@@ -195,80 +195,77 @@ def cmd_prune_batch(args) -> int:
 
 
 def cmd_aggregate(args) -> int:
-    from jamflow.core import table_files as tf
-    from jamflow.pipeline import aggregate as ag
-    from jamflow.pipeline import scenes as wfc
+    from jamflow.core.table_files import read_scene_json, read_table, write_csv, write_json
+    from jamflow.pipeline import aggregate
+    from jamflow.pipeline.scenes import ensembles
 
-    cfg = tf.read_scene_json(args.config)
-    meta = ag.provenance_meta(cfg) | {"inputs": len(args.inputs)}
+    cfg = read_scene_json(args.config)
+    meta = aggregate.provenance_meta(cfg) | {"inputs": len(args.inputs)}
     out = Path(args.out)
     if args.what in ("constructed", "flow"):
-        tf.write_csv(out, ag.concat_runs(args.inputs, ensembles=wfc.ensembles(cfg)), meta)
+        write_csv(out, aggregate.concat_runs(args.inputs, ensembles=ensembles(cfg)), meta)
         return 0
     if args.what == "jammed-forces":
-        table, stats = ag.jammed_forces(args.inputs, cfg)
+        table, stats = aggregate.jammed_forces(args.inputs, cfg)
     elif args.what == "flow-forces":
-        table, stats = ag.flow_forces(args.inputs, tf.read_table(args.table), cfg)
+        table, stats = aggregate.flow_forces(args.inputs, read_table(args.table), cfg)
     else:
-        table, stats = ag.dos_table(args.inputs, cfg)
-    tf.write_csv(out, table, meta)
-    tf.write_json(out.with_suffix(".json"), stats | {"provenance": meta})
+        table, stats = aggregate.dos_table(args.inputs, cfg)
+    write_csv(out, table, meta)
+    write_json(out.with_suffix(".json"), stats | {"provenance": meta})
     return 0
 
 
 def cmd_fits(args) -> int:
     from jamflow.analysis import table1
-    from jamflow.core import table_files as tf
-    from jamflow.pipeline import aggregate as ag
+    from jamflow.core.table_files import read_scene_json, read_table, write_json
+    from jamflow.pipeline.aggregate import provenance_meta
 
-    cfg = tf.read_scene_json(args.config)
-    fits = table1.scaling(tf.read_table(args.constructed), tf.read_table(args.flow), cfg)
-    tf.write_json(args.out, fits | {"provenance": ag.provenance_meta(cfg)})
+    cfg = read_scene_json(args.config)
+    fits = table1.scaling(read_table(args.constructed), read_table(args.flow), cfg)
+    write_json(args.out, fits | {"provenance": provenance_meta(cfg)})
     return 0
 
 
 def cmd_table1(args) -> int:
-    from jamflow.analysis import table1
-    from jamflow.core import table_files as tf
-    from jamflow.pipeline import aggregate as ag
-
-    cfg = tf.read_scene_json(args.config)
-    load = tf.read_json
-    from jamflow.analysis import table1_notes as notes
+    from jamflow.analysis import table1, table1_notes
     from jamflow.analysis.flow_regime import REGIME_TOLERANCE
+    from jamflow.core.table_files import read_json, read_scene_json
+    from jamflow.pipeline.aggregate import provenance_meta
 
-    fits, jammed, flow_forces = load(args.fits), load(args.jammed), load(args.flow_forces)
+    cfg = read_scene_json(args.config)
+    fits, jammed, flow_forces = read_json(args.fits), read_json(args.jammed), read_json(args.flow_forces)
+    dos = {Path(d).stem.removeprefix("dos_"): read_json(d) for d in args.dos or []}
     df = table1.table1_frame(fits, jammed, flow_forces)
-    table1.write_table1(df, ag.provenance_meta(cfg), args.csv, args.md, args.tex,
+    table1.write_table1(df, provenance_meta(cfg), args.csv, args.md, args.tex,
                         table1.sources_markdown(fits, jammed)
-                        + notes.theta_markdown(jammed, table1.theta_for_table(jammed))
-                        + notes.fstar_markdown(flow_forces)
-                        + notes.window_scans_markdown(fits)
-                        + notes.delta_markdown({Path(d).stem.removeprefix("dos_"): load(d) for d in args.dos or []})
-                        + notes.regime_markdown(fits, jammed, REGIME_TOLERANCE)
+                        + table1_notes.theta_markdown(jammed, table1.theta_for_table(jammed))
+                        + table1_notes.fstar_markdown(flow_forces)
+                        + table1_notes.window_scans_markdown(fits)
+                        + table1_notes.delta_markdown(dos)
+                        + table1_notes.regime_markdown(fits, jammed, REGIME_TOLERANCE)
                         + table1.coordination_markdown(fits.get("flow_coordination", [])))
     return 0
 
 
 def cmd_summary(args) -> int:
-    from jamflow.core import table_files as tf
-    from jamflow.pipeline import aggregate as ag
+    from jamflow.core.table_files import read_json, read_scene_json, read_table, write_json
+    from jamflow.pipeline.aggregate import summary
 
-    cfg = tf.read_scene_json(args.config)
-    load = tf.read_json
-    dos = {Path(p).stem: load(p) for p in args.dos}
-    out = ag.summary(tf.read_table(args.outcomes), load(args.jammed), load(args.fits), load(args.flow_forces),
-                     dos, [load(p) for p in args.flow_runs], cfg)
-    tf.write_json(args.out, out)
+    cfg = read_scene_json(args.config)
+    dos = {Path(p).stem: read_json(p) for p in args.dos}
+    out = summary(read_table(args.outcomes), read_json(args.jammed), read_json(args.fits), read_json(args.flow_forces),
+                  dos, [read_json(p) for p in args.flow_runs], cfg)
+    write_json(args.out, out)
     return 0
 
 
 def cmd_figure(args) -> int:
-    from jamflow.core import table_files as tf
+    from jamflow.core.table_files import read_scene_json
     from jamflow.pipeline.figures import draw
 
     named = dict(item.split("=", 1) for item in args.inputs)
-    draw(args.name, named, tf.read_scene_json(args.config), args.pdf, args.png)
+    draw(args.name, named, read_scene_json(args.config), args.pdf, args.png)
     return 0
 
 
