@@ -57,5 +57,15 @@ def test_plan_command_for_every_shipped_scene(capsys):
         cfg = load_scene({"scene": scene}, ROOT)
         assert first.startswith(f"scene {scene}: ") and f"{len(shear_jam_runs(cfg))} shear-jam" in first
     assert main(["plan", "--scene", "nope"]) == 2
-    assert "unknown scene" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "unknown scene 'nope' in " + str(ROOT / "config" / "scenes") in err and "known: cluster, default" in err
     assert load_costs(ROOT / "config" / "costs.yaml")["runs"]
+
+
+def test_outside_a_checkout_plan_says_where_it_looked_and_names_root(tmp_path, capsys):
+    """An installed package has no config/scenes: the error names the folder it looked in and --root
+    (it said "unknown scene 'paper' (known: )")."""
+    assert main(["plan", "--scene", "paper", "--root", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"no scene files in {tmp_path / 'config' / 'scenes'}" in err
+    assert "--root" in err

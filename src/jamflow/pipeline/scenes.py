@@ -236,7 +236,9 @@ def validate_config(cfg: dict, schema_path, source: str) -> None:
 
 
 def load_scene(config: dict, root, scene: str | None = None) -> dict:
-    """The validated scene ``scene`` (default: config['scene']) with config overrides applied."""
+    """The validated scene ``scene`` (default: config['scene']) of the checkout at ``root``, with
+    config overrides applied. A scene that is not there is a ConfigError naming the folder looked
+    in, with the scenes found there, or, when it holds none, how to name a checkout (--root)."""
     root = Path(root)
     name = scene or config.get("scene")
     if not name:
@@ -244,7 +246,10 @@ def load_scene(config: dict, root, scene: str | None = None) -> dict:
     path = root / SCENES / f"{name}.yaml"
     if not path.is_file():
         known = sorted(p.stem for p in (root / SCENES).glob("*.yaml"))
-        raise ConfigError(f"config: unknown scene {name!r} (known: {', '.join(known)})")
+        if not known:  # an installed package without its checkout, or a root that is not one
+            raise ConfigError(f"config: unknown scene {name!r}: no scene files in {root / SCENES} (the scenes "
+                              f"are in a checkout of jamflow; name one with --root, e.g. jamflow plan --root CHECKOUT)")
+        raise ConfigError(f"config: unknown scene {name!r} in {root / SCENES} (known: {', '.join(known)})")
     base = read_yaml(path, "a scene")
     overrides = {k: v for k, v in config.items() if k != "scene"} if scene is None or scene == config.get("scene") \
         else {}
