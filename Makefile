@@ -8,7 +8,7 @@ BIN    := $(VENV)/bin
 SCENE  ?= default
 CORES  ?= 2
 
-.PHONY: reproduce test test-slurm venv clean-venv lock
+.PHONY: reproduce test test-slurm venv clean-venv lock docs
 
 venv: $(STAMP)
 
@@ -33,6 +33,16 @@ test: $(STAMP)
 test-slurm: $(STAMP)
 	tools/slurm-local.sh start
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/python -m pytest --run-slurm tests/test_slurm.py
+
+# API pages from the docstrings into build/api (open build/api/index.html): pdoc, the optional
+# `docs` extra of pyproject.toml, installed into the venv here (it is not in environment.lock, so
+# neither CI nor `make test` installs it). Every module of the subpackages is named: a package's
+# __all__ lists its lazy exports, not its modules; pdoc's notes on those exports are silenced.
+DOCS_REQUIRES = $(shell $(PYTHON) -c 'import shlex, tomllib; print(*map(shlex.quote, tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]["docs"]))')
+MODULES = $(shell cd src && find jamflow -mindepth 2 -name '*.py' ! -name '__init__.py' ! -path '*__pycache__*' | sed 's/\.py$$//; s|/|.|g' | sort)
+docs: $(STAMP)
+	$(BIN)/python -m pip install --quiet $(DOCS_REQUIRES)
+	$(BIN)/python -W "ignore:Found '" -m pdoc -o build/api jamflow $(MODULES)
 
 lock:
 	uv pip compile --python-version 3.11 --generate-hashes requirements.in -o environment.lock
