@@ -78,6 +78,7 @@ class SteppedSimulation(Simulation):
                 self.exact_until = self.strain + HANDOVER_STEPS * self.config.strain_step
                 self.handovers += 1
                 self.resync()
+                close_contacts(self, self.active_keys)  # the exact engine starts from closed contacts
                 continue
             if self.steps % every == 0 or not self.strain < until or self.at_resync:
                 return info
@@ -146,9 +147,7 @@ class SteppedSimulation(Simulation):
             return super().sampled()
         exact = Simulation(self.x, self.radii, self.box, replace(self.config, engine="exact"))
         exact.x = self.x
-        exact.active_keys = self.active_keys
-        if not exact._project(member(exact.nbr_keys, self.active_keys)):
-            raise EngineError(f"stepped engine: closing the contacts of a sample failed at strain {self.strain:.6f}")
+        close_contacts(exact, self.active_keys)
         self.max_overlap = max(self.max_overlap, exact.max_overlap)
         return exact.sampled()
 
@@ -174,6 +173,16 @@ class SteppedSimulation(Simulation):
         for name, value in extras.items():
             setattr(sim, name, type(getattr(sim, name))(value))
         return sim
+
+
+def close_contacts(sim: Simulation, keys: np.ndarray) -> None:
+    """Close the gaps of the contacts ``keys`` (those that carried force in a stepped step, left
+    open by ~dt^2 u^2 / d) by the exact engine's gap projection (Simulation._project: minimum-norm
+    displacement, no other pair overlapping), and hold them as sim's active contacts. EngineError
+    when the projection does not settle."""
+    sim.active_keys = keys
+    if not sim._project(member(sim.nbr_keys, keys)):
+        raise EngineError(f"stepped engine: closing the step's contacts failed at strain {sim.strain:.6f}")
 
 
 def simulation(positions: np.ndarray, radii: np.ndarray, box, config: EngineConfig = EngineConfig()) -> Simulation:
