@@ -29,10 +29,10 @@ from jamflow.linalg.ordering import ND_GAIN, ContactOrdering
 
 DENSE_LIMIT = 24
 """Sets up to this size are factorised densely (LAPACK Cholesky) at every solve, larger ones by the
-CHOLMOD factor cache, whose solves and refactorisations run compiled (docs/measurements.md,
-thirteenth session: with the compiled step, a limit of 24 against 100 takes 48 % of the
+CHOLMOD factor cache, whose solves and refactorisations run compiled (32fe7f2, 2026-12-21:
+with the compiled step, a limit of 24 against 100 takes 48 % of the
 instructions per event off 3D N = 32 (closed sets of 60-90) and 59 % off 2D N = 32, and leaves
-3D N = 64 unchanged; the twelfth session's limit of 100 was measured with Python around every solve)."""
+3D N = 64 unchanged; b6fcddc's limit of 100 was measured with Python around every solve)."""
 
 SINGULAR_SHIFT = 1e-10
 """A sparse matrix whose Cholesky factorisation breaks down (an exactly singular or
@@ -45,7 +45,7 @@ MAX_CHANGES = 12
 refactorised rather than followed by row changes."""
 
 REFRESH_AFTER = 5
-"""A CG solve that needs more iterations marks the factor stale (see docs/measurements.md)."""
+"""A CG solve that needs more iterations marks the factor stale (5f680df, 2026-12-16: the modelled optimum of 3-6)."""
 
 FILL_GROWTH = 1.25
 """The factor is refreshed once row changes have grown its entries by this factor
@@ -62,7 +62,7 @@ SUPERNODAL_FILL = 50
 supernodes (then converted to the simplicial form the row changes need), with its spare slots
 at supernode boundaries; sparser ones (2D, and 3D up to N ~ 128) directly in simplicial form,
 which skips the supernodal analysis. CPU ms per factorisation, supernodal / simplicial
-(twelfth session): 3D N = 64 (23 per contact) 0.78 / 0.57, 3D N = 128 (31) 1.28 / 1.22, 3D N = 256
+(214b030, 2026-12-21): 3D N = 64 (23 per contact) 0.78 / 0.57, 3D N = 128 (31) 1.28 / 1.22, 3D N = 256
 (61) 3.3 / 6.3, 3D N = 1000 (95) 15 / 60, 2D N = 256 (12) 1.27 / 0.78, 2D N = 1000 (11) 3.8 / 2.3."""
 
 SPARE_EVERY = 16

@@ -4,7 +4,7 @@ AMD (CHOLMOD's, the default of jamflow.linalg.factor) is good for 2D networks an
 ones, but at 3D N = 1000 (about 2300 active contacts) METIS nested dissection of the
 contact graph leaves ~30 % less fill (161k against 223k entries of L on the saved
 flow state), and CHOLMOD then factorises it in 7.5 ms instead of 25 ms
-(docs/measurements.md). A nested dissection costs about 16 ms at that size, so an
+(bf1677f, 2026-12-16). A nested dissection costs about 16 ms at that size, so an
 ordering is reused across factorisations: contacts keep their rank, and a new
 contact is placed just after the highest-ranked contact it shares a particle with
 (eliminated after all its neighbours, it adds little fill). The fill of a reused
