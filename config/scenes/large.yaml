@@ -1,6 +1,6 @@
 # large: the default scene plus 3D N = 128 and N = 256 jammed states and N = 256 flows, for a
 # finite-size table with three 3D sizes of jammed states and two of flows.
-# N = 128 at phi 0.625: docs/measurements.md. N = 256 jammed at phi 0.632: three runs on a quiet
+# N = 128 at phi 0.625: 66 of 160 runs jammed after strain 2 (aa43fc0, 2026-12-21). N = 256 jammed at phi 0.632: three runs on a quiet
 # core jammed at strain 1.35 (29 CPU s), 4.34 (98 s) and not by 6 (134 s): about a third usable,
 # ~250 CPU s per state jammed after strain >= 2; 450 seeds for ~150 such states.
 # Flows: the default scene's rule, a ladder of five phi in steps of 0.005 ending at the jamming

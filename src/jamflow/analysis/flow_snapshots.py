@@ -22,7 +22,7 @@ force-bearing contact. In flow the drag balances the contact forces, so a partic
 two contacts is part of the flowing network and its constrained motion counts; D + 1 is the
 force balance of a static packing without drag. Flow networks are hypostatic, and the D + 1 rule
 empties most of them (N' = 0, delta z undefined: 100 % of the 3D N = 128 and 256 snapshots at phi
-0.56 and 0.59 of the large scene, docs/measurements.md): a selection of the flow fits by
+0.56 and 0.59 of the large scene at 547fa73, 2026-12-21): a selection of the flow fits by
 pressure. Table 1 reports every definition of COORDINATION_RULES beside this one."""
 
 
