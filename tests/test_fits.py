@@ -147,6 +147,9 @@ def test_table1_says_which_dimensions_it_comes_from():
     mixed = {"systems": {"constructed": ["D2_N32", "D3_N64"], "flow": ["D3_N128"]}}
     assert "3D states only" not in sources_markdown(mixed, jammed)
     assert "dimensions D2, D3" in sources_markdown(mixed, jammed)
+    assert "made by the exact event-driven engine" in sources_markdown(only_3d, jammed, {})
+    stepped = sources_markdown(only_3d, jammed, {"engine": "stepped", "strain_step": 2e-3})
+    assert "made by the stepped engine (strain step 0.002" in stepped
 
 
 # omega_min ~ p^-0.5 with scatter in both logs, at the scenes' sizes: constructed 110 states x 30

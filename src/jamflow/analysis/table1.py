@@ -74,9 +74,20 @@ def _systems(table: pd.DataFrame) -> list[str]:
     return [f"D{int(d)}_N{int(n)}" for d, n in sorted(set(zip(table.dim, table.n)))]
 
 
-def sources_markdown(fits: dict, jammed: dict) -> str:
-    """What Table 1's numbers come from: the dimension of theta's jammed states and the
-    systems of the constructed and flow tables, and whether that is 3D only."""
+def engine_text(engine: dict) -> str:
+    """Which engine made a scene's states (its ``engine`` overrides of EngineConfig), in words."""
+    from jamflow.engine.settings import EngineConfig
+
+    cfg = EngineConfig(**engine)
+    if cfg.engine == "stepped":
+        return f"the stepped engine (strain step {cfg.strain_step:g}; the exact engine near jams)"
+    return "the exact event-driven engine"
+
+
+def sources_markdown(fits: dict, jammed: dict, engine: dict | None = None) -> str:
+    """What Table 1's numbers come from: the dimension of theta's jammed states, the systems
+    of the constructed and flow tables, whether that is 3D only, and the engine that made the
+    states (``engine``: the scene's engine overrides; None: not said)."""
     dim = (jammed.get("theta_for_table") or {}).get("dim")
     n_theta = jammed.get(f"D{dim}", {}).get("n_states") if dim else None
     systems = fits.get("systems") or {}
@@ -85,7 +96,8 @@ def sources_markdown(fits: dict, jammed: dict) -> str:
     dims = {s.split("_")[0] for name in ("constructed", "flow") for s in systems.get(name) or []} | (
         {f"D{dim}"} if dim else set())
     verdict = "3D states only" if dims == {"D3"} else f"dimensions {', '.join(sorted(dims)) or 'none'}"
-    return f"\n\nComputed from {verdict}: " + "; ".join(parts) + ".\n"
+    made = f" States made by {engine_text(engine)}." if engine is not None else ""
+    return f"\n\nComputed from {verdict}: " + "; ".join(parts) + "." + made + "\n"
 
 
 def _fits(table: pd.DataFrame, windows: dict, n_boot: int) -> dict:

@@ -238,7 +238,7 @@ def cmd_table1(args) -> int:
     dos = {Path(d).stem.removeprefix("dos_"): read_json(d) for d in args.dos or []}
     df = table1.table1_frame(fits, jammed, flow_forces)
     table1.write_table1(df, provenance_meta(cfg), args.csv, args.md, args.tex,
-                        table1.sources_markdown(fits, jammed)
+                        table1.sources_markdown(fits, jammed, cfg.get("engine", {}))
                         + table1_notes.theta_markdown(jammed, table1.theta_for_table(jammed))
                         + table1_notes.fstar_markdown(flow_forces)
                         + table1_notes.window_scans_markdown(fits)

@@ -395,14 +395,15 @@ def provenance(cfg: dict) -> dict:
 
 
 CONFIG_PARTS = {
-    "runs": (),
+    "runs": ("engine",),
     "jammed_forces": ("fits",),
     "flow_forces": ("fits", "spectra.p_bins"),
     "dos": ("spectra", "fits.n_boot"),
     "fits": ("fits", "spectra.p_bins"),
 }
 """The keys (a section, or ``section.setting``) that each part of a scene holds beyond SCENE_KEYS
-(the runs, whose seeds every output's provenance names). The workflow writes each part to
+(the runs, whose seeds every output's provenance names; the runs' part also names the engine
+that made them, for Table 1's sources). The workflow writes each part to
 results/<scene>/config/<part>.json, the input of the stages that read it, so that a change of
 another key (``description``, ``spectra.delta`` for the fits) reruns none of them."""
 
