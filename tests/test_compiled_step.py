@@ -13,6 +13,7 @@ from jamflow.engine.simulation import Simulation
 from jamflow.linalg import cholmod_kernels as ck
 from jamflow.linalg import factor_kernels as fk
 from jamflow.linalg.factor import SUPERNODAL_FILL, FactorCache, SPDFactor, spare_slots
+from jamflow.linalg.ordering import ContactOrdering
 from test_lcp import random_operator
 
 
@@ -70,6 +71,24 @@ def test_windows_run_through_compiled_refactorisations_of_supernodal_factors():
     _same_trajectory(windows, one)
 
 
+def test_compiled_refactorisations_in_nested_dissection_make_the_python_trajectory_bit_for_bit():
+    """3D N = 256 with nested dissection from 128 contacts: the window refactorises those sets
+    itself, in the contact ordering's order (the Python step's), and so makes nearly every step."""
+    def run(compiled):
+        sim = Simulation(*isotropic_packing(3, 256, 0.62, 3)[:3])
+        sim.compiled = compiled
+        sim.cache.ordering = ContactOrdering(min_contacts=128)
+        sim.cache.ordering.pays = True  # used whether or not it pays
+        while sim.strain < 0.02:
+            sim.step()
+        return sim
+
+    fast, slow = run(True), run(False)
+    assert fast.cache.ordering.n_dissections == slow.cache.ordering.n_dissections >= 10
+    assert slow.compiled_steps == 0 and fast.compiled_steps > 0.95 * fast.steps
+    _same_trajectory(fast, slow)
+
+
 @pytest.mark.parametrize("supernodal", [False, True])
 def test_compiled_refactorisation_is_the_factor_spdfactor_makes(supernodal):
     pairs, normals = random_operator(n_contacts=240, n=90, dim=3, seed=7)
@@ -81,10 +100,11 @@ def test_compiled_refactorisation_is_the_factor_spdfactor_makes(supernodal):
     cache = FactorCache()
     cache.store(np.arange(idx.size), SPDFactor(op.matrix()[idx][:, idx].tocsc(), spare=spare))  # an old factor
     old = cache.factor.slots.handle
-    ok, h, slot_keys, sorted_keys, sorted_slots, ratio = fk.refactorise(old, cache.state, op.op, idx, keys, spare,
-                                                                        1e-12, supernodal)
+    nd = cache.ordering.compiled()  # no nested dissection until it was found to pay: AMD
+    ok, h, slot_keys, sorted_keys, sorted_slots, ratio, nd = fk.refactorise(old, cache.state, op.op, idx, keys, spare,
+                                                                            1e-12, supernodal, nd)
     assert ok and old[0][ck.ALIVE] == 0  # the old factor freed, once
-    cache.adopt(h, slot_keys, sorted_keys, sorted_slots, idx.size, ratio)
+    cache.adopt(h, slot_keys, sorted_keys, sorted_slots, idx.size, ratio, nd)
     made = cache.factor
     for got, want in zip(made.slots.lower_factor(), reference.slots.lower_factor()):
         got, want = (got.toarray(), want.toarray()) if hasattr(got, "toarray") else (got, want)

@@ -45,6 +45,19 @@ def test_nested_dissection_is_a_fill_reducing_permutation():
     assert fill(M, order) < 0.9 * mmd
 
 
+def test_compiled_dissection_is_pymetis_nested_dissection():
+    """The compiled METIS call (graph, options, output) orders as pymetis' own wrapper does."""
+    import pymetis
+
+    for name in ("flow_3d_n1000", "flow_2d_n1000"):
+        M, _ = contact_set(name)
+        adj = sp.csr_matrix(M, copy=True)
+        adj.setdiag(0)
+        adj.eliminate_zeros()
+        perm, _ = pymetis.nested_dissection(adjacency=pymetis.CSRAdjacency(adj.indptr, adj.indices))
+        assert np.array_equal(nested_dissection(M), np.asarray(perm))
+
+
 def test_ordered_factor_solves_exactly_and_flags_singularity():
     M, _ = contact_set()
     order = nested_dissection(M)

@@ -146,13 +146,14 @@ def _max_abs(a):
 @nb.njit(cache=True)
 def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, pending_key, guess_keys, guess_forces,
          proj_keys, proj_forces, disp, strain_limit, settings, max_iter, passes_max, h, state, fill_growth,
-         pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal, carried):
+         pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal, nd, carried):
     """One step from positions x (N, D) at elapsed ``strain``: the state Simulation._python_step reads
     (guess_*: the last force solve's keys and forces, empty for none; proj_*: the last
     projection's multipliers; disp: the displacement since the neighbour list was built),
     ``settings`` float64 (16,) as Simulation._step_settings, the factor cache's kernel_args
-    and FactorCache.compiled_sets. ``carried``: the last DONE step's (r_all, dist_all,
-    was_active) of this state and neighbour list, to start from (empty arrays: computed here).
+    and FactorCache.compiled_sets (refactor_below, supernodal, nd). ``carried``: the last DONE
+    step's (r_all, dist_all, was_active) of this state and neighbour list, to start from (empty
+    arrays: computed here).
     Returns (status, made, refactorised, out, solve, carried): made / refactorised as
     solve_compiled's (for FactorCache.adopt), and when DONE out = (x, strain, dt, which,
     pending key, disp, projection passes, projection fallbacks, proj_keys, proj_forces),
@@ -181,7 +182,7 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
     for t in range(nc):
         warm[t] = was_active[idx[t]]
     guess = lookup(keys, guess_keys, guess_forces) if guess_forces.size else np.zeros(0)
-    made = (h, slot_keys, sorted_keys, sorted_slots, 0, 0.0)
+    made = (h, slot_keys, sorted_keys, sorted_slots, 0, 0.0, nd)
     refactorised = False
     vel = np.zeros((n, dim))
     out = (x, strain, 0.0, -1, pending_key, disp, 0, 0, proj_keys, proj_forces)
@@ -191,11 +192,11 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
         return BAIL, made, refactorised, out, solve, carried
     status, iterations, forces, _, _, _, rates, active, kkt, made, refactorised = solve_compiled(
         max_iter + 2 * nc, through_T_op(pairs, normals, n), gamma, keys, np.zeros(nc, dtype=np.bool_), warm, guess,
-        force_tol, rate_tol, cg_rtol, cg_atol, settings[14], refactor_below, supernodal, h, state, fill_growth,
-        pivot_floor, slot_keys, sorted_keys, sorted_slots)
+        force_tol, rate_tol, cg_rtol, cg_atol, settings[14], refactor_below, supernodal, nd, h, state,
+        fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots)
     if status != SOLVED or not kkt[3] <= backward_tol:
         return BAIL, made, refactorised, out, solve, carried
-    h, slot_keys, sorted_keys, sorted_slots = made[0], made[1], made[2], made[3]
+    h, slot_keys, sorted_keys, sorted_slots, nd = made[0], made[1], made[2], made[3], made[6]
     vel = _apply_T(pairs, normals, forces, n).reshape(n, dim)
     solve = (mask, idx, pairs, r, dist, forces, active, rates, vel, keys, kkt, iterations, h_min, _max_abs(gaps),
              r_all)
@@ -253,11 +254,11 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
         p_guess = lookup(p_keys, proj_keys, proj_forces) if attempt == 0 else np.zeros(0)
         status, _, lam, _, _, _, _, _, _, latest, again = solve_compiled(
             max_iter + 2 * m, through_T_op(p_pairs, p_normals, n), p_h, p_keys, fixed, p_warm, p_guess, force_tol,
-            rate_tol, proj_rtol, proj_atol, settings[14], refactor_below, supernodal, h, state, fill_growth,
-            pivot_floor, slot_keys, sorted_keys, sorted_slots)
+            rate_tol, proj_rtol, proj_atol, settings[14], refactor_below, supernodal, nd, h, state,
+            fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots)
         if again:
             made, refactorised = latest, True
-        h, slot_keys, sorted_keys, sorted_slots = latest[0], latest[1], latest[2], latest[3]
+        h, slot_keys, sorted_keys, sorted_slots, nd = latest[0], latest[1], latest[2], latest[3], latest[6]
         if status != SOLVED:
             break
         if attempt == 0:
@@ -279,14 +280,15 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
 @nb.njit(cache=True)
 def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, pending_key, guess_keys,
            guess_forces, proj_keys, proj_forces, disp, strain_limit, settings, max_iter, passes_max, h, state,
-           fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal, steps, until,
-           every, resync_steps, reach, strain_at_build, skin, check_backward, extremes):
+           fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal, nd, steps,
+           until, every, resync_steps, reach, strain_at_build, skin, check_backward, extremes):
     """Steps of ``step`` (arguments as there) from one state, each continuing from the last as
     step-by-step calls would, until one of them is not DONE (it changed nothing but the factor
     cache), or leaves the count of steps (``steps`` before the first) a multiple of ``every``
     or of ``resync_steps``, the strain at or above ``until``, or the neighbour list due for a
-    rebuild (rebuild_due). A step that refactorises hands its factor to the next, which
-    factorises in supernodes or not as FactorCache would after adopting it.
+    rebuild (rebuild_due). A step that refactorises hands its factor and the contact ordering
+    after it (nd) to the next, which factorises in supernodes or not as FactorCache would
+    after adopting it.
 
     ``extremes`` float64 (6,): the run's min_f, min_w, max_fw (folded only up to the floor check
     ``settings[15]``: a step whose max_fw exceeds it ends the window, for Simulation to classify
@@ -305,7 +307,7 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
     status, made, refactorised, out, solve, carried = step(
         x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, pending_key, guess_keys, guess_forces,
         proj_keys, proj_forces, disp, strain_limit, settings, max_iter, passes_max, h, state, fill_growth, pivot_floor,
-        slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal, carried)
+        slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal, nd, carried)
     last_made, any_refactorised = made, refactorised
     last_out, last_solve, x_before, strain_before = out, solve, x, strain
     while status == DONE:
@@ -332,7 +334,7 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
             active_keys = held
         made_steps += 1
         if refactorised:  # the next step uses this factor, as the cache would after adopting it
-            h, slot_keys, sorted_keys, sorted_slots = made[0], made[1], made[2], made[3]
+            h, slot_keys, sorted_keys, sorted_slots, nd = made[0], made[1], made[2], made[3], made[6]
             supernodal = adopted_supernodal(h, made[4])
         count = steps + made_steps
         if (floor_check or count % every == 0 or count % resync_steps == 0 or not strain < until
@@ -342,7 +344,7 @@ def window(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys,
         status, made, refactorised, out, solve, carried = step(
             x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, pending_key, guess_keys,
             guess_forces, proj_keys, proj_forces, disp, strain_limit, settings, max_iter, passes_max, h, state,
-            fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal, carried)
+            fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots, refactor_below, supernodal, nd, carried)
         if refactorised:
             last_made, any_refactorised = made, True
     return (status, made_steps, events, passes, fallbacks, active_keys, last_made, any_refactorised, last_out,

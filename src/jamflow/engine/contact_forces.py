@@ -330,20 +330,22 @@ def kkt_dict(kkt, iterations: int) -> dict:
 
 @nb.njit(cache=True)
 def solve_compiled(limit, op, g, keys, fixed, warm, guess, force_tol, rate_tol, rtol, atol, pivot_tol,
-                   refactor_below, supernodal, h, state, fill_growth, pivot_floor, slot_keys, sorted_keys,
+                   refactor_below, supernodal, nd, h, state, fill_growth, pivot_floor, slot_keys, sorted_keys,
                    sorted_slots):
     """solve_contact_forces with a sparse factor cache (its kernel_args last), as far as no
     exact singular analysis is needed and the set does not cycle. Where the cache refuses a
     set of more than DENSE_LIMIT and fewer than ``refactor_below`` contacts it is
-    refactorised here (factor_kernels.refactorise, in supernodes if ``supernodal``; the old
-    factor freed) and solved exactly, as the general path does (FactorCache.compiled_sets
-    gives both). Returns (status, iteration, f, start, releases, excluded, w, active, kkt,
-    made, refactorised). SOLVED: f the forces (tolerated small negative ones
-    zeroed), w = N f + g, active the contacts carrying force or fixed, kkt (min_f, min_w,
-    max_fw, backward_residual). GENERAL: the state (iterate f, CG starts, releases,
-    excluded, active) from which the general path goes on at ``iteration`` itself; w and kkt
-    are then empty. made: (h, slot_keys, sorted_keys, sorted_slots, n, pivot_ratio) of the
-    last factor made here, for FactorCache.adopt when ``refactorised``."""
+    refactorised here (factor_kernels.refactorise, in supernodes if ``supernodal``, ordered
+    by the contact ordering nd where it orders the set; the old factor freed) and solved
+    exactly, as the general path does (FactorCache.compiled_sets gives the three). Returns
+    (status, iteration, f, start, releases, excluded, w, active, kkt, made, refactorised).
+    SOLVED: f the forces (tolerated small negative ones zeroed), w = N f + g, active the
+    contacts carrying force or fixed, kkt (min_f, min_w, max_fw, backward_residual). GENERAL:
+    the state (iterate f, CG starts, releases, excluded, active) from which the general path
+    goes on at ``iteration`` itself; w and kkt are then empty. made: (h, slot_keys,
+    sorted_keys, sorted_slots, n, pivot_ratio, nd) of the last factor made here and the
+    contact ordering after it, for FactorCache.adopt when ``refactorised`` (else the cache's
+    own, nd unchanged)."""
     nc = g.size
     active = warm.copy()
     for a in range(nc):
@@ -367,16 +369,16 @@ def solve_compiled(limit, op, g, keys, fixed, warm, guess, force_tol, rate_tol, 
                                 sorted_slots, z_first)
         if w.size or nc == 0:
             break
-        made = (h, slot_keys, sorted_keys, sorted_slots, made_n, made_ratio)
+        made = (h, slot_keys, sorted_keys, sorted_slots, made_n, made_ratio, nd)
         idx = np.flatnonzero(active)
         m = idx.size
         ok = iteration < limit and not (releases >= CYCLE_TOGGLES).any() and DENSE_LIMIT < m < refactor_below
         if ok:  # the cache refused this set: a fresh factor and its exact solution, as the general path
-            ok, h2, sk, so, ss, ratio = fk.refactorise(h, state, op, idx, keys[idx], spare_slots(m), pivot_tol,
-                                                    supernodal)
+            ok, h2, sk, so, ss, ratio, nd2 = fk.refactorise(h, state, op, idx, keys[idx], spare_slots(m), pivot_tol,
+                                                         supernodal, nd)
         if not ok:  # the general path's exact analysis decides
             return GENERAL, iteration, f, start, releases, excluded, w, active, np.empty(0), made, refactorised
-        h, slot_keys, sorted_keys, sorted_slots = h2, sk, so, ss
+        h, slot_keys, sorted_keys, sorted_slots, nd = h2, sk, so, ss, nd2
         refactorised, made_n, made_ratio = True, m, ratio
         b = np.zeros(slot_keys.size)
         for t in range(m):
@@ -385,7 +387,7 @@ def solve_compiled(limit, op, g, keys, fixed, warm, guess, force_tol, rate_tol, 
         if not ck.solve_into(h, b, x):
             raise RuntimeError("cholmod_solve2 failed")
         z_first = x[:m].copy()
-    made = (h, slot_keys, sorted_keys, sorted_slots, made_n, made_ratio)
+    made = (h, slot_keys, sorted_keys, sorted_slots, made_n, made_ratio, nd)
     forces, changed, min_free = _tolerated(f, fixed)
     if changed:
         every = np.arange(nc)

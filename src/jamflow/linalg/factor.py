@@ -160,7 +160,7 @@ class SPDFactor:
     @classmethod
     def adopted(cls, slots: SlotFactor, n: int, pivot_ratio: float) -> "SPDFactor":
         """The SPDFactor of a factor made by compiled code for n contacts (slots 0..n-1, the
-        rest spare, in AMD order): its matrix is rebuilt from L D L^t when asked for."""
+        rest spare): its matrix is rebuilt from L D L^t when asked for."""
         fac = cls.__new__(cls)
         fac.dense, fac.method, fac.slots, fac.n = False, "cholmod", slots, int(n)
         fac.spare = slots.n - fac.n
@@ -313,23 +313,27 @@ class FactorCache:
         self.state[fk.FILL0] = factor.slots.fill()
         self.fill_per_contact = factor.fill / max(factor.n, 1)
 
-    def compiled_sets(self) -> tuple[int, bool]:
-        """(limit, supernodal): sets of fewer contacts than limit (and more than DENSE_LIMIT)
-        may be refactorised by compiled code (factor_kernels.refactorise, AMD order), in
-        supernodes or not as ``factorise`` would; limit 0 while there is no sparse factor,
-        else the size where nested dissection may pay."""
+    def compiled_sets(self) -> tuple[int, bool, tuple]:
+        """(limit, supernodal, nd): sets of fewer contacts than limit (and more than
+        DENSE_LIMIT) may be refactorised by compiled code (factor_kernels.refactorise), in
+        supernodes or not and in the order ``factorise`` would choose (nd: the contact
+        ordering's state, ContactOrdering.compiled); limit 0 while there is no sparse factor,
+        the size where nested dissection may pay while that is not yet decided, else every set."""
+        nd = self.ordering.compiled()
         if self.factor is None or self.factor.dense or self.fill_per_contact is None:
-            return 0, False
-        limit = self.ordering.min_contacts if self.ordering.pays is not False else np.iinfo(np.int64).max
-        return limit, self._supernodal()
+            return 0, False, nd
+        limit = self.ordering.min_contacts if self.ordering.pays is None else np.iinfo(np.int64).max
+        return limit, self._supernodal(), nd
 
     def adopt(self, h: tuple, slot_keys: np.ndarray, sorted_keys: np.ndarray, sorted_slots: np.ndarray,
-              n: int, pivot_ratio: float) -> None:
+              n: int, pivot_ratio: float, nd: tuple) -> None:
         """Make the factor that compiled code refactorised (factor_kernels.refactorise, which
-        stored it in the state) the current one: handle h, n contacts, its slot arrays."""
+        stored it in the state) the current one: handle h, n contacts, its slot arrays, and
+        the contact ordering's state nd after it."""
         self.factor = SPDFactor.adopted(SlotFactor.adopt(h), n, pivot_ratio)
         self.slot_keys, self._sorted_keys, self._sorted_slots = slot_keys, sorted_keys, sorted_slots
         self.fill_per_contact = self.factor.fill / max(n, 1)
+        self.ordering.adopt(nd)
 
     def sparse(self) -> bool:
         """Whether the current factor is a sparse one (stale or not)."""

@@ -17,6 +17,7 @@ import numpy as np
 from jamflow.core.contact_operator import subset_column, subset_lower, subset_product
 from jamflow.core.keys import positions_in
 from jamflow.linalg import cholmod_kernels as ck
+from jamflow.linalg.ordering import ranked_order
 
 # indices in the state array
 STALE, N_PCG, PCG_ITERATIONS, N_ROWADD, N_ROWDEL, FILL0, MAX_CHANGES, REFRESH_AFTER, OCCUPIED, N_TOO_MANY = range(10)
@@ -311,33 +312,39 @@ def interleave(order, spare, starts):
 
 
 @nb.njit(cache=True)
-def refactorise(h, state, op, idx, keys, spare, pivot_tol, supernodal):
+def refactorise(h, state, op, idx, keys, spare, pivot_tol, supernodal, nd):
     """A fresh factor of N_SS (S: the contacts idx (m,) ascending of the operator op, keys
-    (m,)) in AMD order with ``spare`` identity slots, as SPDFactor makes it (``supernodal``:
-    factorised in supernodes, the order postordered and the spares at supernode
-    boundaries), made the cache's current one as FactorCache.store does (slot s < m holds
-    contact idx[s]; the old factor h is freed):
-    (True, h, slot_keys, sorted_keys, sorted_slots, pivot_ratio). (False, h, ...) with
-    the old h untouched when the set is not positive definite to a pivot ratio pivot_tol
-    (the caller's exact singular analysis decides then) or a CHOLMOD call failed."""
+    (m,)) with ``spare`` identity slots, as SPDFactor makes it (``supernodal``: factorised in
+    supernodes, the order postordered and the spares at supernode boundaries), made the
+    cache's current one as FactorCache.store does (slot s < m holds contact idx[s]; the old
+    factor h is freed). Ordered as FactorCache.factorise orders it: by the contact ordering
+    nd (ContactOrdering.compiled, ordering.ranked_order) for sets of at least nd[0]
+    contacts, else by AMD. (True, h, slot_keys, sorted_keys, sorted_slots, pivot_ratio, nd
+    after the ordering). (False, h, ..., nd) with the old h and nd untouched when the set is
+    not positive definite to a pivot ratio pivot_tol (the caller's exact singular analysis
+    decides then) or a CHOLMOD or METIS call failed."""
     m = idx.size
     size = m + spare
     ptr, rows, vals = subset_lower(op, idx, spare)
     fns = h[0][2:ck.ALIVE].copy()
-    order = ck.amd(fns, h[10], m, ptr[:m + 1], rows[:ptr[m]])
     slot_keys = np.full(size, -1, dtype=np.int64)
     sorted_keys = np.zeros(size, dtype=np.int64)
     sorted_slots = np.zeros(size, dtype=np.int64)
+    ordered = nd
+    if m >= nd[0]:
+        _, order, ordered = ranked_order(nd, op, idx, keys, ptr[:m + 1], rows[:ptr[m]])  # empty order: METIS failed
+    else:
+        order = ck.amd(fns, h[10], m, ptr[:m + 1], rows[:ptr[m]])
     if order.size != m:
-        return False, h, slot_keys, sorted_keys, sorted_slots, 0.0
+        return False, h, slot_keys, sorted_keys, sorted_slots, 0.0, nd
     starts = np.zeros(0, dtype=np.int64)
     if supernodal:
         ok, order, starts = ck.supernodes(fns, m, ptr[:m + 1], rows[:ptr[m]], order)
         if not ok:
-            return False, h, slot_keys, sorted_keys, sorted_slots, 0.0
+            return False, h, slot_keys, sorted_keys, sorted_slots, 0.0, nd
     ok, new = ck.new_factor(fns, size, ptr, rows, vals, interleave(order, spare, starts).astype(np.int32), supernodal)
     if not ok:
-        return False, h, slot_keys, sorted_keys, sorted_slots, 0.0
+        return False, h, slot_keys, sorted_keys, sorted_slots, 0.0, nd
     lo, hi = np.inf, 0.0
     if ck.factor_words(new)[1] < size:  # broke down: not positive definite
         lo = 0.0
@@ -349,7 +356,7 @@ def refactorise(h, state, op, idx, keys, spare, pivot_tol, supernodal):
     ratio = lo / hi if m and hi > 0 else (1.0 if m == 0 else 0.0)
     if not ratio >= pivot_tol:
         ck.free(new)
-        return False, h, slot_keys, sorted_keys, sorted_slots, ratio
+        return False, h, slot_keys, sorted_keys, sorted_slots, ratio, nd
     ck.free(h)
     for s in range(m):
         slot_keys[s] = keys[s]
@@ -357,4 +364,4 @@ def refactorise(h, state, op, idx, keys, spare, pivot_tol, supernodal):
     state[STALE] = 0
     state[FILL0] = ck.fill(new)
     state[N_FACTOR] += 1
-    return True, new, slot_keys, sorted_keys, sorted_slots, ratio
+    return True, new, slot_keys, sorted_keys, sorted_slots, ratio, ordered
