@@ -192,7 +192,7 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
         return BAIL, made, refactorised, out, solve, carried
     status, iterations, forces, _, _, _, rates, active, kkt, made, refactorised = solve_compiled(
         max_iter + 2 * nc, through_T_op(pairs, normals, n), gamma, keys, np.zeros(nc, dtype=np.bool_), warm, guess,
-        force_tol, rate_tol, cg_rtol, cg_atol, settings[14], refactor_below, supernodal, nd, h, state,
+        force_tol, rate_tol, cg_rtol, cg_atol, settings[14], True, refactor_below, supernodal, nd, h, state,
         fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots)
     if status != SOLVED or not kkt[3] <= backward_tol:
         return BAIL, made, refactorised, out, solve, carried
@@ -254,8 +254,8 @@ def step(x, strain, strain0, lengths, rate, nbr, sigma, nbr_keys, active_keys, p
         p_guess = lookup(p_keys, proj_keys, proj_forces) if attempt == 0 else np.zeros(0)
         status, _, lam, _, _, _, _, _, _, latest, again = solve_compiled(
             max_iter + 2 * m, through_T_op(p_pairs, p_normals, n), p_h, p_keys, fixed, p_warm, p_guess, force_tol,
-            rate_tol, proj_rtol, proj_atol, settings[14], refactor_below, supernodal, nd, h, state,
-            fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots)
+            rate_tol, proj_rtol, proj_atol, settings[14], False, refactor_below, supernodal, nd, h, state,
+            fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots)  # the gaps' solve: no certificate
         if again:
             made, refactorised = latest, True
         h, slot_keys, sorted_keys, sorted_slots, nd = latest[0], latest[1], latest[2], latest[3], latest[6]

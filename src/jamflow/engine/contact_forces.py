@@ -192,7 +192,8 @@ def solve_contact_forces(N, g: np.ndarray, warm: np.ndarray | None = None,
         keys = np.ascontiguousarray(keys, dtype=np.int64)
         if cache.sparse():  # the common case: the whole solve in one compiled call
             out = solve_compiled(limit, N.op, g, keys, fixed, active, guess, tol.force, tol.rate, tol.cg_rtol,
-                                 tol.cg_atol, tol.pivot, *cache.compiled_sets(), *cache.kernel_args())
+                                 tol.cg_atol, tol.pivot, bool(np.isfinite(tol.backward)), *cache.compiled_sets(),
+                                 *cache.kernel_args())
             status, iteration, f, start, releases, excluded, w, active, kkt, made, refactorised = out
             if refactorised:
                 cache.adopt(*made)
@@ -329,7 +330,7 @@ def kkt_dict(kkt, iterations: int) -> dict:
 
 
 @nb.njit(cache=True)
-def solve_compiled(limit, op, g, keys, fixed, warm, guess, force_tol, rate_tol, rtol, atol, pivot_tol,
+def solve_compiled(limit, op, g, keys, fixed, warm, guess, force_tol, rate_tol, rtol, atol, pivot_tol, certify,
                    refactor_below, supernodal, nd, h, state, fill_growth, pivot_floor, slot_keys, sorted_keys,
                    sorted_slots):
     """solve_contact_forces with a sparse factor cache (its kernel_args last), as far as no
@@ -340,7 +341,8 @@ def solve_compiled(limit, op, g, keys, fixed, warm, guess, force_tol, rate_tol, 
     exactly, as the general path does (FactorCache.compiled_sets gives the three). Returns
     (status, iteration, f, start, releases, excluded, w, active, kkt, made, refactorised).
     SOLVED: f the forces (tolerated small negative ones zeroed), w = N f + g, active the
-    contacts carrying force or fixed, kkt (min_f, min_w, max_fw, backward_residual). GENERAL:
+    contacts carrying force or fixed, kkt (min_f, min_w, max_fw, backward_residual: NaN unless
+    ``certify``, which a tolerance that is never checked does not ask for). GENERAL:
     the state (iterate f, CG starts, releases, excluded, active) from which the general path
     goes on at ``iteration`` itself; w and kkt are then empty. made: (h, slot_keys,
     sorted_keys, sorted_slots, n, pivot_ratio, nd) of the last factor made here and the
@@ -400,7 +402,7 @@ def solve_compiled(limit, op, g, keys, fixed, warm, guess, force_tol, rate_tol, 
     for a in range(nc):
         on[a] = forces[a] > 0 or fixed[a]
         active[a] &= on[a]
-    kkt[3] = _backward_compiled(op, g, forces, w, on, gmax)
+    kkt[3] = _backward_compiled(op, g, forces, w, on, gmax) if certify else np.nan
     return SOLVED, iteration, forces, start, releases, excluded, w, active, kkt, made, refactorised
 
 
