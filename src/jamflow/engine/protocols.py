@@ -64,8 +64,9 @@ def run_stats(sim: Simulation, wall: float) -> dict:
     """Attributes describing the numerics of a run. kkt_max_fw: the worst complementarity
     residual of every force solve (in the stepped engine: of its steps' solves and of the
     exact stretches'); exact_handovers: the stepped engine's exact stretches (0 for the exact
-    engine); kkt_max_fw_regular: of the solves not at the
-    double-precision floor of their active set (Simulation.kkt_floor, at_precision_floor);
+    engine), stepped_solve_failures: those of them after a failed step solve (SteppedSimulation);
+    kkt_max_fw_regular: of the solves not at the double-precision floor of their active set
+    (Simulation.kkt_floor, at_precision_floor);
     kkt_floor_max_fw, kkt_floor_cond, kkt_floor_strain: the worst solve at that floor, its
     cond(N_AA) and the run's strain there (all 0 when no solve was at it)."""
     floor = sim.kkt_floor
@@ -88,6 +89,7 @@ def run_stats(sim: Simulation, wall: float) -> dict:
         "projection_fallbacks": sim.projection_fallbacks,
         "step_rejections": sim.step_rejections,
         "exact_handovers": getattr(sim, "handovers", 0),
+        "stepped_solve_failures": getattr(sim, "solve_failures", 0),
     }
 
 

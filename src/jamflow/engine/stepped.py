@@ -14,7 +14,9 @@ of the true one: a pair of C cannot overlap after the step (beyond the solve's t
 A pair outside C that overlaps after the move redoes the step with a wider C.
 
 When the step's LCP has no solution (a self-stress s >= 0 of C with s.(gamma + h / dt) < 0:
-no admissible motion over dt), a jam may lie within dt: the exact event-driven engine
+no admissible motion over dt), a jam may lie within dt; then, and when the step's solve fails
+(an active set that does not converge, LCPError, or an overlap that only an inexact solve of an
+ill-conditioned set near a jam leaves, STEP_OVERLAP), the exact event-driven engine
 (jamflow.engine.simulation.Simulation) takes over from the step's start for HANDOVER_STEPS
 steps' strain, and closes the jam exactly if there is one. Sampled forces are the exact LCP
 of the sampled geometry with the step's force-bearing contacts closed (``sampled``).
@@ -26,7 +28,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from jamflow.core.errors import EngineError
+from jamflow.core.errors import EngineError, LCPError
 from jamflow.core.geometry import separations, wrap
 from jamflow.core.keys import lookup, member
 from jamflow.core.network import apply_T
@@ -47,6 +49,9 @@ STEP_RETRIES = 8
 NEIGHBOUR_SAFETY = 0.25
 """A step moves no particle non-affinely by more than this fraction of the neighbour list's skin
 (judged by the last step's largest speed; the overlap check after the move catches the rest)."""
+STEP_OVERLAP = 0.1
+"""A step whose move overlaps a pair of C by more than this fraction of overlap_tol had an inexact
+solve (C's gaps cannot overlap otherwise): the exact engine makes it instead."""
 HANDOVER_STEPS = 2
 """Steps' strain (strain_step each) that the exact engine runs after a step's LCP had no solution."""
 
@@ -61,6 +66,7 @@ class SteppedSimulation(Simulation):
         self.exact_until = self.strain  # the exact engine moves the particles while strain < exact_until
         self.speed = 0.0  # largest particle speed |V_i| of the last stepped step
         self.handovers = 0  # exact stretches so far
+        self.solve_failures = 0  # of them, those after a failed solve (LCPError or STEP_OVERLAP)
 
     def resync(self):
         """Simulation.resync, and no warm start from the last step's forces."""
@@ -85,7 +91,8 @@ class SteppedSimulation(Simulation):
 
     def _stepped_step(self, strain_limit: float) -> StepInfo | None:
         """One step of the scheme (module docstring); None, having changed nothing, when its LCP
-        has no solution."""
+        has no solution, its active-set solve does not converge (LCPError) or its move overlaps a
+        pair of C beyond STEP_OVERLAP overlap_tol."""
         cfg = self.config
         dt = min(cfg.strain_step, strain_limit - self.strain)
         if self.speed > 0:  # no particle outruns the neighbour list's skin in one step
@@ -100,10 +107,14 @@ class SteppedSimulation(Simulation):
                                cfg.shear_rate)
             N = self._operator(sel.pairs, sel.normals)
             guess = lookup(sel.keys, *self.step_forces)
-            res = solve_contact_forces(N, sel.gamma + sel.h / dt, member(sel.keys, self.active_keys), cfg.lcp,
-                                       apply_T=lambda f, sel=sel: apply_T(sel.pairs, sel.normals, f, self.n),
-                                       keys=sel.keys, cache=self.cache, guess=guess)
-            if res.jammed:
+            try:
+                res = solve_contact_forces(N, sel.gamma + sel.h / dt, member(sel.keys, self.active_keys), cfg.lcp,
+                                           apply_T=lambda f, sel=sel: apply_T(sel.pairs, sel.normals, f, self.n),
+                                           keys=sel.keys, cache=self.cache, guess=guess)
+            except LCPError:  # the active set cycled: the exact engine, whose sets change one by one, goes on
+                self.solve_failures += 1
+                res = None
+            if res is None or res.jammed:
                 self.time_solve += time.perf_counter() - t0
                 return None
             vel = apply_T(sel.pairs, sel.normals, res.forces, self.n).reshape(self.n, self.dim)
@@ -121,9 +132,10 @@ class SteppedSimulation(Simulation):
                               f"{STEP_RETRIES} widenings at strain {self.strain:.6f}")
         self.time_solve += time.perf_counter() - t0
         overlap = float(-gaps.min()) if gaps.size else 0.0
+        if overlap > STEP_OVERLAP * cfg.overlap_tol:  # an inexact solve (an ill-conditioned set near a jam)
+            self.solve_failures += 1
+            return None
         self.max_overlap = max(self.max_overlap, overlap)
-        if overlap > cfg.overlap_tol:
-            raise EngineError(f"overlap {overlap:.3e} d exceeds overlap_tol at strain {self.strain + dt:.6f}")
         self.last = ForceSolve(sel.pairs, sel.r, sel.dist, res, sel.mask, r_all, vel, sel.keys, sel.idx,
                                (self.x, self.strain, self.nbr))
         self._track_kkt(res)
@@ -151,7 +163,7 @@ class SteppedSimulation(Simulation):
         self.max_overlap = max(self.max_overlap, exact.max_overlap)
         return exact.sampled()
 
-    STATE_EXTRAS = ("exact_until", "speed", "handovers")
+    STATE_EXTRAS = ("exact_until", "speed", "handovers", "solve_failures")
     """The scalars engine_state holds beyond Simulation's."""
 
     def engine_state(self) -> dict:
@@ -167,8 +179,9 @@ class SteppedSimulation(Simulation):
         for name, value in extras.items():
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
                 raise ValueError(f"stepped engine state {name} = {value!r} is not a finite number")
-        if not (isinstance(extras["handovers"], int) and extras["handovers"] >= 0):
-            raise ValueError(f"stepped engine state handovers = {extras['handovers']!r} is not a count")
+        for name in ("handovers", "solve_failures"):
+            if not (isinstance(extras[name], int) and extras[name] >= 0):
+                raise ValueError(f"stepped engine state {name} = {extras[name]!r} is not a count")
         sim = super().restore(state, config, header)
         for name, value in extras.items():
             setattr(sim, name, type(getattr(sim, name))(value))
