@@ -244,6 +244,25 @@ def cmd_estimators(args, cfg, meta) -> int:
     return 0
 
 
+def cmd_front(args, cfg, meta) -> int:
+    """One part of the stepped engine's run-time-versus-error front (jamflow.bench.stepped_front):
+    <stem>.csv and <stem>.md; with --docs, also the generated section 'front-<part>' of that page."""
+    from jamflow.bench.docs_sections import replace_section
+    from jamflow.bench.stepped_front import front_markdown, front_table
+    from jamflow.core.table_files import write_text
+
+    table = front_table(args.part, args.dim, args.n, args.phi, args.steps, args.seeds, args.strain, args.transient,
+                        log=_log)
+    meta = meta | {"table": f"front {args.part}", "load": f"{os.getloadavg()[0]:.1f}"}
+    _write(_csv(args.out), table, meta)
+    md = front_markdown(args.part, table, meta)
+    write_text(f"{args.out}.md", md)
+    if args.docs:
+        replace_section(args.docs, f"front-{args.part}", md, f"Stepped engine against exact: {args.part}")
+    print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    return 0
+
+
 def cmd_index(args, cfg, meta) -> int:
     from jamflow.bench.report import index
     from jamflow.core.atomic import check_outputs
@@ -296,10 +315,35 @@ def add_bench_parser(commands) -> None:
     p.add_argument("--out", required=True, help="output stem: writes <stem>.csv and <stem>.md")
     p.add_argument("--docs", help="a Markdown page whose generated section 'estimators' is replaced")
     p.set_defaults(step_func=cmd_estimators)
+    _add_front_parser(sub)
     p = sub.add_parser("index", help="gather the Markdown tables into one page")
     p.add_argument("--md", nargs="*", default=[])
     p.add_argument("--out", required=True)
     p.set_defaults(step_func=cmd_index)
+
+
+def _add_front_parser(sub) -> None:
+    """``jamflow bench front <part>``: the stepped engine against the exact one."""
+    from jamflow.bench.stepped_front import PARTS
+    from jamflow.core import bounds
+    from jamflow.engine.settings import engine_settings
+    from jamflow.pipeline.arguments import positive_float, seed_list_arg, setting_list_type, setting_type
+
+    step = next(s for s in engine_settings() if s.name == "strain_step")
+    p = sub.add_parser("front", help="the stepped engine's run time against its error (exact engine beside it)")
+    p.add_argument("part", choices=PARTS)
+    p.add_argument("--dim", type=int, choices=(2, 3), default=3, help="dimension D (default 3)")
+    p.add_argument("--n", type=setting_list_type(bounds.N), required=True, help="comma-separated system sizes N")
+    p.add_argument("--phi", type=setting_type(bounds.PHI), required=True, help="packing fraction")
+    p.add_argument("--steps", type=setting_list_type(step), required=True,
+                   help="comma-separated strain steps of the stepped engine")
+    p.add_argument("--seeds", type=seed_list_arg, default=[1], help="comma-separated seeds (default 1)")
+    p.add_argument("--strain", type=positive_float, required=True,
+                   help="cost: window length; trajectory: last strain; flow: sampled strain; jamming: max strain")
+    p.add_argument("--transient", type=positive_float, default=0.1, help="strain before the window (default 0.1)")
+    p.add_argument("--out", required=True, help="output stem: writes <stem>.csv and <stem>.md")
+    p.add_argument("--docs", help="a Markdown page whose generated section 'front-<part>' is replaced")
+    p.set_defaults(step_func=cmd_front)
 
 
 @pinned_blas()
@@ -314,7 +358,7 @@ def run_step(args) -> int:
     from jamflow.core.atomic import check_outputs
 
     outputs = {"accuracy": (".runs", ""), "solver": ("",), "statistics": (".subsets", ".extrapolation", ""),
-               "estimators": ("",)}
+               "estimators": ("",), "front": ("",)}
     if args.step in outputs:
         check_outputs([_csv(args.out, suffix) for suffix in outputs[args.step]])
     elif args.step in ("scaling-point", "index"):

@@ -13,7 +13,7 @@ from dataclasses import replace
 import numpy as np
 from scipy import stats
 
-from jamflow.core.geometry import Box, separations
+from jamflow.core.geometry import Box, max_overlap, separations
 from jamflow.engine.packing import isotropic_packing
 from jamflow.engine.protocols import sample_flow, shear_to_jam
 from jamflow.engine.settings import EngineConfig
@@ -96,7 +96,8 @@ def flow_statistics(dim: int, n: int, phi: float, seeds: list[int], step: float 
                     strain: float, sample_every: float) -> dict:
     """Per-seed time averages of the sampled p, mu and z over [transient, transient + strain] of
     ``engine(step)`` flows, and their mean and 95 % CI half-width over seeds (t distribution);
-    f_over_mean: the pooled f / <f> of every sample (for a two-sample KS test of P(f))."""
+    f_over_mean: the pooled f / <f> of every sample (for a two-sample KS test of P(f)); max_overlap:
+    the worst of the runs' and of every sample's (all pairs, geometry.max_overlap) [d]."""
     per_seed, pooled, worst = {"p": [], "mu": [], "z": []}, [], 0.0
     for seed in seeds:
         x, radii, box, _ = isotropic_packing(dim, n, phi, seed)
@@ -104,7 +105,7 @@ def flow_statistics(dim: int, n: int, phi: float, seeds: list[int], step: float 
         for key in per_seed:
             per_seed[key].append(float(np.nanmean([s.attrs[key] for s in samples])))
         pooled.extend(np.concatenate([s.forces / s.forces.mean() for s in samples if s.forces.size]))
-        worst = max(worst, attrs["max_overlap"])
+        worst = max(worst, attrs["max_overlap"], *(max_overlap(s.positions, s.radii, s.box) for s in samples))
     out = {"step": step or 0.0, "seeds": len(seeds), "max_overlap": worst, "f_over_mean": np.array(pooled)}
     for key, values in per_seed.items():
         v = np.array(values)
@@ -116,13 +117,14 @@ def flow_statistics(dim: int, n: int, phi: float, seeds: list[int], step: float 
 def jamming_statistics(dim: int, n: int, phi: float, seeds: list[int], step: float | None,
                        max_strain: float, log=None) -> dict:
     """Shear-to-jam runs of ``engine(step)``: jam strains (NaN: unjammed by max_strain), mu*, the
-    pooled f0 / <f0> of the jammed states, their isostatic share and worst force balance, and the
-    CPU seconds of the whole set."""
-    jam, mu, f0, iso, balance, cpu = [], [], [], 0, 0.0, time.process_time()
+    pooled f0 / <f0> of the jammed states, how many are isostatic, their worst force balance, the
+    worst overlap of every final state (all pairs, geometry.max_overlap) and the CPU seconds of the set."""
+    jam, mu, f0, iso, balance, worst, cpu = [], [], [], 0, 0.0, 0.0, time.process_time()
     for k, seed in enumerate(seeds):
         x, radii, box, _ = isotropic_packing(dim, n, phi, seed)
         state, attrs, _ = shear_to_jam(simulation(x, radii, box, engine(step)), 0.0, max_strain)
         jam.append(attrs["jam_strain"])
+        worst = max(worst, max_overlap(state.positions, state.radii, state.box))
         if attrs["jammed"]:
             mu.append(attrs["mu_star"])
             f0.extend(state.forces / state.forces.mean())
@@ -131,7 +133,7 @@ def jamming_statistics(dim: int, n: int, phi: float, seeds: list[int], step: flo
         if log and (k + 1) % 25 == 0:
             log(f"[front] step {step}: {k + 1}/{len(seeds)} runs")
     return {"step": step or 0.0, "jam_strain": np.array(jam), "mu_star": np.array(mu), "f0": np.array(f0),
-            "isostatic": iso, "force_balance": balance, "cpu": time.process_time() - cpu}
+            "isostatic": iso, "force_balance": balance, "max_overlap": worst, "cpu": time.process_time() - cpu}
 
 
 def compare_jamming(exact: dict, stepped: dict) -> dict:
@@ -144,4 +146,64 @@ def compare_jamming(exact: dict, stepped: dict) -> dict:
     return {"ks_jam_strain": ks("jam_strain"), "ks_mu_star": ks("mu_star"), "ks_f0": ks("f0"),
             "jammed_exact": float(np.isfinite(exact["jam_strain"]).mean()),
             "jammed_stepped": float(np.isfinite(stepped["jam_strain"]).mean()),
-            "mu_star_exact": float(exact["mu_star"].mean()), "mu_star_stepped": float(stepped["mu_star"].mean())}
+            "mu_star_exact": _mean(exact["mu_star"]), "mu_star_stepped": _mean(stepped["mu_star"])}
+
+
+def _mean(values: np.ndarray) -> float:
+    return float(values.mean()) if values.size else float("nan")
+
+
+PARTS = ("cost", "trajectory", "flow", "jamming")
+"""The parts of the front (front_table)."""
+
+
+def front_table(part: str, dim: int, ns: list[int], phi: float, steps: list[float], seeds: list[int],
+                strain: float, transient: float, log=None):
+    """One part of the front as a pandas DataFrame, exact engine (step 0) beside each stepped step:
+    cost: ``cost`` per N (first seed), with cost_ratio = exact CPU / stepped CPU per unit strain;
+    trajectory: ``trajectory_errors`` per N (first seed) after strain/10 and strain;
+    flow: ``flow_statistics`` per N over ``seeds`` (samples every strain/10 after ``transient``),
+    with inside = every mean within the 95 % CI of its difference from the exact engine's, and
+    the KS p-value of P(f / <f>) against the exact engine's; jamming: ``jamming_statistics`` per N over ``seeds`` to
+    max strain ``strain`` with ``compare_jamming`` against the exact engine. ValueError for an
+    unknown part."""
+    import pandas as pd
+
+    if part not in PARTS:
+        raise ValueError(f"bench front: part {part!r} is not one of {', '.join(PARTS)}")
+    rows = []
+    for n in ns:
+        if part == "cost":
+            runs = [cost(dim, n, phi, seeds[0], strain, s, transient) for s in [None, *steps]]
+            rows += [r | {"cost_ratio": runs[0]["cpu_per_strain"] / r["cpu_per_strain"]} for r in runs]
+        elif part == "trajectory":
+            rows += trajectory_errors(dim, n, phi, seeds[0], steps, [strain / 10, strain], transient)
+        elif part == "flow":
+            runs = [flow_statistics(dim, n, phi, seeds, s, transient, strain, strain / 10) for s in [None, *steps]]
+            rows += [_flow_row(dim, n, phi, runs[0], r) for r in runs]
+        else:
+            runs = [jamming_statistics(dim, n, phi, seeds, s, strain, log) for s in [None, *steps]]
+            rows += [{"dim": dim, "n": n, "phi": phi, "step": r["step"], "runs": len(seeds), "cpu": r["cpu"],
+                      "isostatic": r["isostatic"], "force_balance": r["force_balance"],
+                      "max_overlap": r["max_overlap"]}
+                     | compare_jamming(runs[0], r) for r in runs]
+        if log:
+            log(f"[front] {part}: N = {n} done")
+    return pd.DataFrame(rows)
+
+
+def _flow_row(dim: int, n: int, phi: float, exact: dict, run: dict) -> dict:
+    """A flow_statistics run as a table row, judged against the exact engine's (``exact``)."""
+    keys = ("p", "mu", "z")
+    row = {"dim": dim, "n": n, "phi": phi, "step": run["step"], "seeds": run["seeds"],
+           "max_overlap": run["max_overlap"]} | {k: run[k] for k in keys} | {f"{k}_ci": run[f"{k}_ci"] for k in keys}
+    row["inside"] = all(abs(run[k] - exact[k]) <= np.hypot(exact[f"{k}_ci"], run[f"{k}_ci"]) for k in keys)
+    row["ks_f"] = float(stats.ks_2samp(exact["f_over_mean"], run["f_over_mean"]).pvalue)
+    return row
+
+
+def front_markdown(part: str, table, meta: dict) -> str:
+    """A part's table as Markdown, with the line that says what made it (commit, machine, load)."""
+    head = (f"Front, part `{part}` (`jamflow bench front {part}`; commit {meta.get('git_commit', '?')}, "
+            f"{meta.get('machine', '?')}, load average {meta.get('load', '?')}); step 0: the exact engine.\n\n")
+    return head + table.to_markdown(index=False, floatfmt=".4g") + "\n"

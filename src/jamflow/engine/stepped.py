@@ -15,8 +15,9 @@ A pair outside C that overlaps after the move redoes the step with a wider C.
 
 When the step's LCP has no solution (a self-stress s >= 0 of C with s.(gamma + h / dt) < 0:
 no admissible motion over dt), a jam may lie within dt; then, and when the step's solve fails
-(an active set that does not converge, LCPError, or an overlap that only an inexact solve of an
-ill-conditioned set near a jam leaves, STEP_OVERLAP), the exact event-driven engine
+(an active set that does not converge, LCPError; velocities that would outrun the neighbour list,
+NEIGHBOUR_SAFETY; an overlap that only an inexact solve of an ill-conditioned set near a jam
+leaves, STEP_OVERLAP), the exact event-driven engine
 (jamflow.engine.simulation.Simulation) takes over from the step's start for HANDOVER_STEPS
 steps' strain, and closes the jam exactly if there is one. Sampled forces are the exact LCP
 of the sampled geometry with the step's force-bearing contacts closed (``sampled``).
@@ -47,8 +48,9 @@ REACH_GROWTH = 4.0
 STEP_RETRIES = 8
 """Widenings of C allowed in one step before the run fails (EngineError)."""
 NEIGHBOUR_SAFETY = 0.25
-"""A step moves no particle non-affinely by more than this fraction of the neighbour list's skin
-(judged by the last step's largest speed; the overlap check after the move catches the rest)."""
+"""A step moves no particle non-affinely by more than this fraction of the neighbour list's skin:
+its length is cut by the last step's largest speed, and a step whose own velocities would move a
+particle further is made by the exact engine (the overlap checks use the neighbour list)."""
 STEP_OVERLAP = 0.1
 """A step whose move overlaps a pair of C by more than this fraction of overlap_tol had an inexact
 solve (C's gaps cannot overlap otherwise): the exact engine makes it instead."""
@@ -66,7 +68,7 @@ class SteppedSimulation(Simulation):
         self.exact_until = self.strain  # the exact engine moves the particles while strain < exact_until
         self.speed = 0.0  # largest particle speed |V_i| of the last stepped step
         self.handovers = 0  # exact stretches so far
-        self.solve_failures = 0  # of them, those after a failed solve (LCPError or STEP_OVERLAP)
+        self.solve_failures = 0  # of them, those after a failed solve (see _stepped_step)
 
     def resync(self):
         """Simulation.resync, and no warm start from the last step's forces."""
@@ -91,8 +93,9 @@ class SteppedSimulation(Simulation):
 
     def _stepped_step(self, strain_limit: float) -> StepInfo | None:
         """One step of the scheme (module docstring); None, having changed nothing, when its LCP
-        has no solution, its active-set solve does not converge (LCPError) or its move overlaps a
-        pair of C beyond STEP_OVERLAP overlap_tol."""
+        has no solution, its active-set solve does not converge (LCPError), its velocities would
+        outrun the neighbour list (NEIGHBOUR_SAFETY) or its move overlaps a pair of C beyond
+        STEP_OVERLAP overlap_tol."""
         cfg = self.config
         dt = min(cfg.strain_step, strain_limit - self.strain)
         if self.speed > 0:  # no particle outruns the neighbour list's skin in one step
@@ -107,8 +110,9 @@ class SteppedSimulation(Simulation):
                                cfg.shear_rate)
             N = self._operator(sel.pairs, sel.normals)
             guess = lookup(sel.keys, *self.step_forces)
+            g = sel.gamma + sel.h / dt
             try:
-                res = solve_contact_forces(N, sel.gamma + sel.h / dt, member(sel.keys, self.active_keys), cfg.lcp,
+                res = solve_contact_forces(N, g, self._warm_set(sel, g), cfg.lcp,
                                            apply_T=lambda f, sel=sel: apply_T(sel.pairs, sel.normals, f, self.n),
                                            keys=sel.keys, cache=self.cache, guess=guess)
             except LCPError:  # the active set cycled: the exact engine, whose sets change one by one, goes on
@@ -118,6 +122,10 @@ class SteppedSimulation(Simulation):
                 self.time_solve += time.perf_counter() - t0
                 return None
             vel = apply_T(sel.pairs, sel.normals, res.forces, self.n).reshape(self.n, self.dim)
+            if max_speeds(vel, sel.r, sel.pairs, cfg.shear_rate)[0] * dt > NEIGHBOUR_SAFETY * cfg.skin:
+                self.solve_failures += 1  # a move that could outrun the neighbour list (forces of a near-jam)
+                self.time_solve += time.perf_counter() - t0
+                return None
             disp = vel * dt
             disp[:, 0] += cfg.shear_rate * self.x[:, 1] * dt
             box = self.box_at(self.strain + dt)
@@ -148,6 +156,17 @@ class SteppedSimulation(Simulation):
         self.steps += 1
         self._after_steps()
         return StepInfo(dt, False, False, p, sel.pairs.shape[0], int(res.active.sum()), res.kkt)
+
+    def _warm_set(self, sel, g: np.ndarray) -> np.ndarray:
+        """The step's first active set (sel's pairs): the contacts that carried force in the last
+        step, and the pairs the last step's velocities would close within this one
+        (g + n.(V_j - V_i) < 0)."""
+        warm = member(sel.keys, self.active_keys)
+        if self.last is not None:
+            vel = self.last.velocities
+            closing = g + ((vel[sel.pairs[:, 1]] - vel[sel.pairs[:, 0]]) * sel.normals).sum(1) < 0
+            warm |= closing
+        return warm
 
     def sampled(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(positions (N, D), pairs (Nc, 2), forces (Nc,)) of the configuration now with the

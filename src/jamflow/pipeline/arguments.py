@@ -112,6 +112,14 @@ def relation_error(args) -> str | None:
     return problems[0] if problems else None
 
 
+def positive_float(text: str) -> float:
+    """argparse type: a finite float > 0."""
+    value = finite_float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
 def int_list(text: str) -> list[int]:
     """argparse type: comma-separated integers ('' is the empty list)."""
     try:
