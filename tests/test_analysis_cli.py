@@ -154,3 +154,25 @@ def test_a_run_says_once_that_numba_compiles_and_only_then(capsys, monkeypatch):
     warm = parse(["workflow", "warm"])
     assert notices(run, True) == notices(warm, True) == notices(warm, False) == COMPILING + "\n"
     assert notices(run, False) == notices(parse(["inspect", "x.h5"]), True) == ""
+
+
+def test_a_flow_that_jams_before_its_first_snapshot_is_counted_as_jammed(tmp_path):
+    """2D N = 16 at phi 0.84 shear-jams within strain 0.5 (seed 1): a transient of 2 leaves no snapshot.
+    The run is a failed one (no state to analyse), its outcome says it jammed and where, and the
+    summary's flow_jams counts it."""
+    import json
+
+    import pandas as pd
+
+    from jamflow.pipeline.aggregate import flow_jams
+
+    outcome = tmp_path / "o.json"
+    argv = ["workflow", "run", "--outcome", str(outcome), "flow", "--dim", "2", "--n", "16", "--phi", "0.84",
+            "--seed", "1", "--transient", "2", "--strain", "0.1", "--sample-every", "0.05",
+            "--out", str(tmp_path / "f.h5")]
+    assert main(argv) == 0
+    record = json.loads(outcome.read_text())
+    assert record["outcome"] == "failed" and record["jammed"] is True and 0 < record["jam_strain"] < 2
+    assert record["n_samples"] == 0 and "no sample" in record["error"]
+    jams = flow_jams(pd.DataFrame([record | {"ens": "x", "seed": 1}]))
+    assert jams["count"] == 1 and jams["jammed"][0]["jam_strain"] == record["jam_strain"]

@@ -41,6 +41,15 @@ class EngineError(RuntimeError):
     """A physical invariant was violated (overlap, KKT) beyond its tolerance."""
 
 
+class NoFlowSample(ValueError):
+    """A flow run that ended before its first snapshot; ``record``: the outcome fields it still
+    reports (jammed, and jam_strain when it shear-jammed)."""
+
+    def __init__(self, message: str, record: dict):
+        super().__init__(message)
+        self.record = record
+
+
 EXPECTED_ERRORS = (ValueError, StateFileError, GeometryError, ConfigError, PackingError, CholmodUnavailable,
                    CholmodError, LCPError, EngineError, CheckpointError,
                    OSError)  # a file that cannot be read or written (after check_outputs' checks)

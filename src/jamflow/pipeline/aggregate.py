@@ -391,7 +391,8 @@ def dos_table(paths, cfg: dict) -> tuple[pd.DataFrame, dict]:
 # ----------------------------------------------------------------------------- summary
 
 def flow_jams(flow_df: pd.DataFrame) -> dict:
-    """The flow runs that shear-jammed (they stop early; their snapshots are kept): how many
+    """The flow runs that shear-jammed (they stop early; their snapshots are kept), those that
+    jammed before their first snapshot (failed runs whose outcome says jammed) included: how many
     of how many, and per run its ensemble, seed and the strain at which it jammed (from the
     start of the run; None where its file predates the record)."""
     if flow_df.empty or "jammed" not in flow_df:

@@ -16,9 +16,9 @@ from pathlib import Path
 from jamflow.pipeline.arguments import ANALYSES, RUNS, add_prune, add_shear_jam
 
 
-def _expected_error(call, args) -> str | None:
+def _expected_failure(call, args) -> Exception | None:
     """Run ``call(args)`` (a jamflow.pipeline.arguments call) and print its report; the
-    error line of an expected failure, else None. A checkpoint that cannot be continued is
+    expected failure it raised, else None. A checkpoint that cannot be continued is
     not the run's outcome: it is raised (the job fails in one line until the user removes it)."""
     from jamflow.core.errors import EXPECTED_ERRORS, CheckpointError
 
@@ -27,8 +27,13 @@ def _expected_error(call, args) -> str | None:
     except CheckpointError:
         raise
     except EXPECTED_ERRORS as exc:
-        return str(exc) or type(exc).__name__
+        return exc
     return None
+
+
+def _message(exc: Exception | None) -> str | None:
+    """The one-line error of an expected failure (None for none)."""
+    return None if exc is None else str(exc) or type(exc).__name__
 
 
 def cmd_warm(args) -> int:
@@ -64,12 +69,13 @@ def _recorded_run(args, out: str, outcome: str) -> None:
 
     check_outputs([out, outcome])  # both, before the run
     request = {"kind": args.kind, "dim": args.dim, "n": args.n, "phi_requested": args.phi, "seed": args.seed}
-    error = _expected_error(args.call, args)
+    failure = _expected_failure(args.call, args)
+    error = _message(failure)
     if error is None:
         write_json(outcome, run_record(out, args.kind, error, request))
         return
-    atomic_write_all([(out, failed_run_writer(error, request)),
-                      (outcome, json_writer(run_record(out, args.kind, error, request)))])
+    record = run_record(out, args.kind, error, request) | getattr(failure, "record", {})
+    atomic_write_all([(out, failed_run_writer(error, request)), (outcome, json_writer(record))])
     print(f"jamflow: run failed: {error}", file=sys.stderr)
 
 
@@ -100,7 +106,7 @@ def cmd_if_ok(args) -> int:
     check_outputs([args.out, args.spectra_out], [args.outcome, args.file])
     outcome = read_json(args.outcome)
     if outcome.get("outcome") != "failed":
-        error = _expected_error(args.call, args)
+        error = _message(_expected_failure(args.call, args))
         if error is None:
             return 0
         outcome = {"outcome": "failed", "error": error}

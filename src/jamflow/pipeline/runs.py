@@ -84,7 +84,8 @@ def flow(out: str, dim: int, n: int, phi: float, seed: int, strain: float, trans
          engine: EngineConfig = EngineConfig(), checkpoint_every: float = CHECKPOINT_EVERY) -> str:
     """Steady shear flow: ``transient`` strain discarded, then snapshots every
     ``sample_every`` over ``strain``, in the state file at ``out``; checkpoints as in
-    shear_jam."""
+    shear_jam. NoFlowSample (with whether and where it jammed) when no snapshot was reached."""
+    from jamflow.core.errors import NoFlowSample
     from jamflow.core.state_file import write_states
     from jamflow.engine.protocols import TIMESERIES_COLUMNS, Progress, check_flow_request, sample_flow
 
@@ -96,7 +97,8 @@ def flow(out: str, dim: int, n: int, phi: float, seed: int, strain: float, trans
                                   Progress(f"flow seed {seed}"))
     if not samples:
         checkpoints.remove()
-        raise ValueError(f"flow run produced no sample (jammed={attrs['jammed']}); lower phi or the transient")
+        raise NoFlowSample(f"flow run produced no sample (jammed={attrs['jammed']}); lower phi or the transient",
+                           {"jammed": bool(attrs["jammed"]), "jam_strain": attrs["jam_strain"], "n_samples": 0})
     header = _run_header(phi, phi_actual, seed, engine) | dict(attrs) | {
         "strain": strain, "timeseries_columns": ",".join(TIMESERIES_COLUMNS)}
     write_states(out, header, samples=samples, tables={"timeseries": series})
