@@ -327,7 +327,13 @@ def _add_front_parser(sub) -> None:
     from jamflow.bench.stepped_front import PARTS
     from jamflow.core import bounds
     from jamflow.engine.settings import engine_settings
-    from jamflow.pipeline.arguments import positive_float, seed_list_arg, setting_list_type, setting_type
+    from jamflow.pipeline.arguments import (
+        non_negative_float,
+        positive_float,
+        seed_list_arg,
+        setting_list_type,
+        setting_type,
+    )
 
     step = next(s for s in engine_settings() if s.name == "strain_step")
     p = sub.add_parser("front", help="the stepped engine's run time against its error (exact engine beside it)")
@@ -340,7 +346,8 @@ def _add_front_parser(sub) -> None:
     p.add_argument("--seeds", type=seed_list_arg, default=[1], help="comma-separated seeds (default 1)")
     p.add_argument("--strain", type=positive_float, required=True,
                    help="cost: window length; trajectory: last strain; flow: sampled strain; jamming: max strain")
-    p.add_argument("--transient", type=positive_float, default=0.1, help="strain before the window (default 0.1)")
+    p.add_argument("--transient", type=non_negative_float, default=0.1,
+                   help="strain before the window (default 0.1)")
     p.add_argument("--out", required=True, help="output stem: writes <stem>.csv and <stem>.md")
     p.add_argument("--docs", help="a Markdown page whose generated section 'front-<part>' is replaced")
     p.set_defaults(step_func=cmd_front)

@@ -34,6 +34,14 @@ def non_negative_float(text: str) -> float:
     return value
 
 
+def positive_float(text: str) -> float:
+    """argparse type: a finite float > 0."""
+    value = finite_float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not positive")
+    return value
+
+
 SEED_MAX = 2**63 - 1
 """Seeds are stored as int64 in the state file's header."""
 
@@ -110,14 +118,6 @@ def relation_error(args) -> str | None:
     e.g. min_strain below max_strain) as one line, None when there is none."""
     problems = bounds.relation_problems(vars(args))
     return problems[0] if problems else None
-
-
-def positive_float(text: str) -> float:
-    """argparse type: a finite float > 0."""
-    value = finite_float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
-    return value
 
 
 def int_list(text: str) -> list[int]:
