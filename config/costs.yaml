@@ -43,6 +43,25 @@ runs:
      source: "large scene, 160 shear-jam runs to max strain 8 (66 jammed after 2, 60 unjammed): 5.55e6 events in 9,473 run seconds, both cores busy (2026-12-21, aa43fc0)"}
   - {dim: 3, n: 1000, phi: 0.644, events_per_strain: 581000, ms_per_event: 8.5,
      source: "600 events of a state at strain 0.03 from the isotropic start, 7.6 / 9.4 CPU ms per event in two runs, other core busy (2026-12-21, 45b5b17)"}
+# The stepped engine (EngineConfig.engine = stepped): CPU per unit strain of the exact engine over that of
+# the stepped one at strain_step, both from the same start in one process (jamflow.bench.stepped_front.cost,
+# flows of 3D phi 0.62: window strain 0.1-0.2, and N = 1000 whole from the isotropic start to strain 0.8);
+# `jamflow plan` divides the exact ms per event by the point nearest in log N, then phi, then step.
+stepped:
+  - {dim: 3, n: 256, phi: 0.62, strain_step: 2.0e-3, cost_ratio: 3.9,
+     source: "6.74 / 1.73 CPU s per strain, load 4 on 2 cores (2026-12-24, f0a4dcd)"}
+  - {dim: 3, n: 256, phi: 0.62, strain_step: 1.0e-3, cost_ratio: 2.7,
+     source: "6.74 / 2.49 CPU s per strain, load 4 on 2 cores (2026-12-24, f0a4dcd)"}
+  - {dim: 3, n: 512, phi: 0.62, strain_step: 2.0e-3, cost_ratio: 3.8,
+     source: "22.5 / 5.92 CPU s per strain, load 4 on 2 cores (2026-12-24, f0a4dcd)"}
+  - {dim: 3, n: 512, phi: 0.62, strain_step: 1.0e-3, cost_ratio: 3.0,
+     source: "22.5 / 7.59 CPU s per strain, load 4 on 2 cores (2026-12-24, f0a4dcd)"}
+  - {dim: 3, n: 1000, phi: 0.62, strain_step: 2.0e-3, cost_ratio: 4.0,
+     source: "whole run to strain 0.8: 113.2 / 28.1 CPU s per strain, load 4-5 on 2 cores (2026-12-24, f0a4dcd)"}
+  - {dim: 3, n: 1000, phi: 0.62, strain_step: 1.0e-3, cost_ratio: 3.4,
+     source: "whole run to strain 0.8: 113.2 / 33.5 CPU s per strain, load 4-5 on 2 cores (2026-12-24, f0a4dcd)"}
+  - {dim: 3, n: 2000, phi: 0.62, strain_step: 2.0e-3, cost_ratio: 4.0,
+     source: "469.6 / 116.2 CPU s per strain, load 4-5 on 2 cores (2026-12-24, f0a4dcd)"}
 # Growth with N where a (dim, n) is not measured: events per strain ~ N^events_exponent,
 # ms per event ~ N^ms_exponent (the benchmarks' scaling part, measured by 2026-12-14 and recorded
 # in f5c9532: 1.12 / 0.21 in 2D at phi 0.80, 1.04 / 0.84 in 3D at phi 0.62).

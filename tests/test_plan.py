@@ -5,7 +5,7 @@ import pytest
 
 from jamflow.cli import main
 from jamflow.pipeline.plan import analysis_seconds, load_costs, plan, run_cost
-from jamflow.pipeline.scenes import load_scene, shear_jam_runs
+from jamflow.pipeline.scenes import ConfigError, load_scene, shear_jam_runs
 
 ROOT = Path(__file__).resolve().parents[1]
 COSTS = {"runs": [{"dim": 3, "n": 100, "phi": 0.62, "events_per_strain": 1000.0, "ms_per_event": 2.0},
@@ -23,6 +23,16 @@ def test_a_measured_point_is_used_as_is_and_another_n_is_scaled():
     assert basis == "D3 N100 phi 0.62, scaled to N400 (phi 0.625 not measured)"
     assert analysis_seconds(COSTS, 1000, "prune_s") == pytest.approx(10.0)  # power law through 100 and 10000
     assert analysis_seconds(COSTS, 1000, "spectra_s") == pytest.approx(2.0 * 10 ** 1.5)
+
+
+def test_the_stepped_engine_divides_the_cost_by_its_measured_ratio():
+    costs = COSTS | {"stepped": [{"dim": 3, "n": 100, "phi": 0.62, "strain_step": 1e-3, "cost_ratio": 4.0},
+                                 {"dim": 3, "n": 1000, "phi": 0.62, "strain_step": 1e-3, "cost_ratio": 8.0}]}
+    events, ms, basis = run_cost(costs, 3, 100, 0.64, {"engine": "stepped", "strain_step": 1e-3})
+    assert (events, ms) == (8000.0, 0.75) and "stepped 0.001: exact / 4" in basis
+    assert run_cost(costs, 3, 100, 0.64, {"engine": "exact"}) == run_cost(costs, 3, 100, 0.64)
+    with pytest.raises(ConfigError, match="stepped"):
+        run_cost(COSTS, 3, 100, 0.64, {"engine": "stepped"})
 
 
 def test_the_plan_of_a_scene_is_the_arithmetic_of_its_runs():

@@ -48,9 +48,28 @@ def load_costs(path) -> dict:
     return costs
 
 
-def run_cost(costs: dict, dim: int, n: int, phi: float) -> tuple[float, float, str]:
+def run_cost(costs: dict, dim: int, n: int, phi: float, engine: dict | None = None) -> tuple[float, float, str]:
     """(events per unit strain, CPU ms per event, basis) at (dim, n, phi): the measured point
-    of that D nearest in log N, then in phi, scaled in N by the measured exponents."""
+    of that D nearest in log N, then in phi, scaled in N by the measured exponents. With the
+    stepped engine (``engine``: a scene's engine section), the events are event-equivalents and
+    the ms per event are divided by the measured stepped_ratio nearest in log N, then phi, then step."""
+    events, ms, basis = _exact_cost(costs, dim, n, phi)
+    if (engine or {}).get("engine") != "stepped":
+        return events, ms, basis
+    from jamflow.engine.settings import STRAIN_STEP
+
+    step = engine.get("strain_step", STRAIN_STEP)
+    points = [p for p in costs.get("stepped", []) if p["dim"] == dim]
+    if not points:
+        raise ConfigError(f"costs: no measured stepped-engine ratio in D = {dim}")
+    best = min(points, key=lambda p: (abs(math.log(n / p["n"])), abs(phi - p["phi"]),
+                                      abs(math.log(step / p["strain_step"]))))
+    return events, ms / best["cost_ratio"], (f"{basis}; stepped {step:g}: exact / {best['cost_ratio']:.2g} "
+                                             f"(D{dim} N{best['n']} phi {best['phi']} step {best['strain_step']:g})")
+
+
+def _exact_cost(costs: dict, dim: int, n: int, phi: float) -> tuple[float, float, str]:
+    """run_cost of the exact engine."""
     points = [p for p in costs["runs"] if p["dim"] == dim]
     if not points:
         raise ConfigError(f"costs: no measured run in D = {dim}")
@@ -90,7 +109,7 @@ def plan(cfg: dict, costs: dict) -> pd.DataFrame:
         dim, n, phi = ens["dim"], ens["n"], ens["phi"]
         sizes = [len(b["seeds"]) for b in batches if b["ens"] == ensemble_name(dim, n, phi)]
         jobs, per_job = len(sizes), sum(sizes) / len(sizes)  # runs per job on average (the last job may be short)
-        events, ms, basis = run_cost(costs, dim, n, phi)
+        events, ms, basis = run_cost(costs, dim, n, phi, cfg.get("engine"))
         strain = sj["max_strain"]
         rows.append(_row("shear_jam (to max_strain)", dim, n, phi, jobs, per_job * strain, per_job * events * strain,
                          start + per_job * events * strain * ms / 1e3, BASE_MEMORY_MB, basis))
@@ -107,7 +126,7 @@ def plan(cfg: dict, costs: dict) -> pd.DataFrame:
         dim, n = ens["dim"], ens["n"]
         for phi in ens["phi"]:
             jobs = len(seed_list(ens["seeds"]))
-            events, ms, basis = run_cost(costs, dim, n, phi)
+            events, ms, basis = run_cost(costs, dim, n, phi, cfg.get("engine"))
             strain = fl["transient"] + fl["strain"]
             memory = BASE_MEMORY_MB + 2 * samples * snapshot_bytes(dim, n) / 1e6
             rows.append(_row("flow_run", dim, n, phi, jobs, strain, events * strain,
