@@ -164,19 +164,19 @@ def ranked_order(nd, op, idx, keys, indptr, indices):
             (nd_min, fraction, metis, all_keys[by_key], all_ranks[by_key], inserted + n_new, dissections))
 
 
-def _lower_pattern(matrix: sp.spmatrix, op: tuple, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """The CSC pattern (indptr, indices) of the lower triangle of ``matrix`` (n, n), its operator
-    tuple ``op``, stored zeros dropped (as the factor's input)."""
-    ptr, rows, _ = subset_lower(op, np.arange(n), 0)
-    return ptr, rows
+def _assembled(matrix: sp.spmatrix) -> tuple[tuple, np.ndarray, np.ndarray]:
+    """(op, indptr, indices): the operator tuple of the sparse symmetric ``matrix`` and the CSC
+    pattern of its lower triangle, stored zeros dropped (as the factor's input)."""
+    op = ContactOperator.assembled(matrix).op
+    ptr, rows, _ = subset_lower(op, np.arange(matrix.shape[0]), 0)
+    return op, ptr, rows
 
 
 def nested_dissection(matrix: sp.spmatrix) -> np.ndarray:
     """METIS nested-dissection order (n,) of the symmetric pattern of ``matrix``:
     ``matrix[order][:, order]`` is the matrix to factorise."""
-    op = ContactOperator.assembled(matrix).op
     n = matrix.shape[0]
-    order = dissection(metis_address(), n, *_lower_pattern(matrix, op, n))
+    order = dissection(metis_address(), n, *_assembled(matrix)[1:])
     if order.size != n:
         raise RuntimeError(f"METIS_NodeND failed on a graph of {n} vertices")
     return order
@@ -216,9 +216,9 @@ class ContactOrdering:
         n = keys.size
         if not self.order_needs_matrix(n):
             return None
-        op = ContactOperator.assembled(matrix).op
+        op, ptr, rows = _assembled(matrix)
         ok, order, nd = ranked_order(self.compiled(), op, np.arange(n), np.ascontiguousarray(keys, dtype=np.int64),
-                                     *_lower_pattern(matrix, op, n))
+                                     ptr, rows)
         if not ok:
             raise RuntimeError(f"METIS_NodeND failed on a graph of {n} vertices")
         self.adopt(nd)
