@@ -13,6 +13,7 @@ from dataclasses import replace
 import numpy as np
 from scipy import stats
 
+from jamflow.core.errors import EngineError, LCPError
 from jamflow.core.geometry import Box, max_overlap, separations
 from jamflow.engine.packing import isotropic_packing
 from jamflow.engine.protocols import sample_flow, shear_to_jam
@@ -118,11 +119,16 @@ def jamming_statistics(dim: int, n: int, phi: float, seeds: list[int], step: flo
                        max_strain: float, log=None) -> dict:
     """Shear-to-jam runs of ``engine(step)``: jam strains (NaN: unjammed by max_strain), mu*, the
     pooled f0 / <f0> of the jammed states, how many are isostatic, their worst force balance, the
-    worst overlap of every final state (all pairs, geometry.max_overlap) and the CPU seconds of the set."""
-    jam, mu, f0, iso, balance, worst, cpu = [], [], [], 0, 0.0, 0.0, time.process_time()
+    worst overlap of every final state (all pairs, geometry.max_overlap), the runs that failed
+    (EngineError, LCPError: 'seed s: why', left out of the rest) and the CPU seconds of the set."""
+    jam, mu, f0, iso, balance, worst, failed, cpu = [], [], [], 0, 0.0, 0.0, [], time.process_time()
     for k, seed in enumerate(seeds):
         x, radii, box, _ = isotropic_packing(dim, n, phi, seed)
-        state, attrs, _ = shear_to_jam(simulation(x, radii, box, engine(step)), 0.0, max_strain)
+        try:
+            state, attrs, _ = shear_to_jam(simulation(x, radii, box, engine(step)), 0.0, max_strain)
+        except (EngineError, LCPError) as exc:  # a failed run, as the workflow records it
+            failed.append(f"seed {seed}: {exc}")
+            continue
         jam.append(attrs["jam_strain"])
         worst = max(worst, max_overlap(state.positions, state.radii, state.box))
         if attrs["jammed"]:
@@ -133,7 +139,8 @@ def jamming_statistics(dim: int, n: int, phi: float, seeds: list[int], step: flo
         if log and (k + 1) % 25 == 0:
             log(f"[front] step {step}: {k + 1}/{len(seeds)} runs")
     return {"step": step or 0.0, "jam_strain": np.array(jam), "mu_star": np.array(mu), "f0": np.array(f0),
-            "isostatic": iso, "force_balance": balance, "max_overlap": worst, "cpu": time.process_time() - cpu}
+            "isostatic": iso, "force_balance": balance, "max_overlap": worst, "failed": failed,
+            "cpu": time.process_time() - cpu}
 
 
 def compare_jamming(exact: dict, stepped: dict) -> dict:
@@ -185,7 +192,7 @@ def front_table(part: str, dim: int, ns: list[int], phi: float, steps: list[floa
             runs = [jamming_statistics(dim, n, phi, seeds, s, strain, log) for s in [None, *steps]]
             rows += [{"dim": dim, "n": n, "phi": phi, "step": r["step"], "runs": len(seeds), "cpu": r["cpu"],
                       "isostatic": r["isostatic"], "force_balance": r["force_balance"],
-                      "max_overlap": r["max_overlap"]}
+                      "max_overlap": r["max_overlap"], "failed": len(r["failed"])}
                      | compare_jamming(runs[0], r) for r in runs]
         if log:
             log(f"[front] {part}: N = {n} done")
