@@ -35,3 +35,12 @@ def test_every_part_runs_on_a_tiny_system(part):
         assert table.cost_ratio.iloc[0] == pytest.approx(1.0) and (table.cpu_per_strain > 0).all()
     if part == "flow":
         assert table.inside.iloc[0] and (table.max_overlap < 1e-9).all()
+
+
+def test_the_front_figure_draws_cost_and_error(tmp_path):
+    from jamflow.bench.report import front_figure
+
+    cost = front_table("cost", 2, [16, 32], 0.8, [2e-3], [1], 0.01, 0.0)
+    trajectory = front_table("trajectory", 2, [16], 0.8, [2e-3, 1e-3], [1], 0.01, 0.01)
+    front_figure(cost, trajectory, {"git_commit": "test"}, tmp_path / "front")
+    assert (tmp_path / "front.png").stat().st_size > 0 and (tmp_path / "front.pdf").exists()

@@ -187,7 +187,8 @@ def cmd_scaling_point(args, cfg, meta) -> int:
 # ----------------------------------------------------------------------------- reporting
 
 REPORT_INPUTS = {"accuracy": ("accuracy",), "solver": ("solver",),
-                 "statistics": ("statistics", "statistics extrapolation"), "scaling": ("scaling point",)}
+                 "statistics": ("statistics", "statistics extrapolation"), "scaling": ("scaling point",),
+                 "front": ("front cost", "front trajectory")}
 """The tables (their ``table`` header line) each report part draws, in --in order."""
 
 
@@ -207,7 +208,9 @@ def cmd_report(args, cfg, meta) -> int:
                          f"measuring step, got {', '.join(str(k) for k in kinds) or 'none'}")
     measured = tables[0][1] if tables else meta
     stem = Path(args.out)
-    if args.part == "accuracy":
+    if args.part == "front":
+        report.front_figure(tables[0][0], tables[1][0], measured, stem)
+    elif args.part == "accuracy":
         report.accuracy(tables[0][0], cfg, measured, stem)
     elif args.part == "solver":
         report.solver(tables[0][0], cfg, measured, stem)
@@ -303,10 +306,10 @@ def add_bench_parser(commands) -> None:
     p.add_argument("--out", required=True, help="CSV of one row")
     p.set_defaults(step_func=cmd_scaling_point)
     p = sub.add_parser("report", help="Markdown and figures of a part from its tables")
-    p.add_argument("part", choices=("accuracy", "solver", "statistics", "scaling"))
+    p.add_argument("part", choices=("accuracy", "solver", "statistics", "scaling", "front"))
     p.add_argument("--in", dest="inputs", nargs="+", required=True,
                    help="accuracy/solver: <stem>.csv; statistics: <stem>.csv <stem>.extrapolation.csv; "
-                        "scaling: the scaling-point CSVs")
+                        "scaling: the scaling-point CSVs; front: the front's cost and trajectory CSVs")
     p.add_argument("--out", required=True, help="output stem")
     p.set_defaults(step_func=cmd_report)
     p = sub.add_parser("estimators", help="the estimators' bias and CI on synthetic data of known answer")

@@ -235,6 +235,35 @@ def scaling(table: pd.DataFrame, expo: pd.DataFrame, cfg: dict, meta: dict, stem
     save_figure(fig, stem, meta)
 
 
+# ----------------------------------------------------------------------------- 5. the stepped engine's front
+
+def front_figure(cost: pd.DataFrame, trajectory: pd.DataFrame, meta: dict, stem) -> None:
+    """The run-time-versus-error front (jamflow.bench.stepped_front): (a) CPU s per unit strain
+    against N, exact engine (step 0) and each strain step, with growth exponents; (b) rms position
+    error after each checked strain against the step, exact engine at its default caps as a line."""
+    fig, (a, b) = _figure(2)
+    for step, g in cost.groupby("step"):
+        g = g.sort_values("n")
+        slope = np.polyfit(np.log(g.n), np.log(g.cpu_per_strain), 1)[0] if len(g) > 1 else np.nan
+        label = "exact" if step == 0 else f"stepped {step:g}"
+        a.plot(g.n, g.cpu_per_strain, "o-" if step == 0 else "s--", label=f"{label} (N^{slope:.2f})")
+    _log_axes(a)
+    a.set_xlabel("particles N [-]")
+    a.set_ylabel("CPU per unit strain [s]")
+    a.legend(fontsize=7)
+    for (n, strain), g in trajectory.groupby(["n", "strain"]):
+        stepped = g[g.step > 0].sort_values("step")
+        line, = b.plot(stepped.step, stepped.rms, "o-", label=f"N = {n}, strain {strain:g}")
+        exact = g[g.step == 0]
+        if len(exact):
+            b.axhline(exact.rms.iloc[0], color=line.get_color(), ls=":", lw=0.8)
+    _log_axes(b)
+    b.set_xlabel("strain step [strain]")
+    b.set_ylabel("rms position error [d]")
+    b.legend(fontsize=7, title="dotted: exact engine, default caps", title_fontsize=6)
+    save_figure(fig, stem, meta)
+
+
 # ----------------------------------------------------------------------------- index
 
 def index(md_paths, config_name: str, out) -> None:
