@@ -129,3 +129,18 @@ def test_same_seed_same_stepped_trajectory():
         sim = _run_from(x, radii, box, stepped(), 0.05)
         runs.append(sim.x)
     assert np.array_equal(*runs)
+
+
+def test_steps_land_on_the_strain_limit_without_a_sliver_step():
+    """Steps of 1e-3 to a limit of 0.3 (not a float multiple of the step): the last step ends on the
+    limit exactly, none is shorter than half a step (a sliver step of a rounding error would open
+    every contact: h / dt), and every sample along the way has its contacts."""
+    x, radii, box, _ = isotropic_packing(3, 64, 0.61, seed=1)
+    sim = simulation(x, radii, box, stepped())
+    shortest = np.inf
+    while sim.strain < 0.3:
+        info = sim.advance(0.3, 0.3, 1)
+        shortest = min(shortest, info.dt)
+    assert sim.strain == 0.3 and sim.steps == 300 and shortest > 0.5 * STEP
+    samples, _, _ = sample_flow(simulation(x, radii, box, stepped()), strain=0.6, transient=0.3, sample_every=0.1)
+    assert len(samples) == 7 and all(s.attrs["p"] > 0 for s in samples)

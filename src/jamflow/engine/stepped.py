@@ -51,6 +51,10 @@ NEIGHBOUR_SAFETY = 0.25
 """A step moves no particle non-affinely by more than this fraction of the neighbour list's skin:
 its length is cut by the last step's largest speed, and a step whose own velocities would move a
 particle further is made by the exact engine (the overlap checks use the neighbour list)."""
+LANDING = 1.5
+"""A step that would leave less than (LANDING - 1) steps to the strain limit (a sample's strain, the
+run's end) ends on the limit instead, exactly: no step is shorter than half a step there (a step
+of a rounding error's length would open every contact, h / dt being huge, and leave a sample none)."""
 STEP_OVERLAP = 0.1
 """A step whose move overlaps a pair of C by more than this fraction of overlap_tol had an inexact
 solve (C's gaps cannot overlap otherwise): the exact engine makes it instead."""
@@ -97,9 +101,12 @@ class SteppedSimulation(Simulation):
         outrun the neighbour list (NEIGHBOUR_SAFETY) or its move overlaps a pair of C beyond
         STEP_OVERLAP overlap_tol."""
         cfg = self.config
-        dt = min(cfg.strain_step, strain_limit - self.strain)
+        dt = cfg.strain_step
         if self.speed > 0:  # no particle outruns the neighbour list's skin in one step
             dt = min(dt, NEIGHBOUR_SAFETY * cfg.skin / self.speed)
+        landing = strain_limit - self.strain <= LANDING * dt  # this step ends on strain_limit exactly
+        if landing:
+            dt = strain_limit - self.strain
         r_all, dist_all = self._neighbour_separations()
         affine = float(np.abs(r_all[:, 1]).max()) if r_all.size else 0.0
         reach = REACH_SAFETY * dt * (affine + 2.0 * self.speed)
@@ -149,7 +156,7 @@ class SteppedSimulation(Simulation):
         self._track_kkt(res)
         p = float(sel.dist @ res.forces) / (self.dim * np.prod(self.lengths))
         self.speed = max_speeds(vel, sel.r, sel.pairs, cfg.shear_rate)[0]
-        self.x, self.strain = x, self.strain + dt
+        self.x, self.strain = x, strain_limit if landing else self.strain + dt
         self._disp_since_build += self.speed * dt
         self.active_keys = sel.keys[res.forces > 0]
         self.step_forces = (sel.keys, res.forces)
