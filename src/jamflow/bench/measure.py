@@ -37,11 +37,11 @@ import scipy.sparse as sp
 from jamflow.analysis.fits import PowerLawFit
 from jamflow.core.geometry import Box, _pair_separations, separations
 from jamflow.core.keys import member
-from jamflow.engine.compiled_step import collision_time, row_norms
 from jamflow.engine.packing import isotropic_packing
 from jamflow.engine.pair_selection import _select
 from jamflow.engine.protocols import sample_flow, shear_to_jam
 from jamflow.engine.simulation import EngineConfig, Simulation, warm_sparse_solves
+from jamflow.engine.step_kernels import collision_time, row_norms
 from jamflow.linalg.factor import SPDFactor
 
 ENGINE_DEFAULTS = {f.name: getattr(EngineConfig(), f.name) for f in fields(EngineConfig)}

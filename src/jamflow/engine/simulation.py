@@ -29,11 +29,23 @@ from jamflow.core.geometry import Box, neighbour_pairs, separations, wrap
 from jamflow.core.keys import insert_key, lookup, member, positions_in
 from jamflow.core.network import apply_T, contact_operator
 from jamflow.core.state_file import check_configuration
-from jamflow.engine import compiled_step
-from jamflow.engine.compiled_step import collision_time, max_speeds, rebuild_due, row_norms
+from jamflow.engine import step_kernels
 from jamflow.engine.contact_forces import LCPResult, kkt_dict, solve_contact_forces
 from jamflow.engine.pair_selection import select_pairs
-from jamflow.engine.settings import EngineConfig
+from jamflow.engine.settings import EngineConfig, LCPTolerances
+from jamflow.engine.step_kernels import (
+    DONE,
+    FactorCacheArgs,
+    NeighbourList,
+    ShearedBox,
+    StepSettings,
+    StepState,
+    WindowLimits,
+    collision_time,
+    max_speeds,
+    rebuild_due,
+    row_norms,
+)
 from jamflow.linalg.cholmod import library
 from jamflow.linalg.factor import DENSE_LIMIT, FactorCache, SPDFactor
 
@@ -137,6 +149,27 @@ def _keys(pairs: np.ndarray, n: int) -> np.ndarray:
     return pairs[:, 0] * n + pairs[:, 1]
 
 
+def projection_tolerances(config: EngineConfig) -> LCPTolerances:
+    """The tolerances of the gap projection's solves: the force solve's, with PROJECTION_CG_RTOL,
+    an absolute residual of PROJECTION_CG_ATOL of the settled threshold, and no certificate."""
+    return replace(config.lcp, cg_rtol=PROJECTION_CG_RTOL, backward=np.inf,
+                   cg_atol=PROJECTION_CG_ATOL * PROJECTION_SETTLED * config.gap_tol)
+
+
+def step_settings(config: EngineConfig) -> StepSettings:
+    """The settings of ``config`` that the step kernels read (the only place a StepSettings is made)."""
+    tol, proj = config.lcp, projection_tolerances(config)
+    return StepSettings(
+        gap_tol=float(config.gap_tol), hold_tol=float(config.hold_tol), overlap_tol=float(config.overlap_tol),
+        max_strain_step=float(config.max_strain_step), max_displacement=float(config.max_displacement),
+        skin=float(config.skin), resync_steps=int(config.resync_steps), max_iter=int(tol.max_iter),
+        force_tol=float(tol.force), rate_tol=float(tol.rate), cg_rtol=float(tol.cg_rtol),
+        cg_atol=float(tol.cg_atol), backward_tol=float(tol.backward), pivot=float(tol.pivot),
+        projection_passes=PROJECTION_PASSES, projection_cg_rtol=float(proj.cg_rtol),
+        projection_cg_atol=float(proj.cg_atol), projection_settled=PROJECTION_SETTLED,
+        projection_amplification=PROJECTION_AMPLIFICATION, kkt_floor_check=KKT_FLOOR_CHECK)
+
+
 class Simulation:
     """Hard-sphere ASM shear flow from a given overlap-free configuration.
 
@@ -149,7 +182,7 @@ class Simulation:
         library()  # fail now, not at the first sparse contact set
         self.config = config
         self.radii = np.ascontiguousarray(radii, dtype=np.float64)
-        self._reach = 2.0 * self.radii.max() + config.skin  # of compiled_step.rebuild_due
+        self._reach = 2.0 * self.radii.max() + config.skin  # of step_kernels.rebuild_due
         self.lengths = box.lengths.copy()
         self.strain = box.strain
         self._strain0 = box.strain  # box strain = _strain0 + shear_rate * (strain - _strain0)
@@ -166,12 +199,11 @@ class Simulation:
         self.max_overlap = 0.0
         self.projection_fallbacks = 0
         self.step_rejections = 0
-        self._projection_tol = replace(config.lcp, cg_rtol=PROJECTION_CG_RTOL, backward=np.inf,
-                                       cg_atol=PROJECTION_CG_ATOL * PROJECTION_SETTLED * config.gap_tol)
+        self._projection_tol = projection_tolerances(config)
         self.projection_passes = 0
-        self._settings = self._step_settings()
-        self.compiled = True  # steps by compiled_step where it can (False: every step here, for tests)
-        self.compiled_steps = 0  # of self.steps, those made by compiled_step
+        self._step_settings = step_settings(config)
+        self.compiled = True  # steps by the step kernels where it can (False: every step here, for tests)
+        self.compiled_steps = 0  # of self.steps, those made by the step kernels
         self.jam_close: dict = {}  # what close_jam did (after a shear jam)
         self.time_solve = 0.0
         self.time_search = 0.0
@@ -272,7 +304,7 @@ class Simulation:
         """Steps, each the one step(strain_limit) makes, until one shear-jams, leaves the strain at
         or above ``until`` or the step count a multiple of ``every``, or ends at a resync point
         (where a checkpoint may be due); at least one step. Returns the last one's StepInfo.
-        Runs of steps are made by one compiled call (compiled_step.window) where they can be,
+        Runs of steps are made by one compiled call (step_kernels.window) where they can be,
         the others here: the same trajectory, bit for bit, whatever ``every`` and ``until`` are."""
         while True:
             info, bailed = (self._compiled_window(strain_limit, until, every) if self._window_ready()
@@ -391,15 +423,8 @@ class Simulation:
         last = self.last
         return last is not None and last.at[0] is self.x and last.at[1] == self.strain and last.at[2] is self.nbr
 
-    def _step_settings(self) -> np.ndarray:
-        """The tolerances compiled_step.step reads, in its order."""
-        cfg, tol, proj = self.config, self.config.lcp, self._projection_tol
-        return np.array([cfg.gap_tol, cfg.hold_tol, cfg.overlap_tol, cfg.max_strain_step, cfg.max_displacement,
-                         tol.force, tol.rate, tol.cg_rtol, tol.cg_atol, tol.backward, proj.cg_rtol, proj.cg_atol,
-                         PROJECTION_SETTLED, PROJECTION_AMPLIFICATION, tol.pivot, KKT_FLOOR_CHECK])
-
     def _compiled_window(self, strain_limit: float, until: float, every: int) -> tuple[StepInfo | None, bool]:
-        """Steps by compiled_step.window from the current state (as advance asks): (the last
+        """Steps by step_kernels.window from the current state (as advance asks): (the last
         step's StepInfo, None if none was made; whether the window ended in an attempt that
         could not be made there, which the caller then makes here next)."""
         t0 = time.perf_counter()
@@ -407,44 +432,57 @@ class Simulation:
         guess_keys, guess_forces = ((last.keys, last.result.forces) if last is not None and not last.result.jammed
                                     else (np.zeros(0, dtype=np.int64), np.zeros(0)))
         extremes = np.array([*(self.max_kkt[k] for k in KKT_KEYS), self.max_overlap, self.max_gap_closed])
+        proj_keys, proj_forces = self._last_projection
+        state = StepState(x=self.x, strain=self.strain, active_keys=self.active_keys, pending_key=self.pending_key,
+                          guess_keys=guess_keys, guess_forces=guess_forces, proj_keys=proj_keys,
+                          proj_forces=proj_forces, disp=self._disp_since_build)
+        box = ShearedBox(lengths=self.lengths, strain0=self._strain0, rate=cfg.shear_rate)
+        neighbours = NeighbourList(pairs=self.nbr, sigma=self.nbr_sigma, keys=self.nbr_keys,
+                                   strain_at_build=self._strain_at_build, reach=self._reach)
+        limits = WindowLimits(strain_limit=float(strain_limit), until=float(until), every=int(every),
+                              steps=self.steps)
         (status, steps, events, passes, fallbacks, active_keys, made, refactorised, out, solve, x_before,
-         strain_before) = compiled_step.window(
-            self.x, self.strain, self._strain0, self.lengths, cfg.shear_rate, self.nbr, self.nbr_sigma,
-            self.nbr_keys, self.active_keys, self.pending_key, guess_keys, guess_forces, *self._last_projection,
-            self._disp_since_build, strain_limit, self._settings, cfg.lcp.max_iter, PROJECTION_PASSES,
-            *self.cache.kernel_args(), *self.cache.compiled_sets(), self.steps, until, every, cfg.resync_steps,
-            self._reach, self._strain_at_build, cfg.skin, bool(np.isfinite(cfg.lcp.backward)),
-            extremes)
+         strain_before) = step_kernels.window(state, self._step_settings, box, neighbours,
+                                              self._factor_cache_args(), limits, extremes)
         if refactorised:
             self.cache.adopt(*made)
         info = None
         if steps:
-            mask, idx, pairs, r, dist, forces, active, rates, vel, keys, kkt, iterations, h_min, max_gap, r_all = solve
-            x, strain, dt, which, pending, disp, _, _, proj_keys, proj_forces = out
-            res = LCPResult(forces=forces, active=active, rates=rates, jammed=False, null_vector=None,
-                            kkt=kkt_dict(kkt, iterations))
+            forces, active, kkt, dist, pairs = solve.forces, solve.active, solve.kkt, solve.dist, solve.pairs
+            res = LCPResult(forces=forces, active=active, rates=solve.rates, jammed=False, null_vector=None,
+                            kkt=kkt_dict(kkt, solve.iterations))
             if np.isfinite(cfg.lcp.backward):
                 res.kkt["backward"] = float(kkt[3])
-            self.last = ForceSolve(pairs, r, dist, res, mask, r_all, vel, keys, idx,
-                                   (x_before, strain_before, self.nbr))
+            self.last = ForceSolve(pairs=pairs, r=solve.r, dist=dist, result=res, closed=solve.closed,
+                                   r_all=solve.r_all, velocities=solve.velocities, keys=solve.keys, idx=solve.idx,
+                                   at=(x_before, strain_before, self.nbr))
             self.max_kkt = {k: float(v) for k, v in zip(KKT_KEYS, extremes[:4])}
             if not res.kkt["max_fw"] <= KKT_FLOOR_CHECK:  # the window ended after this solve, unfolded
                 self._track_max_fw(res, strain_before)
             self.max_overlap, self.max_gap_closed = float(extremes[4]), float(extremes[5])
-            self.x, self.strain, self._disp_since_build, self.pending_key = x, strain, disp, int(pending)
+            self.x, self.strain, self._disp_since_build = out.x, out.strain, out.disp
+            self.pending_key = int(out.pending_key)
             self.projection_passes += passes
             self.projection_fallbacks += fallbacks
-            self._last_projection = (proj_keys, proj_forces)
+            self._last_projection = (out.proj_keys, out.proj_forces)
             self.events += events
             self.steps += steps
             self.compiled_steps += steps
             self.active_keys = active_keys
             p = float(dist @ forces) / (self.dim * np.prod(self.lengths))
-            info = StepInfo(dt, which >= 0, False, p, pairs.shape[0], int(active.sum()), res.kkt)
+            info = StepInfo(out.dt, out.which >= 0, False, p, pairs.shape[0], int(active.sum()), res.kkt)
         self.time_solve += time.perf_counter() - t0
         if steps:
             self._after_steps()  # timed as time_search, as after a step made here
-        return info, status != compiled_step.DONE
+        return info, status != DONE
+
+    def _factor_cache_args(self) -> FactorCacheArgs:
+        """The factor cache as the step kernels take it."""
+        h, state, fill_growth, pivot_floor, slot_keys, sorted_keys, sorted_slots = self.cache.kernel_args()
+        refactor_below, supernodal, nd = self.cache.compiled_sets()
+        return FactorCacheArgs(h=h, state=state, fill_growth=fill_growth, pivot_floor=pivot_floor,
+                               slot_keys=slot_keys, sorted_keys=sorted_keys, sorted_slots=sorted_slots,
+                               refactor_below=refactor_below, supernodal=supernodal, nd=nd)
 
     def _project(self, held: np.ndarray):
         """Remove the gap drift of constant-velocity moves.

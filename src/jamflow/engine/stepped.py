@@ -33,11 +33,11 @@ from jamflow.core.errors import EngineError, LCPError
 from jamflow.core.geometry import separations, wrap
 from jamflow.core.keys import lookup, member
 from jamflow.core.network import apply_T
-from jamflow.engine.compiled_step import max_speeds, row_norms
 from jamflow.engine.contact_forces import solve_contact_forces
 from jamflow.engine.pair_selection import select_pairs
 from jamflow.engine.settings import EngineConfig
 from jamflow.engine.simulation import ForceSolve, Simulation, StepInfo
+from jamflow.engine.step_kernels import max_speeds, row_norms
 
 REACH_SAFETY = 2.0
 """C holds the pairs whose gap is below REACH_SAFETY dt (u_affine + 2 u_last): u_affine the

@@ -1,4 +1,4 @@
-"""The compiled step (engine/compiled_step.py) and the compiled refactorisation it relies on
+"""The step kernels (engine/step_kernels.py) and the compiled refactorisation they rely on
 (linalg/factor_kernels.refactorise) against the Python step and SPDFactor: the same
 trajectory bit for bit, the same factor, the same offsets and norms."""
 import numpy as np
@@ -6,10 +6,19 @@ import pytest
 
 from jamflow.core.contact_operator import ContactOperator
 from jamflow.core.geometry import Box
-from jamflow.engine import compiled_step
+from jamflow.engine import step_kernels
 from jamflow.engine.packing import isotropic_packing
-from jamflow.engine.settings import EngineConfig
-from jamflow.engine.simulation import Simulation
+from jamflow.engine.settings import EngineConfig, LCPTolerances
+from jamflow.engine.simulation import (
+    KKT_FLOOR_CHECK,
+    PROJECTION_AMPLIFICATION,
+    PROJECTION_PASSES,
+    PROJECTION_SETTLED,
+    Simulation,
+    projection_tolerances,
+    step_settings,
+)
+from jamflow.engine.step_kernels import StepSettings
 from jamflow.linalg import cholmod_kernels as ck
 from jamflow.linalg import factor_kernels as fk
 from jamflow.linalg.factor import SUPERNODAL_FILL, FactorCache, SPDFactor, spare_slots
@@ -122,7 +131,28 @@ def test_compiled_offsets_and_norms_are_numpys_bit_for_bit():
     rng = np.random.default_rng(2)
     lengths = np.array([5.7, 5.7, 5.7])
     for strain in np.concatenate([rng.normal(scale=20.0, size=500), [0.0, -0.0, 1.0, -3.0]]):
-        assert compiled_step.le_offset(strain, lengths) == Box(lengths, strain).le_offset
+        assert step_kernels.le_offset(strain, lengths) == Box(lengths, strain).le_offset
     for dim in (2, 3):
         r = rng.normal(size=(4000, dim))
-        assert np.array_equal(compiled_step.row_norms(r), np.sqrt(np.einsum("ij,ij->i", r, r)))
+        assert np.array_equal(step_kernels.row_norms(r), np.sqrt(np.einsum("ij,ij->i", r, r)))
+
+
+def test_step_settings_are_the_configs_settings_by_name():
+    lcp = LCPTolerances(force=1.1e-10, rate=1.2e-10, pivot=1.3e-12, max_iter=321, cg_rtol=1.4e-11, cg_atol=1.5e-3,
+                        backward=1.6e-8)
+    config = EngineConfig(max_strain_step=2.1e-3, max_displacement=2.2e-3, gap_tol=2.3e-9, overlap_tol=2.4e-7,
+                          hold_tol=2.5e-9, skin=0.31, resync_steps=1234, lcp=lcp)
+    settings = step_settings(config)
+    assert isinstance(settings, StepSettings)
+    for name in ("gap_tol", "hold_tol", "overlap_tol", "max_strain_step", "max_displacement", "skin", "resync_steps"):
+        assert getattr(settings, name) == getattr(config, name)
+    for name, of_lcp in (("max_iter", "max_iter"), ("force_tol", "force"), ("rate_tol", "rate"),
+                         ("cg_rtol", "cg_rtol"), ("cg_atol", "cg_atol"), ("backward_tol", "backward"),
+                         ("pivot", "pivot")):
+        assert getattr(settings, name) == getattr(lcp, of_lcp)
+    projection = projection_tolerances(config)
+    assert (settings.projection_cg_rtol, settings.projection_cg_atol) == (projection.cg_rtol, projection.cg_atol)
+    assert (settings.projection_passes, settings.projection_settled, settings.projection_amplification,
+            settings.kkt_floor_check) == (PROJECTION_PASSES, PROJECTION_SETTLED, PROJECTION_AMPLIFICATION,
+                                          KKT_FLOOR_CHECK)
+    assert len(set(settings)) == len(settings)  # every slot its own value: none read from another's
