@@ -48,20 +48,22 @@ runs:
 # flows of 3D phi 0.62: window strain 0.1-0.2, and N = 1000 whole from the isotropic start to strain 0.8);
 # `jamflow plan` divides the exact ms per event by the point nearest in log N, then phi, then step.
 stepped:
-  - {dim: 3, n: 256, phi: 0.62, strain_step: 2.0e-3, cost_ratio: 3.9,
-     source: "6.74 / 1.73 CPU s per strain, load 4 on 2 cores (2026-12-24, f0a4dcd)"}
-  - {dim: 3, n: 256, phi: 0.62, strain_step: 1.0e-3, cost_ratio: 2.7,
-     source: "6.74 / 2.49 CPU s per strain, load 4 on 2 cores (2026-12-24, f0a4dcd)"}
-  - {dim: 3, n: 512, phi: 0.62, strain_step: 2.0e-3, cost_ratio: 3.8,
-     source: "22.5 / 5.92 CPU s per strain, load 4 on 2 cores (2026-12-24, f0a4dcd)"}
-  - {dim: 3, n: 512, phi: 0.62, strain_step: 1.0e-3, cost_ratio: 3.0,
-     source: "22.5 / 7.59 CPU s per strain, load 4 on 2 cores (2026-12-24, f0a4dcd)"}
-  - {dim: 3, n: 1000, phi: 0.62, strain_step: 2.0e-3, cost_ratio: 4.0,
-     source: "whole run to strain 0.8: 113.2 / 28.1 CPU s per strain, load 4-5 on 2 cores (2026-12-24, f0a4dcd)"}
-  - {dim: 3, n: 1000, phi: 0.62, strain_step: 1.0e-3, cost_ratio: 3.4,
-     source: "whole run to strain 0.8: 113.2 / 33.5 CPU s per strain, load 4-5 on 2 cores (2026-12-24, f0a4dcd)"}
-  - {dim: 3, n: 2000, phi: 0.62, strain_step: 2.0e-3, cost_ratio: 4.0,
-     source: "469.6 / 116.2 CPU s per strain, load 4-5 on 2 cores (2026-12-24, f0a4dcd)"}
+  - {dim: 3, n: 256, phi: 0.62, strain_step: 2.0e-3, cost_ratio: 4.5,
+     source: "6.55 / 1.45 CPU s per strain, load 5 on 2 cores (2026-12-24, deef24f with the warm active set of f7cc4ac)"}
+  - {dim: 3, n: 256, phi: 0.62, strain_step: 1.0e-3, cost_ratio: 3.0,
+     source: "6.55 / 2.19 CPU s per strain, load 5 on 2 cores (2026-12-24, deef24f)"}
+  - {dim: 3, n: 512, phi: 0.62, strain_step: 2.0e-3, cost_ratio: 5.8,
+     source: "22.1 / 3.84 CPU s per strain, load 5 on 2 cores (2026-12-24, deef24f)"}
+  - {dim: 3, n: 512, phi: 0.62, strain_step: 1.0e-3, cost_ratio: 3.5,
+     source: "22.1 / 6.24 CPU s per strain, load 5 on 2 cores (2026-12-24, deef24f)"}
+  - {dim: 3, n: 1000, phi: 0.62, strain_step: 2.0e-3, cost_ratio: 6.1,
+     source: "whole run to strain 0.8: 101.5 / 16.6 CPU s per strain, load 3 on 2 cores (2026-12-24, 426097d)"}
+  - {dim: 3, n: 1000, phi: 0.62, strain_step: 1.0e-3, cost_ratio: 4.8,
+     source: "whole run to strain 0.8: 101.5 / 21.1 CPU s per strain, load 3 on 2 cores (2026-12-24, 426097d)"}
+  - {dim: 3, n: 2000, phi: 0.62, strain_step: 2.0e-3, cost_ratio: 7.4,
+     source: "487 / 66.2 CPU s per strain, load 5 on 2 cores (2026-12-24, deef24f)"}
+  - {dim: 3, n: 2000, phi: 0.62, strain_step: 1.0e-3, cost_ratio: 5.2,
+     source: "487 / 94.4 CPU s per strain, load 5 on 2 cores (2026-12-24, deef24f)"}
 # Growth with N where a (dim, n) is not measured: events per strain ~ N^events_exponent,
 # ms per event ~ N^ms_exponent (the benchmarks' scaling part, measured by 2026-12-14 and recorded
 # in f5c9532: 1.12 / 0.21 in 2D at phi 0.80, 1.04 / 0.84 in 3D at phi 0.62).

@@ -6,6 +6,8 @@
 # 0.18-0.20), 0.64 2 of 2 jammed. Not measured: the fraction jammed after strain >= 2 at
 # phi = 0.636; run `jamflow scan --dim 3 --n 512 --phi 0.632,0.636,0.64 --seeds 1,2,3,4 --max-strain 8`
 # first and move phi to where about a third of the runs jam after strain 2.
+# Engine: exact. The stepped engine (strain step 1e-3) would cost ~3.5x less at N = 512, but its
+# statistics are measured at N <= 256 only (docs/benchmarks.md, 2026-12-24).
 description: >-
   3D N = 512 states jammed after strain >= 2 at phi = 0.636 and 3D N = 512 flows on a ladder of
   five packing fractions up to the (extrapolated) jamming edge, beside the default scene's N = 64

@@ -5,6 +5,9 @@
 # N = 128, strain 1.5 from the isotropic start: 0.625 7 of 8 flowed, 0.63 6 of 6 jammed), so that
 # the top pressure bins come as close to mu* as flows of this size allow; the snapshots of runs
 # that jam are kept (summary.json flow_jammed).
+# Engine: exact. Its 2D ensembles have no measurement of the stepped engine, and at 3D N = 64 the
+# stepped engine saves 1.5-2.3x only (300 seeds: 515 CPU s exact, 342 at strain step 1e-3, 226 at
+# 3e-3, shared machine, 2026-12-24), though its jamming strains, mu* and P(f0) match (docs/benchmarks.md).
 description: >-
   3D N = 64 states jammed after strain >= 2 at phi = 0.62 (Table 1, Figs. 2-4), 2D N = 32 states
   for Fig. 1 (network picture, 2D P(f)), and 3D N = 128 flows at five packing fractions up to the

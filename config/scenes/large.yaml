@@ -5,6 +5,8 @@
 # ~250 CPU s per state jammed after strain >= 2; 450 seeds for ~150 such states.
 # Flows: the default scene's rule, a ladder of five phi in steps of 0.005 ending at the jamming
 # edge (N = 256, strain 1.5: 0.63 4 of 4 flowed, 0.635 4 of 4 jammed, keeping 4-21 snapshots each).
+# Engine: exact, as the default scene it contains; at N = 256 the stepped engine's flows keep p, mu, z
+# at strain step 1e-3 but not its pooled P(f/<f>) (KS p = 0.007, docs/benchmarks.md, 2026-12-24).
 description: >-
   The default scene's ensembles plus 3D N = 128 (phi 0.625) and N = 256 (phi 0.632) states jammed
   after strain >= 2 and 3D N = 256 flows on a ladder of five packing fractions up to the jamming

@@ -2,6 +2,7 @@
 # every rule of the paper path runs at N = 1000 on one machine. Numbers are not physics:
 # no 3D run is sheared far enough to jam. Cost, measured 2026-12-18 at b2b665d on the 2-core VM:
 # 31 jobs, 6 min 50 s wall, 366 CPU s on one core (docs/performance.md).
+# Engine: exact, as the paper scene it samples.
 description: >-
   3D N = 1000 at phi = 0.644 (2 shear-jam runs to strain 0.01), 2D N = 1000 at phi = 0.84 (1 run
   to strain 0.05, for Fig. 1), 3D N = 1000 flow at phi 0.60 and 0.62 (1 run each, 3 snapshots).

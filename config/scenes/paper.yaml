@@ -4,6 +4,8 @@
 # every shear-jam run to strain 20 (27.4 CPU h each: 5.8e5 events per unit strain at 8.5 CPU ms, i.e.
 # 1.37 CPU h per unit strain, measured at 3D N = 1000 phi 0.644); ~4,300 CPU h if they jam by strain
 # ~5 (the N = 1000 jamming strains are not measured); flow 178 CPU h; analyses 16 CPU h.
+# Engine: exact. The stepped engine's statistics are measured at N <= 256 only and its cost at phi
+# 0.644 in docs/benchmarks.md (2026-12-24); `engine: {engine: stepped}` prices it by `jamflow plan`.
 description: >-
   3D N = 1000 at phi = 0.644, 300 states jammed after strain >= 2, 2D states for Fig. 1,
   flow ensembles with >= 300 configurations per pressure bin.

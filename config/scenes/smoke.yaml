@@ -1,4 +1,5 @@
 # smoke: every rule exercised, tiny systems, <= 3 min on 2 cores (used by tests/test_workflow.py).
+# Engine: exact (the default; the stepped engine is tested on its own in tests/test_stepped.py).
 description: >-
   Tiny 2D systems (N = 32) so that every rule runs in a couple of minutes; numbers are not physics.
 shear_jam:
