@@ -437,17 +437,24 @@ def window(state, settings, box, neighbours, factor, limits, extremes):
     passes = 0
     fallbacks = 0
     carried = (np.zeros((0, x.shape[1])), np.zeros(0), np.zeros(0, dtype=np.bool_))
-    status, made, refactorised, out, solve, carried = step(
-        StepState(x=x, strain=strain, active_keys=active_keys, pending_key=pending_key, guess_keys=guess_keys,
-                  guess_forces=guess_forces, proj_keys=proj_keys, proj_forces=proj_forces, disp=disp),
-        settings, box, neighbours,
-        FactorCacheArgs(h=h, state=factor.state, fill_growth=factor.fill_growth, pivot_floor=factor.pivot_floor,
-                        slot_keys=slot_keys, sorted_keys=sorted_keys, sorted_slots=sorted_slots,
-                        refactor_below=factor.refactor_below, supernodal=supernodal, nd=nd),
-        limits.strain_limit, carried)
-    last_made, any_refactorised = made, refactorised
-    last_out, last_solve, x_before, strain_before = out, solve, x, strain
-    while status == DONE:
+    first = True
+    while True:
+        status, made, refactorised, out, solve, carried = step(
+            StepState(x=x, strain=strain, active_keys=active_keys, pending_key=pending_key, guess_keys=guess_keys,
+                      guess_forces=guess_forces, proj_keys=proj_keys, proj_forces=proj_forces, disp=disp),
+            settings, box, neighbours,
+            FactorCacheArgs(h=h, state=factor.state, fill_growth=factor.fill_growth, pivot_floor=factor.pivot_floor,
+                            slot_keys=slot_keys, sorted_keys=sorted_keys, sorted_slots=sorted_slots,
+                            refactor_below=factor.refactor_below, supernodal=supernodal, nd=nd),
+            limits.strain_limit, carried)
+        if first:  # the window's first attempt: what it returns if it is not made
+            last_made, any_refactorised = made, refactorised
+            last_out, last_solve, x_before, strain_before = out, solve, x, strain
+            first = False
+        elif refactorised:
+            last_made, any_refactorised = made, True
+        if status != DONE:
+            break
         last_out, last_solve, x_before, strain_before = out, solve, x, strain
         x, strain, which, pending_key, disp = out.x, out.strain, out.which, out.pending_key, out.disp
         proj_keys, proj_forces = out.proj_keys, out.proj_forces
@@ -480,16 +487,6 @@ def window(state, settings, box, neighbours, factor, limits, extremes):
                 or rebuild_due(neighbours.reach, strain, neighbours.strain_at_build, disp, settings.skin)):
             break
         guess_keys, guess_forces = keys, forces
-        status, made, refactorised, out, solve, carried = step(
-            StepState(x=x, strain=strain, active_keys=active_keys, pending_key=pending_key, guess_keys=guess_keys,
-                      guess_forces=guess_forces, proj_keys=proj_keys, proj_forces=proj_forces, disp=disp),
-            settings, box, neighbours,
-            FactorCacheArgs(h=h, state=factor.state, fill_growth=factor.fill_growth, pivot_floor=factor.pivot_floor,
-                            slot_keys=slot_keys, sorted_keys=sorted_keys, sorted_slots=sorted_slots,
-                            refactor_below=factor.refactor_below, supernodal=supernodal, nd=nd),
-            limits.strain_limit, carried)
-        if refactorised:
-            last_made, any_refactorised = made, True
     return (status, made_steps, events, passes, fallbacks, active_keys, last_made, any_refactorised, last_out,
             last_solve, x_before, strain_before)
 
