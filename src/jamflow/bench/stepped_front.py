@@ -93,18 +93,28 @@ def convergence_order(rows: list[dict], strain: float) -> float:
     return float(np.polyfit(s, e, 1)[0])
 
 
+LOW_FORCE = 0.2
+"""flow_statistics' f_low: the fraction of a sample's contact forces below this multiple of their mean."""
+FLOW_KEYS = ("p", "mu", "z", "f_low")
+"""The per-seed time averages of flow_statistics (f_low: the low tail of P(f / <f>), compared seed by
+seed, as the pooled KS test cannot: the samples of one run are correlated)."""
+
+
 def flow_statistics(dim: int, n: int, phi: float, seeds: list[int], step: float | None, transient: float,
                     strain: float, sample_every: float) -> dict:
-    """Per-seed time averages of the sampled p, mu and z over [transient, transient + strain] of
-    ``engine(step)`` flows, and their mean and 95 % CI half-width over seeds (t distribution);
+    """Per-seed time averages of the sampled p, mu, z and f_low (FLOW_KEYS) over [transient,
+    transient + strain] of ``engine(step)`` flows, and their mean and 95 % CI half-width over seeds
+    (t distribution);
     f_over_mean: the pooled f / <f> of every sample (for a two-sample KS test of P(f)); max_overlap:
     the worst of the runs' and of every sample's (all pairs, geometry.max_overlap) [d]."""
-    per_seed, pooled, worst = {"p": [], "mu": [], "z": []}, [], 0.0
+    per_seed, pooled, worst = {key: [] for key in FLOW_KEYS}, [], 0.0
     for seed in seeds:
         x, radii, box, _ = isotropic_packing(dim, n, phi, seed)
         samples, attrs, _ = sample_flow(simulation(x, radii, box, engine(step)), strain, transient, sample_every)
-        for key in per_seed:
+        for key in ("p", "mu", "z"):
             per_seed[key].append(float(np.nanmean([s.attrs[key] for s in samples])))
+        per_seed["f_low"].append(float(np.mean([(s.forces < LOW_FORCE * s.forces.mean()).mean()
+                                                for s in samples if s.forces.size])))
         pooled.extend(np.concatenate([s.forces / s.forces.mean() for s in samples if s.forces.size]))
         worst = max(worst, attrs["max_overlap"], *(max_overlap(s.positions, s.radii, s.box) for s in samples))
     out = {"step": step or 0.0, "seeds": len(seeds), "max_overlap": worst, "f_over_mean": np.array(pooled)}
@@ -170,10 +180,10 @@ def front_table(part: str, dim: int, ns: list[int], phi: float, steps: list[floa
     cost: ``cost`` per N (first seed), with cost_ratio = exact CPU / stepped CPU per unit strain;
     trajectory: ``trajectory_errors`` per N (first seed) after strain/10 and strain;
     flow: ``flow_statistics`` per N over ``seeds`` (samples every strain/10 after ``transient``),
-    with inside = every mean within the 95 % CI of its difference from the exact engine's, and
-    the KS p-value of P(f / <f>) against the exact engine's; jamming: ``jamming_statistics`` per N over ``seeds`` to
-    max strain ``strain`` with ``compare_jamming`` against the exact engine. ValueError for an
-    unknown part."""
+    with inside = every mean of FLOW_KEYS within the 95 % CI of its difference from the exact
+    engine's, and the KS p-value of the pooled P(f / <f>) against the exact engine's;
+    jamming: ``jamming_statistics`` per N over ``seeds`` to max strain ``strain`` with
+    ``compare_jamming`` against the exact engine. ValueError for an unknown part."""
     import pandas as pd
 
     if part not in PARTS:
@@ -201,7 +211,7 @@ def front_table(part: str, dim: int, ns: list[int], phi: float, steps: list[floa
 
 def _flow_row(dim: int, n: int, phi: float, exact: dict, run: dict) -> dict:
     """A flow_statistics run as a table row, judged against the exact engine's (``exact``)."""
-    keys = ("p", "mu", "z")
+    keys = FLOW_KEYS
     row = {"dim": dim, "n": n, "phi": phi, "step": run["step"], "seeds": run["seeds"],
            "max_overlap": run["max_overlap"]} | {k: run[k] for k in keys} | {f"{k}_ci": run[f"{k}_ci"] for k in keys}
     row["inside"] = all(abs(run[k] - exact[k]) <= np.hypot(exact[f"{k}_ci"], run[f"{k}_ci"]) for k in keys)
