@@ -60,6 +60,14 @@ stepped:
      source: "whole run to strain 0.8: 101.5 / 16.6 CPU s per strain, load 3 on 2 cores (2026-12-24, 426097d)"}
   - {dim: 3, n: 1000, phi: 0.62, strain_step: 1.0e-3, cost_ratio: 4.8,
      source: "whole run to strain 0.8: 101.5 / 21.1 CPU s per strain, load 3 on 2 cores (2026-12-24, 426097d)"}
+  - {dim: 3, n: 256, phi: 0.62, strain_step: 5.0e-4, cost_ratio: 1.9,
+     source: "6.55 / 3.49 CPU s per strain, load 5 on 2 cores (2026-12-24, deef24f)"}
+  - {dim: 3, n: 512, phi: 0.62, strain_step: 5.0e-4, cost_ratio: 2.4,
+     source: "22.1 / 9.30 CPU s per strain, load 5 on 2 cores (2026-12-24, deef24f)"}
+  - {dim: 3, n: 1000, phi: 0.62, strain_step: 5.0e-4, cost_ratio: 3.3,
+     source: "92.7 / 28.3 CPU s per strain, window 0.1-0.2, load 5 on 2 cores (2026-12-24, deef24f)"}
+  - {dim: 3, n: 2000, phi: 0.62, strain_step: 5.0e-4, cost_ratio: 5.1,
+     source: "487 / 95.8 CPU s per strain, load 5 on 2 cores (2026-12-24, deef24f)"}
   - {dim: 3, n: 1000, phi: 0.644, strain_step: 2.0e-3, cost_ratio: 1.4,
      source: "strain 0.02-0.03 after an exact transient: 16.8 CPU s, 3 handovers, 3,500 exact events (1,680 s per strain), against the exact engine's 2,391 s per strain over 0-0.1 in another hour (2026-12-24, 426097d)"}
   - {dim: 3, n: 2000, phi: 0.62, strain_step: 2.0e-3, cost_ratio: 7.4,

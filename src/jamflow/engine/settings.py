@@ -16,8 +16,10 @@ HOLD_TOL = 1e-6
 it, so a contact's gap_tol may not exceed it."""
 ENGINES = ("exact", "stepped")
 """EngineConfig.engine: jamflow.engine.simulation.Simulation or jamflow.engine.stepped.SteppedSimulation."""
-STRAIN_STEP = 1e-3
-"""Default strain step of the stepped engine (EngineConfig.strain_step) [strain]."""
+STRAIN_STEP = 5e-4
+"""Default strain step of the stepped engine (EngineConfig.strain_step) [strain]: the one step of
+the front (docs/benchmarks.md, 2026-12-24) whose 3D N = 256 flows keep p, mu, z and the low-force
+tail within the 95 % interval of their difference from the exact engine's (1e-3 and 2e-3 do not)."""
 CHECKPOINT_EVERY = 600.0
 """Default CPU seconds between a run's checkpoints (jamflow.engine.checkpoint): the first
 resync point after each interval."""
