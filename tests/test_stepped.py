@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from jamflow.core.geometry import Box, max_overlap, separations
+from jamflow.bench.stepped_front import rms_difference, shear_by
+from jamflow.core.geometry import Box, max_overlap
 from jamflow.engine.packing import isotropic_packing
 from jamflow.engine.protocols import sample_flow, shear_to_jam
 from jamflow.engine.settings import EngineConfig
@@ -60,18 +61,8 @@ def test_three_particle_chain_has_the_exact_forces():
     assert np.allclose(forces, -n[0] * n[1], rtol=1e-10)
 
 
-def _difference(a: np.ndarray, b: np.ndarray, box: Box) -> float:
-    n = a.shape[0]
-    d = separations(np.concatenate([a, b]), np.stack([np.arange(n), np.arange(n) + n], 1), box)
-    return float(np.sqrt((d ** 2).sum(1).mean()))
-
-
 def _run_from(x0, radii, box0, config, strain):
-    sim = simulation(x0, radii, box0, config)
-    end = sim.strain + strain
-    while sim.strain < end:
-        sim.advance(end, end, 10 ** 9)
-    return sim
+    return shear_by(simulation(x0, radii, box0, config), strain)
 
 
 @pytest.mark.parametrize("dim,n,phi", [(2, 32, 0.82), (3, 32, 0.6)])
@@ -83,7 +74,7 @@ def test_stepped_trajectory_converges_to_the_exact_one_at_first_order(dim, n, ph
     exact = _run_from(x0, radii, box0, fine, 0.01)
     assert exact.events > 0
     steps = [2e-3, 1e-3, 5e-4, 2.5e-4]
-    errors = [_difference(exact.x, _run_from(x0, radii, box0, stepped(s), 0.01).x, exact.box) for s in steps]
+    errors = [rms_difference(exact.x, _run_from(x0, radii, box0, stepped(s), 0.01).x, exact.box) for s in steps]
     order = np.polyfit(np.log(steps), np.log(errors), 1)[0]
     assert 0.7 < order < 2.0, errors
     assert errors[-1] < 2e-5

@@ -44,3 +44,14 @@ def test_the_front_figure_draws_cost_and_error(tmp_path):
     trajectory = front_table("trajectory", 2, [16], 0.8, [2e-3, 1e-3], [1], 0.01, 0.01)
     front_figure(cost, trajectory, {"git_commit": "test"}, tmp_path / "front")
     assert (tmp_path / "front.png").stat().st_size > 0 and (tmp_path / "front.pdf").exists()
+
+
+def test_shearing_a_system_that_jams_fails_instead_of_spinning():
+    from jamflow.bench.stepped_front import engine, shear_by
+    from jamflow.core.errors import EngineError
+    from jamflow.engine.packing import isotropic_packing
+    from jamflow.engine.stepped import simulation
+
+    x, radii, box, _ = isotropic_packing(2, 32, 0.82, seed=1)  # jams within strain 2 (tests/test_engine.py)
+    with pytest.raises(EngineError, match="shear-jammed"):
+        shear_by(simulation(x, radii, box, engine(None)), 2.0)

@@ -39,10 +39,14 @@ def rms_difference(a: np.ndarray, b: np.ndarray, box: Box) -> float:
     return float(np.sqrt((d ** 2).sum(1).mean()))
 
 
-def _shear(sim, strain: float):
+def shear_by(sim, strain: float):
+    """``sim`` (a Simulation of either engine) sheared on by ``strain`` (0: unchanged), returned;
+    EngineError when it shear-jams first (a jammed state does not move: the front measures flows)."""
     end = sim.strain + strain
     while sim.strain < end:
-        sim.advance(end, end, 10 ** 9)
+        if sim.advance(end, end, 10 ** 9).jammed:
+            raise EngineError(f"shear-jammed at strain {sim.strain:.6f} before {end:g}: the front needs a flow "
+                              "(lower phi or another seed)")
     return sim
 
 
@@ -52,10 +56,9 @@ def cost(dim: int, n: int, phi: float, seed: int, strain: float, step: float | N
     the isotropic packing: cpu_per_strain [CPU s], events (the exact engine's collisions; the stepped
     one's exact stretches), steps, handovers, max_overlap [d]."""
     x, radii, box, _ = isotropic_packing(dim, n, phi, seed)
-    sim = _shear(simulation(x, radii, box, engine(step)), transient) if transient > 0 else \
-        simulation(x, radii, box, engine(step))
+    sim = shear_by(simulation(x, radii, box, engine(step)), transient)
     events0, steps0, cpu = sim.events, sim.steps, time.process_time()
-    _shear(sim, strain)
+    shear_by(sim, strain)
     cpu = time.process_time() - cpu
     return {"dim": dim, "n": n, "phi": phi, "seed": seed, "step": step or 0.0, "strain": strain,
             "cpu_per_strain": cpu / strain, "events": sim.events - events0, "steps": sim.steps - steps0,
@@ -69,7 +72,7 @@ def trajectory_errors(dim: int, n: int, phi: float, seed: int, steps: list[float
     engine's state after ``transient`` from the isotropic packing); also the exact engine at its
     default caps (step 0). Rows: step, strain, rms, exact_events."""
     x, radii, box, _ = isotropic_packing(dim, n, phi, seed)
-    start = _shear(simulation(x, radii, box, EngineConfig()), transient)
+    start = shear_by(simulation(x, radii, box, EngineConfig()), transient)
     x0, box0 = start.x, start.box
     reference = replace(EngineConfig(), max_strain_step=REFERENCE_CAP, max_displacement=REFERENCE_CAP)
     configs = [(0.0, EngineConfig())] + [(s, engine(s)) for s in steps]
@@ -77,9 +80,9 @@ def trajectory_errors(dim: int, n: int, phi: float, seed: int, steps: list[float
     ref = simulation(x0, radii, box0, reference)
     rows, done = [], 0.0
     for strain in sorted(strains):
-        _shear(ref, strain - done)
+        shear_by(ref, strain - done)
         for s, sim in runs.items():
-            _shear(sim, strain - done)
+            shear_by(sim, strain - done)
             rows.append({"dim": dim, "n": n, "phi": phi, "step": s, "strain": strain,
                          "rms": rms_difference(ref.x, sim.x, ref.box), "exact_events": ref.events})
         done = strain

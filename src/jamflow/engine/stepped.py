@@ -111,41 +111,42 @@ class SteppedSimulation(Simulation):
         affine = float(np.abs(r_all[:, 1]).max()) if r_all.size else 0.0
         reach = REACH_SAFETY * dt * (affine + 2.0 * self.speed)
         t0 = time.perf_counter()
-        for _ in range(STEP_RETRIES):
-            sel = select_pairs(r_all, dist_all, self.nbr_sigma, self.nbr, self.nbr_keys,
-                               np.zeros(self.nbr_keys.size, dtype=bool), 0.0, max(reach, cfg.gap_tol),
-                               cfg.shear_rate)
-            N = self._operator(sel.pairs, sel.normals)
-            guess = lookup(sel.keys, *self.step_forces)
-            g = sel.gamma + sel.h / dt
-            try:
-                res = solve_contact_forces(N, g, self._warm_set(sel, g), cfg.lcp,
-                                           apply_T=lambda f, sel=sel: apply_T(sel.pairs, sel.normals, f, self.n),
-                                           keys=sel.keys, cache=self.cache, guess=guess)
-            except LCPError:  # the active set cycled: the exact engine, whose sets change one by one, goes on
-                self.solve_failures += 1
-                res = None
-            if res is None or res.jammed:
-                self.time_solve += time.perf_counter() - t0
-                return None
-            vel = apply_T(sel.pairs, sel.normals, res.forces, self.n).reshape(self.n, self.dim)
-            if max_speeds(vel, sel.r, sel.pairs, cfg.shear_rate)[0] * dt > NEIGHBOUR_SAFETY * cfg.skin:
-                self.solve_failures += 1  # a move that could outrun the neighbour list (forces of a near-jam)
-                self.time_solve += time.perf_counter() - t0
-                return None
-            disp = vel * dt
-            disp[:, 0] += cfg.shear_rate * self.x[:, 1] * dt
-            box = self.box_at(self.strain + dt)
-            x = wrap(self.x + disp, box)
-            gaps = row_norms(separations(x, self.nbr, box)) - self.nbr_sigma
-            if not (gaps[~sel.mask] < 0).any():
-                break
-            reach *= REACH_GROWTH
-            self.step_rejections += 1
-        else:
-            raise EngineError(f"stepped engine: pairs outside the constraint set kept overlapping after "
-                              f"{STEP_RETRIES} widenings at strain {self.strain:.6f}")
-        self.time_solve += time.perf_counter() - t0
+        try:
+            for _ in range(STEP_RETRIES):
+                sel = select_pairs(r_all, dist_all, self.nbr_sigma, self.nbr, self.nbr_keys,
+                                   np.zeros(self.nbr_keys.size, dtype=bool), 0.0, max(reach, cfg.gap_tol),
+                                   cfg.shear_rate)
+                N = self._operator(sel.pairs, sel.normals)
+                guess = lookup(sel.keys, *self.step_forces)
+                g = sel.gamma + sel.h / dt
+                try:
+                    res = solve_contact_forces(N, g, self._warm_set(sel, g), cfg.lcp,
+                                               apply_T=lambda f, sel=sel: apply_T(sel.pairs, sel.normals, f, self.n),
+                                               keys=sel.keys, cache=self.cache, guess=guess)
+                except LCPError:  # the active set cycled: the exact engine, whose sets change one by one, goes on
+                    self.solve_failures += 1
+                    return None
+                if res.jammed:
+                    return None
+                vel = apply_T(sel.pairs, sel.normals, res.forces, self.n).reshape(self.n, self.dim)
+                speed = max_speeds(vel, sel.r, sel.pairs, cfg.shear_rate)[0]
+                if speed * dt > NEIGHBOUR_SAFETY * cfg.skin:
+                    self.solve_failures += 1  # a move that could outrun the neighbour list (forces of a near-jam)
+                    return None
+                disp = vel * dt
+                disp[:, 0] += cfg.shear_rate * self.x[:, 1] * dt
+                box = self.box_at(self.strain + dt)
+                x = wrap(self.x + disp, box)
+                gaps = row_norms(separations(x, self.nbr, box)) - self.nbr_sigma
+                if not (gaps[~sel.mask] < 0).any():
+                    break
+                reach *= REACH_GROWTH
+                self.step_rejections += 1
+            else:
+                raise EngineError(f"stepped engine: pairs outside the constraint set kept overlapping after "
+                                  f"{STEP_RETRIES} widenings at strain {self.strain:.6f}")
+        finally:
+            self.time_solve += time.perf_counter() - t0
         overlap = float(-gaps.min()) if gaps.size else 0.0
         if overlap > STEP_OVERLAP * cfg.overlap_tol:  # an inexact solve (an ill-conditioned set near a jam)
             self.solve_failures += 1
@@ -155,7 +156,7 @@ class SteppedSimulation(Simulation):
                                (self.x, self.strain, self.nbr))
         self._track_kkt(res)
         p = float(sel.dist @ res.forces) / (self.dim * np.prod(self.lengths))
-        self.speed = max_speeds(vel, sel.r, sel.pairs, cfg.shear_rate)[0]
+        self.speed = speed
         self.x, self.strain = x, strain_limit if landing else self.strain + dt
         self._disp_since_build += self.speed * dt
         self.active_keys = sel.keys[res.forces > 0]
@@ -224,12 +225,16 @@ def close_contacts(sim: Simulation, keys: np.ndarray) -> None:
         raise EngineError(f"stepped engine: closing the step's contacts failed at strain {sim.strain:.6f}")
 
 
+def engine_class(config: EngineConfig) -> type[Simulation]:
+    """The Simulation class of ``config.engine``: Simulation (exact) or SteppedSimulation."""
+    return SteppedSimulation if config.engine == "stepped" else Simulation
+
+
 def simulation(positions: np.ndarray, radii: np.ndarray, box, config: EngineConfig = EngineConfig()) -> Simulation:
-    """The Simulation of ``config.engine``: Simulation (exact) or SteppedSimulation; arguments as
-    Simulation's."""
-    return (SteppedSimulation if config.engine == "stepped" else Simulation)(positions, radii, box, config)
+    """The Simulation of ``config.engine`` (engine_class); arguments as Simulation's."""
+    return engine_class(config)(positions, radii, box, config)
 
 
 def restored(state: dict, config: EngineConfig, header: dict) -> Simulation:
-    """Simulation.restore or SteppedSimulation.restore, by ``config.engine``."""
-    return (SteppedSimulation if config.engine == "stepped" else Simulation).restore(state, config, header)
+    """engine_class(config).restore: Simulation.restore or SteppedSimulation.restore."""
+    return engine_class(config).restore(state, config, header)
