@@ -76,8 +76,8 @@ import json, os
 import numpy
 from threadpoolctl import threadpool_info
 
-def blas():
-    return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+def blas():  # by library path: threadpool_info's order changes from run to run
+    return {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
 
 import jamflow.pipeline.runs
 from jamflow.engine.blas_threads import pinned_blas
@@ -86,7 +86,8 @@ variables = {k: os.environ.get(k) for k in %r}
 before = blas()
 with pinned_blas():
     inside = blas()
-print(json.dumps({"variables": variables, "before": before, "inside": inside, "after": blas()[:len(before)]}))
+after = blas()
+print(json.dumps({"variables": variables, "before": before, "inside": inside, "after": {k: after[k] for k in before}}))
 """ % (BLAS_VARIABLES,)
 
 
@@ -102,7 +103,7 @@ def test_importing_jamflow_sets_no_thread_count_and_a_run_pins_one():
     assert proc.returncode == 0, proc.stderr
     seen = json.loads(proc.stdout)
     assert seen["variables"] == dict.fromkeys(BLAS_VARIABLES)
-    assert seen["after"] == seen["before"] and len(seen["inside"]) >= 3 and set(seen["inside"]) == {1}
+    assert seen["after"] == seen["before"] and len(seen["inside"]) >= 3 and set(seen["inside"].values()) == {1}
 
 
 def test_the_thread_count_variable_is_checked(monkeypatch):
